@@ -1,0 +1,16 @@
+//! # beaver-mc
+//!
+//! Monte-Carlo Dryden-turbulence batch and statistics engine around the nonlinear
+//! DHC-2 "Beaver" model of Rauw's FDC toolbox.
+//!
+//! The pipeline: [`model`] gives dx/dt = f(x, u) in FDC order; [`trim`] finds exact
+//! steady-flight equilibria (ACTRIM's job); [`linearize`] gives A, B, C, D and the
+//! classical modes (ACLIN's job).
+#![deny(missing_docs)]
+
+pub mod error;
+pub mod linearize;
+pub mod model;
+pub mod trim;
+
+pub use error::Error;

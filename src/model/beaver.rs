@@ -1,0 +1,324 @@
+//! The nonlinear FDC Beaver: aerodynamics, engine, forces and equations of motion.
+//!
+//! Equations are those of FDC 1.3.3 `beaver.mdl` as transcribed in MODEL.md §4–§6;
+//! each block is cited where it is implemented. `derivatives` allocates nothing and
+//! is the hot path of every simulation.
+
+use super::atmosphere::{atmosphere, density_gravity, G0_MPS2};
+use super::params::{aero::*, prop::*, *};
+use super::state::Vec12;
+
+/// How the β̇-dependent side force CYβ̇·β̇·b/(2V) is treated (MODEL.md §6.3).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum BetaDotMode {
+    /// FDC `xdotcorr`: solve the β̇ row in closed form, do not feed the force into V̇.
+    /// Reproduces FDC's stored derivatives.
+    #[default]
+    Fdc,
+    /// Consistent: solve β̇ and also add the resulting side force to V̇ and the load factors.
+    Exact,
+    /// Drop the CYβ̇ term altogether (as the moby port does).
+    None,
+}
+
+/// Aerodynamic and propulsive force/moment coefficients (body axes).
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
+pub struct Coefficients {
+    /// Aerodynamic CX (without propulsion).
+    pub cx_a: f64,
+    /// Aerodynamic CY (without the CYβ̇ term).
+    pub cy_a: f64,
+    /// Aerodynamic CZ.
+    pub cz_a: f64,
+    /// Aerodynamic rolling-moment coefficient Cl.
+    pub cl_a: f64,
+    /// Aerodynamic pitching-moment coefficient Cm.
+    pub cm_a: f64,
+    /// Aerodynamic yawing-moment coefficient Cn.
+    pub cn_a: f64,
+    /// Propulsive CX.
+    pub cx_p: f64,
+    /// Propulsive CZ.
+    pub cz_p: f64,
+    /// Propulsive Cl.
+    pub cl_p: f64,
+    /// Propulsive Cm.
+    pub cm_p: f64,
+    /// Propulsive Cn.
+    pub cn_p: f64,
+}
+
+/// Everything the model computes at one (x, u): derivatives and output quantities.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct Evaluation {
+    /// State derivative dx/dt (FDC order).
+    pub xdot: [f64; 12],
+    /// Ground-velocity components along the body axes [m/s] (airspeed + wind).
+    pub ug_body_mps: f64,
+    /// See `ug_body_mps`.
+    pub vg_body_mps: f64,
+    /// See `ug_body_mps`.
+    pub wg_body_mps: f64,
+    /// Ground speed magnitude [m/s].
+    pub ground_speed_mps: f64,
+    /// Flight-path angle γ = asin(Ḣ/V) [rad] (FDC `FlpathVar`).
+    pub gamma_rad: f64,
+    /// Specific aerodynamic+propulsive force along body X in units of g0 (accelerometer).
+    pub nx_g: f64,
+    /// Same along body Y.
+    pub ny_g: f64,
+    /// Load factor, positive up: −Z-force/(m g0); 1 in level flight.
+    pub nz_g: f64,
+    /// Dynamic pressure [Pa].
+    pub qdyn_pa: f64,
+    /// Engine shaft power [kW].
+    pub power_kw: f64,
+    /// Non-dimensional total pressure increase across the propeller.
+    pub dpt: f64,
+    /// Mach number.
+    pub mach: f64,
+    /// Air density [kg/m³].
+    pub rho_kgm3: f64,
+    /// Force/moment coefficients.
+    pub coefficients: Coefficients,
+}
+
+/// The DHC-2 Beaver (FDC model).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Beaver {
+    /// Treatment of the CYβ̇ term.
+    pub betadot_mode: BetaDotMode,
+}
+
+/// Intermediate results shared by `derivatives` and `evaluate`.
+struct Core {
+    xdot: [f64; 12],
+    xa: f64,
+    ya: f64,
+    za: f64,
+    rho: f64,
+    qdyn: f64,
+    power_kw: f64,
+    dpt: f64,
+    ug: f64,
+    vg: f64,
+    wg: f64,
+    c: Coefficients,
+}
+
+const GAMMA_I: f64 = IX_KGM2 * IZ_KGM2 - JXZ_KGM2 * JXZ_KGM2;
+
+impl Beaver {
+    /// The model as FDC defines it (β̇ correction in FDC form).
+    pub const fn fdc() -> Self {
+        Self {
+            betadot_mode: BetaDotMode::Fdc,
+        }
+    }
+
+    /// Shaft power P [kW] of the engine (FDC `Power` block, MODEL.md §5).
+    #[inline(always)]
+    pub fn power_kw(n_rpm: f64, pz_inhg: f64, rho_kgm3: f64) -> f64 {
+        KW_PER_HP
+            * (-326.5
+                + 0.00412 * (pz_inhg + 7.4) * (n_rpm + 2010.0)
+                + (408.0 - 0.0965 * n_rpm) * (1.0 - rho_kgm3 / RHO0_KGM3))
+    }
+
+    #[inline(always)]
+    fn core(&self, x: &Vec12, u: &Vec12) -> Core {
+        let (v, alpha, beta) = (x[0], x[1], x[2]);
+        let (p, q, r) = (x[3], x[4], x[5]);
+        let (psi, theta, phi) = (x[6], x[7], x[8]);
+        let h = x[11];
+        let (de, da, dr, df) = (u[0], u[1], u[2], u[3]);
+        let (n, pz) = (u[4], u[5]);
+        let (uw, vw, ww) = (u[6], u[7], u[8]);
+        let (uwd, vwd, wwd) = (u[9], u[10], u[11]);
+
+        // Atmosph block (MODEL.md §3).
+        let (rho, g) = density_gravity(h);
+        let qdyn = 0.5 * rho * v * v;
+
+        // Dimless block: p̂ = pb/2V, q̂ = q c̄/V (full chord), r̂ = rb/2V (MODEL.md §4).
+        let inv_v = 1.0 / v;
+        let ph = p * B_M * 0.5 * inv_v;
+        let qh = q * CBAR_M * inv_v;
+        let rh = r * B_M * 0.5 * inv_v;
+
+        // Aeromod polynomial (MODEL.md §4, FDC AM matrix).
+        let a2 = alpha * alpha;
+        let a3 = a2 * alpha;
+        let b2 = beta * beta;
+        let b3 = b2 * beta;
+        let cx_a = CX0
+            + CXA * alpha
+            + CXA2 * a2
+            + CXA3 * a3
+            + CXQ * qh
+            + CXDR * dr
+            + CXDF * df
+            + CXADF * alpha * df;
+        let cy_a =
+            CY0 + CYB * beta + CYP * ph + CYR * rh + CYDA * da + CYDR * dr + CYDRA * alpha * dr;
+        let cz_a = CZ0
+            + CZA * alpha
+            + CZA3 * a3
+            + CZQ * qh
+            + CZDE * de
+            + CZDEB2 * de * b2
+            + CZDF * df
+            + CZADF * alpha * df;
+        let cl_a =
+            CL0 + CLB * beta + CLP * ph + CLR * rh + CLDA * da + CLDR * dr + CLDAA * alpha * da;
+        let cm_a =
+            CM0 + CMA * alpha + CMA2 * a2 + CMQ * qh + CMDE * de + CMB2 * b2 + CMR * rh + CMDF * df;
+        let cn_a =
+            CN0 + CNB * beta + CNB3 * b3 + CNP * ph + CNR * rh + CNDA * da + CNDR * dr + CNQ * qh;
+
+        // Power + Engmod blocks (MODEL.md §5): dpt = C1 + C2 P/(½ρV³).
+        let power_kw = Self::power_kw(n, pz, rho);
+        let dpt = C1 + C2 * power_kw / (qdyn * v);
+        let dpt2 = dpt * dpt;
+        let cx_p = CXDPT * dpt + CXADPT2 * alpha * dpt2;
+        let cz_p = CZDPT * dpt;
+        let cl_p = CLA2DPT * a2 * dpt;
+        let cm_p = CMDPT * dpt;
+        let cn_p = CNDPT3 * dpt2 * dpt;
+
+        let qs = qdyn * S_M2;
+        let xa = qs * (cx_a + cx_p);
+        let ya = qs * cy_a;
+        let za = qs * (cz_a + cz_p);
+        let l = qs * B_M * (cl_a + cl_p);
+        let m_ = qs * CBAR_M * (cm_a + cm_p);
+        let nn = qs * B_M * (cn_a + cn_p);
+
+        let (sa, ca) = alpha.sin_cos();
+        let (sb, cb) = beta.sin_cos();
+        let (st, ct) = theta.sin_cos();
+        let (sphi, cphi) = phi.sin_cos();
+        let (spsi, cpsi) = psi.sin_cos();
+
+        // Gravity and Fwind (MODEL.md §6.1).
+        let mg = MASS_KG * g;
+        let xgr = -mg * st;
+        let ygr = mg * ct * sphi;
+        let zgr = mg * ct * cphi;
+        let xw = -MASS_KG * (uwd + q * ww - r * vw);
+        let yw = -MASS_KG * (vwd - p * ww + r * uw);
+        let zw = -MASS_KG * (wwd + p * vw - q * uw);
+        let fx = xa + xgr + xw;
+        let fy = ya + ygr + yw;
+        let fz = za + zgr + zw;
+
+        // Vabdot (MODEL.md §6.2).
+        let mv = MASS_KG * v;
+        let mut vdot = (fx * ca * cb + fy * sb + fz * sa * cb) / MASS_KG;
+        let alphadot = (-fx * sa + fz * ca) / (mv * cb) - sb / cb * (p * ca + r * sa) + q;
+        let betadot0 = (-fx * ca * sb + fy * cb - fz * sa * sb) / mv + p * sa - r * ca;
+        // xdotcorr (MODEL.md §6.3): β̇ = β̇0 / (1 − ρ S b CYβ̇ cosβ / (4m)).
+        let (betadot, ya) = match self.betadot_mode {
+            BetaDotMode::Fdc => (
+                betadot0 / (1.0 - rho * S_M2 * B_M * CYBDOT * cb / (4.0 * MASS_KG)),
+                ya,
+            ),
+            BetaDotMode::Exact => {
+                let bd = betadot0 / (1.0 - rho * S_M2 * B_M * CYBDOT * cb / (4.0 * MASS_KG));
+                let dy = qs * CYBDOT * bd * B_M * 0.5 * inv_v;
+                vdot += dy * sb / MASS_KG;
+                (bd, ya + dy)
+            }
+            BetaDotMode::None => (betadot0, ya),
+        };
+
+        // pqrdot (MODEL.md §6.2).
+        let jxz = JXZ_KGM2;
+        let pdot = (IZ_KGM2 * l + jxz * nn + jxz * (IX_KGM2 - IY_KGM2 + IZ_KGM2) * p * q
+            - (IZ_KGM2 * (IZ_KGM2 - IY_KGM2) + jxz * jxz) * q * r)
+            / GAMMA_I;
+        let qdot = (m_ + (IZ_KGM2 - IX_KGM2) * p * r - jxz * (p * p - r * r)) / IY_KGM2;
+        let rdot = (jxz * l + IX_KGM2 * nn - jxz * (IX_KGM2 - IY_KGM2 + IZ_KGM2) * q * r
+            + (IX_KGM2 * (IX_KGM2 - IY_KGM2) + jxz * jxz) * p * q)
+            / GAMMA_I;
+
+        // Eulerdot.
+        let psidot = (q * sphi + r * cphi) / ct;
+        let thetadot = q * cphi - r * sphi;
+        let phidot = p + psidot * st;
+
+        // xyHdot: navigation with ground speed = airspeed + wind (body axes).
+        let ug = v * ca * cb + uw;
+        let vg = v * sb + vw;
+        let wg = v * sa * cb + ww;
+        let vs_wc = vg * sphi + wg * cphi;
+        let t1 = ug * ct + vs_wc * st;
+        let t2 = vg * cphi - wg * sphi;
+        let xedot = t1 * cpsi - t2 * spsi;
+        let yedot = t1 * spsi + t2 * cpsi;
+        let hdot = ug * st - vs_wc * ct;
+
+        Core {
+            xdot: [
+                vdot, alphadot, betadot, pdot, qdot, rdot, psidot, thetadot, phidot, xedot, yedot,
+                hdot,
+            ],
+            xa,
+            ya,
+            za,
+            rho,
+            qdyn,
+            power_kw,
+            dpt,
+            ug,
+            vg,
+            wg,
+            c: Coefficients {
+                cx_a,
+                cy_a,
+                cz_a,
+                cl_a,
+                cm_a,
+                cn_a,
+                cx_p,
+                cz_p,
+                cl_p,
+                cm_p,
+                cn_p,
+            },
+        }
+    }
+
+    /// State derivative dx/dt = f(x, u). Allocation-free; the simulation hot path.
+    #[inline]
+    pub fn derivatives(&self, x: &Vec12, u: &Vec12) -> Vec12 {
+        Vec12::from(self.core(x, u).xdot)
+    }
+
+    /// Derivatives plus all output quantities (ground speed, γ, load factors, power …).
+    pub fn evaluate(&self, x: &Vec12, u: &Vec12) -> Evaluation {
+        let c = self.core(x, u);
+        let atm = atmosphere(x[11]);
+        let mg0 = MASS_KG * G0_MPS2;
+        let v = x[0];
+        let hdot = c.xdot[11];
+        Evaluation {
+            xdot: c.xdot,
+            ug_body_mps: c.ug,
+            vg_body_mps: c.vg,
+            wg_body_mps: c.wg,
+            ground_speed_mps: (c.ug * c.ug + c.vg * c.vg + c.wg * c.wg).sqrt(),
+            gamma_rad: (hdot / v).clamp(-1.0, 1.0).asin(),
+            nx_g: c.xa / mg0,
+            ny_g: c.ya / mg0,
+            nz_g: -c.za / mg0,
+            qdyn_pa: c.qdyn,
+            power_kw: c.power_kw,
+            dpt: c.dpt,
+            mach: v / atm.a_mps,
+            rho_kgm3: c.rho,
+            coefficients: c.c,
+        }
+    }
+}

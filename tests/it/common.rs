@@ -1,0 +1,38 @@
+//! Shared helpers: the FDC reference data.
+
+use beaver_mc::model::Vec12;
+use serde_json::Value;
+
+/// The FDC reference file (tests/data/fdc_reference.json).
+pub fn fdc() -> Value {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/fdc_reference.json");
+    serde_json::from_str(&std::fs::read_to_string(path).expect("reference file")).unwrap()
+}
+
+pub fn vec12(v: &Value) -> Vec12 {
+    let a: Vec<f64> = v
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
+    assert_eq!(a.len(), 12);
+    Vec12::from_column_slice(&a)
+}
+
+/// FDC u = [uaero (4), uprop (2), 6 zero wind inputs].
+pub fn fdc_u(entry: &Value) -> Vec12 {
+    let mut u = Vec12::zeros();
+    for (i, x) in entry["uaero"].as_array().unwrap().iter().enumerate() {
+        u[i] = x.as_f64().unwrap();
+    }
+    for (i, x) in entry["uprop"].as_array().unwrap().iter().enumerate() {
+        u[4 + i] = x.as_f64().unwrap();
+    }
+    u
+}
+
+pub fn mat12(v: &Value) -> nalgebra::SMatrix<f64, 12, 12> {
+    let rows = v.as_array().unwrap();
+    nalgebra::SMatrix::<f64, 12, 12>::from_fn(|i, j| rows[i][j].as_f64().unwrap())
+}

@@ -1,0 +1,4 @@
+//! Integration tests: one binary, one module per area (ripgrep style).
+
+mod common;
+mod fdc_reference;
