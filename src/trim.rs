@@ -284,7 +284,7 @@ pub fn trim(model: &Beaver, spec: &TrimSpec) -> Result<TrimPoint> {
             break; // stagnated at round-off level (or diverging): judged below
         }
     }
-    if !(norm <= TRIM_TOLERANCE) {
+    if norm.is_nan() || norm > TRIM_TOLERANCE {
         return Err(Error::TrimNoConvergence {
             iterations,
             residual: norm,

@@ -7,6 +7,7 @@
 use super::atmosphere::{atmosphere, density_gravity, G0_MPS2};
 use super::params::{aero::*, prop::*, *};
 use super::state::Vec12;
+use super::trig::sin_cos;
 
 /// How the β̇-dependent side force CYβ̇·β̇·b/(2V) is treated (MODEL.md §6.3).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
@@ -108,6 +109,12 @@ struct Core {
 }
 
 const GAMMA_I: f64 = IX_KGM2 * IZ_KGM2 - JXZ_KGM2 * JXZ_KGM2;
+// Reciprocals computed once: a division costs ~5x a multiplication in the hot path.
+const INV_GAMMA_I: f64 = 1.0 / GAMMA_I;
+const INV_IY: f64 = 1.0 / IY_KGM2;
+const INV_MASS: f64 = 1.0 / MASS_KG;
+/// ρ·S·b·CYβ̇/(4m), the xdotcorr coefficient without ρ and cos β.
+const XDOTCORR_K: f64 = S_M2 * B_M * CYBDOT / (4.0 * MASS_KG);
 
 impl Beaver {
     /// The model as FDC defines it (β̇ correction in FDC form).
@@ -179,7 +186,7 @@ impl Beaver {
 
         // Power + Engmod blocks (MODEL.md §5): dpt = C1 + C2 P/(½ρV³).
         let power_kw = Self::power_kw(n, pz, rho);
-        let dpt = C1 + C2 * power_kw / (qdyn * v);
+        let dpt = C1 + C2 * power_kw * inv_v / qdyn;
         let dpt2 = dpt * dpt;
         let cx_p = CXDPT * dpt + CXADPT2 * alpha * dpt2;
         let cz_p = CZDPT * dpt;
@@ -195,11 +202,11 @@ impl Beaver {
         let m_ = qs * CBAR_M * (cm_a + cm_p);
         let nn = qs * B_M * (cn_a + cn_p);
 
-        let (sa, ca) = alpha.sin_cos();
-        let (sb, cb) = beta.sin_cos();
-        let (st, ct) = theta.sin_cos();
-        let (sphi, cphi) = phi.sin_cos();
-        let (spsi, cpsi) = psi.sin_cos();
+        let (sa, ca) = sin_cos(alpha);
+        let (sb, cb) = sin_cos(beta);
+        let (st, ct) = sin_cos(theta);
+        let (sphi, cphi) = sin_cos(phi);
+        let (spsi, cpsi) = sin_cos(psi);
 
         // Gravity and Fwind (MODEL.md §6.1).
         let mg = MASS_KG * g;
@@ -214,18 +221,16 @@ impl Beaver {
         let fz = za + zgr + zw;
 
         // Vabdot (MODEL.md §6.2).
-        let mv = MASS_KG * v;
-        let mut vdot = (fx * ca * cb + fy * sb + fz * sa * cb) / MASS_KG;
-        let alphadot = (-fx * sa + fz * ca) / (mv * cb) - sb / cb * (p * ca + r * sa) + q;
-        let betadot0 = (-fx * ca * sb + fy * cb - fz * sa * sb) / mv + p * sa - r * ca;
+        let inv_mv = INV_MASS * inv_v;
+        let inv_cb = 1.0 / cb;
+        let mut vdot = (fx * ca * cb + fy * sb + fz * sa * cb) * INV_MASS;
+        let alphadot = (-fx * sa + fz * ca) * inv_mv * inv_cb - sb * inv_cb * (p * ca + r * sa) + q;
+        let betadot0 = (-fx * ca * sb + fy * cb - fz * sa * sb) * inv_mv + p * sa - r * ca;
         // xdotcorr (MODEL.md §6.3): β̇ = β̇0 / (1 − ρ S b CYβ̇ cosβ / (4m)).
         let (betadot, ya) = match self.betadot_mode {
-            BetaDotMode::Fdc => (
-                betadot0 / (1.0 - rho * S_M2 * B_M * CYBDOT * cb / (4.0 * MASS_KG)),
-                ya,
-            ),
+            BetaDotMode::Fdc => (betadot0 / (1.0 - rho * XDOTCORR_K * cb), ya),
             BetaDotMode::Exact => {
-                let bd = betadot0 / (1.0 - rho * S_M2 * B_M * CYBDOT * cb / (4.0 * MASS_KG));
+                let bd = betadot0 / (1.0 - rho * XDOTCORR_K * cb);
                 let dy = qs * CYBDOT * bd * B_M * 0.5 * inv_v;
                 vdot += dy * sb / MASS_KG;
                 (bd, ya + dy)
@@ -237,14 +242,14 @@ impl Beaver {
         let jxz = JXZ_KGM2;
         let pdot = (IZ_KGM2 * l + jxz * nn + jxz * (IX_KGM2 - IY_KGM2 + IZ_KGM2) * p * q
             - (IZ_KGM2 * (IZ_KGM2 - IY_KGM2) + jxz * jxz) * q * r)
-            / GAMMA_I;
-        let qdot = (m_ + (IZ_KGM2 - IX_KGM2) * p * r - jxz * (p * p - r * r)) / IY_KGM2;
+            * INV_GAMMA_I;
+        let qdot = (m_ + (IZ_KGM2 - IX_KGM2) * p * r - jxz * (p * p - r * r)) * INV_IY;
         let rdot = (jxz * l + IX_KGM2 * nn - jxz * (IX_KGM2 - IY_KGM2 + IZ_KGM2) * q * r
             + (IX_KGM2 * (IX_KGM2 - IY_KGM2) + jxz * jxz) * p * q)
-            / GAMMA_I;
+            * INV_GAMMA_I;
 
         // Eulerdot.
-        let psidot = (q * sphi + r * cphi) / ct;
+        let psidot = (q * sphi + r * cphi) / ct; // one division: 1/cosθ
         let thetadot = q * cphi - r * sphi;
         let phidot = p + psidot * st;
 

@@ -1,4 +1,6 @@
 //! Integration tests: one binary, one module per area (ripgrep style).
 
+mod cli;
 mod common;
 mod fdc_reference;
+mod model_props;

@@ -1,0 +1,4 @@
+//! Command-line layer: parse, call the library, print. No physics here.
+
+pub mod oppoint;
+pub mod trim;

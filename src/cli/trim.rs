@@ -1,0 +1,178 @@
+//! `beaver-mc trim` and `beaver-mc linearize`.
+
+use super::oppoint::OpPoint;
+use anyhow::Result;
+use beaver_mc::linearize::{linearize, Mode, LAT_STATES, LONG_STATES};
+use beaver_mc::model::{Beaver, INPUT_NAMES, STATE_NAMES};
+use beaver_mc::trim::{trim, TrimPoint};
+use clap::Args;
+use serde_json::json;
+
+/// Arguments of `trim`.
+#[derive(Debug, Args)]
+pub struct TrimArgs {
+    #[command(flatten)]
+    op: OpPoint,
+    /// Print one JSON object instead of a table.
+    #[arg(long)]
+    json: bool,
+}
+
+/// Arguments of `linearize`.
+#[derive(Debug, Args)]
+pub struct LinArgs {
+    #[command(flatten)]
+    op: OpPoint,
+    /// Print one JSON object (x, u, A, B, C, D, modes) instead of the modes table.
+    #[arg(long)]
+    json: bool,
+}
+
+fn trim_json(t: &TrimPoint) -> serde_json::Value {
+    let x = t.x.to_vector();
+    let u = t.u.to_vector();
+    json!({
+        "x": x.as_slice(),
+        "u": u.as_slice(),
+        "x_names": STATE_NAMES,
+        "u_names": INPUT_NAMES,
+        "v": t.x.v_mps, "h": t.x.h_m, "psi": t.x.psi_rad,
+        "alpha": t.x.alpha_rad, "beta": t.x.beta_rad, "theta": t.x.theta_rad, "phi": t.x.phi_rad,
+        "p": t.x.p_radps, "q": t.x.q_radps, "r": t.x.r_radps,
+        "gamma": t.gamma_rad,
+        "de": t.u.de_rad, "da": t.u.da_rad, "dr": t.u.dr_rad, "df": t.u.df_rad,
+        "n": t.u.n_rpm, "pz": t.u.pz_inhg,
+        "residual": t.residual,
+        "iterations": t.iterations,
+        "warnings": t.warnings,
+    })
+}
+
+fn print_trim_table(t: &TrimPoint) {
+    let e = Beaver::fdc().evaluate(&t.x.to_vector(), &t.u.to_vector());
+    println!("Trimmed flight condition (FDC Beaver)");
+    let rows: [(&str, f64, &str); 19] = [
+        ("V", t.x.v_mps, "m/s"),
+        ("H", t.x.h_m, "m"),
+        ("alpha", t.x.alpha_rad, "rad"),
+        ("beta", t.x.beta_rad, "rad"),
+        ("theta", t.x.theta_rad, "rad"),
+        ("phi", t.x.phi_rad, "rad"),
+        ("psi", t.x.psi_rad, "rad"),
+        ("p", t.x.p_radps, "rad/s"),
+        ("q", t.x.q_radps, "rad/s"),
+        ("r", t.x.r_radps, "rad/s"),
+        ("gamma", t.gamma_rad, "rad"),
+        ("de", t.u.de_rad, "rad"),
+        ("da", t.u.da_rad, "rad"),
+        ("dr", t.u.dr_rad, "rad"),
+        ("df", t.u.df_rad, "rad"),
+        ("n", t.u.n_rpm, "RPM"),
+        ("pz", t.u.pz_inhg, "inHg"),
+        ("P", e.power_kw, "kW"),
+        ("nz", e.nz_g, "g"),
+    ];
+    for (name, v, unit) in rows {
+        println!("  {name:<6} {:>16.9} {unit}", v + 0.0); // + 0.0 prints -0 as 0
+    }
+    println!(
+        "  residual {:.3e} after {} Newton iterations",
+        t.residual, t.iterations
+    );
+}
+
+/// Run `trim`.
+pub fn run_trim(a: &TrimArgs) -> Result<()> {
+    let t = trim(&Beaver::fdc(), &a.op.spec())?;
+    for w in &t.warnings {
+        eprintln!("warning: {w}");
+    }
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&trim_json(&t))?);
+    } else {
+        print_trim_table(&t);
+    }
+    Ok(())
+}
+
+fn opt(v: Option<f64>, prec: usize) -> String {
+    v.map(|x| format!("{x:.prec$}"))
+        .unwrap_or_else(|| "-".into())
+}
+
+fn print_modes(modes: &[Mode]) {
+    println!(
+        "  {:<13} {:>11} {:>11} {:>9} {:>8} {:>9} {:>9} {:>9} {:>9}",
+        "mode", "Re [1/s]", "Im [rad/s]", "wn", "zeta", "P [s]", "tau [s]", "T1/2 [s]", "T2 [s]"
+    );
+    for m in modes {
+        println!(
+            "  {:<13} {:>11.5} {:>11.5} {:>9} {:>8} {:>9} {:>9} {:>9} {:>9}",
+            m.name,
+            m.eigenvalue[0],
+            m.eigenvalue[1],
+            opt(m.wn, 4),
+            opt(m.zeta, 4),
+            opt(m.period, 3),
+            opt(m.time_constant, 4),
+            opt(m.t_half, 3),
+            opt(m.t_double, 3)
+        );
+    }
+}
+
+fn rows(m: &nalgebra::DMatrix<f64>) -> Vec<Vec<f64>> {
+    (0..m.nrows())
+        .map(|i| m.row(i).iter().copied().collect())
+        .collect()
+}
+
+/// Run `linearize`.
+pub fn run_linearize(a: &LinArgs) -> Result<()> {
+    let model = Beaver::fdc();
+    let t = trim(&model, &a.op.spec())?;
+    for w in &t.warnings {
+        eprintln!("warning: {w}");
+    }
+    let lin = linearize(&model, &t.x.to_vector(), &t.u.to_vector());
+    let modes = lin.modes();
+    if a.json {
+        let full: Vec<[f64; 2]> = lin
+            .full_eigenvalues()
+            .iter()
+            .map(|l| [l.re, l.im])
+            .collect();
+        let dm = |m: &dyn Fn(usize, usize) -> f64, r: usize, c: usize| -> Vec<Vec<f64>> {
+            (0..r).map(|i| (0..c).map(|j| m(i, j)).collect()).collect()
+        };
+        let out = json!({
+            "x": t.x.to_vector().as_slice(),
+            "u": t.u.to_vector().as_slice(),
+            "x_names": STATE_NAMES,
+            "u_names": INPUT_NAMES,
+            "y_names": beaver_mc::linearize::OUTPUT_NAMES,
+            "A": dm(&|i, j| lin.a[(i, j)], 12, 12),
+            "B": dm(&|i, j| lin.b[(i, j)], 12, 12),
+            "C": dm(&|i, j| lin.c[(i, j)], beaver_mc::linearize::N_OUTPUTS, 12),
+            "D": dm(&|i, j| lin.d[(i, j)], beaver_mc::linearize::N_OUTPUTS, 12),
+            "A_long": rows(&lin.a_block(&LONG_STATES)),
+            "A_lat": rows(&lin.a_block(&LAT_STATES)),
+            "modes": modes,
+            "full_eigenvalues": full,
+            "trim_residual": t.residual,
+        });
+        println!("{}", serde_json::to_string_pretty(&out)?);
+    } else {
+        println!(
+            "Modes at V = {} m/s, H = {} m, gamma = {:.5} rad (decoupled 4x4 blocks [V alpha q theta], [beta p r phi])",
+            t.x.v_mps, t.x.h_m, t.gamma_rad
+        );
+        print_modes(&modes);
+        let full = lin.full_eigenvalues();
+        println!("Full coupled 12-state eigenvalues:");
+        for l in full {
+            println!("  {:>12.6} {:+12.6}j", l.re, l.im);
+        }
+    }
+    Ok(())
+}
