@@ -7,8 +7,11 @@
 //! steady-flight equilibria (ACTRIM's job); [`linearize`] gives A, B, C, D and the
 //! classical modes (ACLIN's job).
 #![deny(missing_docs)]
+// Numerical kernels index several arrays in lockstep; index loops read as the formulas do.
+#![allow(clippy::needless_range_loop)]
 
 pub mod error;
+pub mod integrate;
 pub mod linearize;
 pub mod model;
 pub mod trim;

@@ -3,4 +3,5 @@
 mod cli;
 mod common;
 mod fdc_reference;
+mod integrators;
 mod model_props;

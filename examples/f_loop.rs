@@ -1,3 +1,4 @@
+//! Tight loop over f(x, u) for profilers (perf, callgrind): `cargo run --release --example f_loop -- 100000`.
 use beaver_mc::model::Beaver;
 use beaver_mc::trim::{trim, TrimSpec};
 fn main() {

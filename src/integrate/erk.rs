@@ -1,0 +1,199 @@
+//! Explicit Runge–Kutta steps over any [`Tableau`]: fixed step, or adaptive with the
+//! embedded error estimate and FSAL reuse.
+
+use super::tableau::Tableau;
+use super::{Solver, StepError, System};
+use nalgebra::{Const, DimMin, SVector};
+
+/// Stage storage (up to 7 stages) and the FSAL derivative at the current point.
+#[derive(Debug, Clone)]
+pub(super) struct ErkState<const N: usize> {
+    k: [SVector<f64, N>; 7],
+    /// f(t, x) at the current point, valid when `f_valid`.
+    f0: SVector<f64, N>,
+    f_valid: bool,
+}
+
+impl<const N: usize> ErkState<N> {
+    pub(super) fn new() -> Self {
+        ErkState {
+            k: [SVector::zeros(); 7],
+            f0: SVector::zeros(),
+            f_valid: false,
+        }
+    }
+    pub(super) fn invalidate(&mut self) {
+        self.f_valid = false;
+    }
+}
+
+impl<const N: usize> Solver<N>
+where
+    Const<N>: DimMin<Const<N>, Output = Const<N>>,
+{
+    /// Stages of one step of size h from (t, x); returns (x_new, error vector). The
+    /// last stage lands exactly on `t_new` (for left-continuous breakpoint handling).
+    fn erk_stages<const S: usize, Sy: System<N>>(
+        &mut self,
+        tab: &Tableau<S>,
+        sys: &mut Sy,
+        t: f64,
+        t_new: f64,
+        x: &SVector<f64, N>,
+        h: f64,
+    ) -> (SVector<f64, N>, SVector<f64, N>) {
+        self.erk.k[0] = self.erk.f0;
+        for i in 1..S {
+            let mut xi = *x;
+            for j in 0..i {
+                let a = tab.a[i][j];
+                if a != 0.0 {
+                    xi.axpy(h * a, &self.erk.k[j], 1.0);
+                }
+            }
+            let ti = if tab.c[i] == 1.0 {
+                t_new
+            } else {
+                t + tab.c[i] * h
+            };
+            let ki = self.eval(sys, ti, &xi);
+            self.erk.k[i] = ki;
+        }
+        let mut x_new = *x;
+        let mut err = SVector::<f64, N>::zeros();
+        for i in 0..S {
+            if tab.b[i] != 0.0 {
+                x_new.axpy(h * tab.b[i], &self.erk.k[i], 1.0);
+            }
+            if tab.e[i] != 0.0 {
+                err.axpy(h * tab.e[i], &self.erk.k[i], 1.0);
+            }
+        }
+        (x_new, err)
+    }
+
+    fn ensure_f0<Sy: System<N>>(&mut self, sys: &mut Sy, t: f64, x: &SVector<f64, N>) {
+        if !self.erk.f_valid {
+            self.erk.f0 = self.eval(sys, t, x);
+            self.erk.f_valid = true;
+        }
+    }
+
+    /// One fixed step (`settings.step`), shortened only to land on `t_stop`.
+    pub(super) fn erk_fixed<const S: usize, Sy: System<N>>(
+        &mut self,
+        tab: &Tableau<S>,
+        sys: &mut Sy,
+        t: &mut f64,
+        x: &mut SVector<f64, N>,
+        t_stop: f64,
+    ) -> Result<(), StepError> {
+        let h_nom = self.settings.step.unwrap_or(self.settings.max_step);
+        let rem = t_stop - *t;
+        // Fixed step: land on the stop only when within round-off of a full step.
+        let (h, reaches) = if h_nom >= rem * (1.0 - 1e-9) {
+            (rem, true)
+        } else {
+            (h_nom, false)
+        };
+        let t_new = if reaches { t_stop } else { *t + h };
+        self.erk.f_valid = false; // fixed-step methods here are not FSAL
+        self.ensure_f0(sys, *t, x);
+        let (x_new, _) = self.erk_stages(tab, sys, *t, t_new, x, h);
+        if !x_new.iter().all(|v| v.is_finite()) {
+            return Err(StepError::NonFinite { t_s: *t });
+        }
+        self.erk.f_valid = false;
+        *x = x_new;
+        *t = t_new;
+        self.stats.accept(h);
+        Ok(())
+    }
+
+    /// One accepted adaptive step.
+    pub(super) fn erk_adaptive<const S: usize, Sy: System<N>>(
+        &mut self,
+        tab: &Tableau<S>,
+        sys: &mut Sy,
+        t: &mut f64,
+        x: &mut SVector<f64, N>,
+        t_stop: f64,
+    ) -> Result<(), StepError> {
+        self.ensure_f0(sys, *t, x);
+        if self.h <= 0.0 {
+            let f0 = self.erk.f0;
+            self.h = self.initial_step(sys, *t, x, &f0, tab.order, t_stop);
+        }
+        let q = tab.err_order as f64;
+        let mut grow_limit = 5.0;
+        loop {
+            let h_prop = self.h.min(self.settings.max_step);
+            let (h, reaches) = Self::fit(h_prop, *t, t_stop);
+            let t_new = if reaches { t_stop } else { *t + h };
+            let (x_new, e) = self.erk_stages(tab, sys, *t, t_new, x, h);
+            let finite = x_new.iter().all(|v| v.is_finite());
+            let err = if finite {
+                self.err_norm(&e, x, &x_new)
+            } else {
+                f64::INFINITY
+            };
+            let at_floor = h <= self.settings.min_step && !reaches;
+            let floor_accept = at_floor
+                && finite
+                && self.settings.min_step > 0.0
+                && self.settings.min_step_policy == super::MinStepPolicy::Accept;
+            if err <= 1.0 || floor_accept {
+                if err > 1.0 {
+                    self.stats.clamped_min_step += 1;
+                }
+                let fac = if err == 0.0 {
+                    grow_limit
+                } else {
+                    (0.9 * err.powf(-1.0 / (q + 1.0))).clamp(0.2, grow_limit)
+                };
+                let mut h_next = h * fac;
+                if reaches {
+                    // A step shortened to land on a stop says little about the next one.
+                    h_next = h_next.max(h_prop);
+                }
+                // A proposal below min_step is tried at min_step; the policy decides only
+                // when that step then fails its error test (as MATLAB's hmin).
+                self.h = h_next
+                    .min(self.settings.max_step)
+                    .max(self.settings.min_step);
+                if tab.fsal {
+                    self.erk.f0 = self.erk.k[S - 1];
+                    self.erk.f_valid = true;
+                } else {
+                    self.erk.f_valid = false;
+                }
+                *x = x_new;
+                *t = t_new;
+                self.stats.accept(h);
+                return Ok(());
+            }
+            self.stats.rejected += 1;
+            if !finite && at_floor {
+                return Err(StepError::NonFinite { t_s: *t });
+            }
+            grow_limit = 1.0;
+            let fac = if finite {
+                (0.9 * err.powf(-1.0 / (q + 1.0))).clamp(0.2, 1.0)
+            } else {
+                0.2
+            };
+            let wanted = h * fac;
+            if wanted < 1e-14 * t.abs().max(1.0) {
+                return Err(if finite {
+                    StepError::StepSizeTooSmall {
+                        t_s: *t,
+                        h_wanted_s: wanted,
+                    }
+                } else {
+                    StepError::NonFinite { t_s: *t }
+                });
+            }
+            self.h = self.min_step_check(*t, wanted)?;
+        }
+    }
+}
