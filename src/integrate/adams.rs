@@ -279,15 +279,23 @@ mod tests {
         for (a, b) in w.iter().zip([5.0 / 12.0, 8.0 / 12.0, -1.0 / 12.0]) {
             assert!((a - b).abs() < 1e-14);
         }
-        // 13 nodes: weights of a degree-12 rule integrate s^12 exactly.
+        // 13 nodes: the rule integrates every monomial of degree ≤ 12 exactly, up to
+        // round-off relative to the sum's condition number Σ|w_j||s_j|^d.
         let nodes: Vec<f64> = (0..13).map(|i| -(i as f64) * 0.7).collect();
         let mut w = [0.0; 13];
         lagrange_integrals(&nodes, &mut w);
-        let integral: f64 = nodes
-            .iter()
-            .zip(w.iter())
-            .map(|(s, w)| w * s.powi(12))
-            .sum();
-        assert!((integral - 1.0 / 13.0).abs() < 1e-8, "{integral}");
+        for d in 0..13 {
+            let sum: f64 = nodes.iter().zip(w.iter()).map(|(s, w)| w * s.powi(d)).sum();
+            let cond: f64 = nodes
+                .iter()
+                .zip(w.iter())
+                .map(|(s, w)| (w * s.powi(d)).abs())
+                .sum();
+            let exact = 1.0 / (d as f64 + 1.0);
+            assert!(
+                (sum - exact).abs() <= 1e-13 * cond.max(1.0),
+                "degree {d}: {sum} vs {exact}"
+            );
+        }
     }
 }
