@@ -514,6 +514,23 @@ where
     }
 }
 
+/// Help text for the integrator options, shared by the CLI commands.
+pub const METHODS_HELP: &str = "\
+Integrators:
+  euler          forward Euler, fixed step (--step)
+  rk4            classical Runge-Kutta, fixed step (--step)
+  rk23           Bogacki-Shampine 3(2), adaptive, FSAL
+  rk45           Dormand-Prince 5(4), adaptive, FSAL (MATLAB ode45; OLOOP2's solver)
+  rk45-fehlberg  Runge-Kutta-Fehlberg 4(5), adaptive (historical Simulink RK45)
+  adams          variable-step variable-order Adams-Bashforth-Moulton PECE, orders 1-12
+  gear           variable-step BDF orders 1-5, Newton with a reused FD Jacobian
+Adaptive methods honour --rtol, --atol, --min-step, --max-step, --initial-step and
+--min-step-policy accept|fail (accept: take the step at min_step and count it, as
+Simulink did; fail: stop the run with status step_size_too_small). rk23/rk45 also run
+at a fixed --step without error control. Every method stops exactly at breakpoints
+(noise sample boundaries, input discontinuities, output times) and restarts after a
+discontinuity (multistep methods at order 1).";
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -579,20 +596,3 @@ mod tests {
         assert!(Settings::default().validate().is_ok());
     }
 }
-
-/// Help text for the integrator options, shared by the CLI commands.
-pub const METHODS_HELP: &str = "\
-Integrators:
-  euler          forward Euler, fixed step (--step)
-  rk4            classical Runge-Kutta, fixed step (--step)
-  rk23           Bogacki-Shampine 3(2), adaptive, FSAL
-  rk45           Dormand-Prince 5(4), adaptive, FSAL (MATLAB ode45; OLOOP2's solver)
-  rk45-fehlberg  Runge-Kutta-Fehlberg 4(5), adaptive (historical Simulink RK45)
-  adams          variable-step variable-order Adams-Bashforth-Moulton PECE, orders 1-12
-  gear           variable-step BDF orders 1-5, Newton with a reused FD Jacobian
-Adaptive methods honour --rtol, --atol, --min-step, --max-step, --initial-step and
---min-step-policy accept|fail (accept: take the step at min_step and count it, as
-Simulink did; fail: stop the run with status step_size_too_small). rk23/rk45 also run
-at a fixed --step without error control. Every method stops exactly at breakpoints
-(noise sample boundaries, input discontinuities, output times) and restarts after a
-discontinuity (multistep methods at order 1).";
