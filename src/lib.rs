@@ -14,6 +14,9 @@ pub mod error;
 pub mod integrate;
 pub mod linearize;
 pub mod model;
+pub mod sim;
+pub mod stats;
 pub mod trim;
+pub mod turbulence;
 
 pub use error::Error;

@@ -358,6 +358,16 @@ where
         &self.settings
     }
 
+    /// The step the solver will try next [s]: `step` for fixed-step methods, the
+    /// controller's proposal otherwise (the initial step, or `None`, before the first).
+    pub fn proposed_step(&self) -> Option<f64> {
+        match self.settings.step {
+            Some(h) => Some(h),
+            None if self.h > 0.0 => Some(self.h.min(self.settings.max_step)),
+            None => self.settings.initial_step,
+        }
+    }
+
     /// Work statistics so far.
     pub fn stats(&self) -> &Stats {
         &self.stats

@@ -1,0 +1,767 @@
+//! The single run: trim → initial state → integrate aircraft + Dryden filter states
+//! with the chosen integrator → channels recorded at a fixed output rate.
+//!
+//! # How noise meets the integrator (ARCHITECTURE.md "Noise and step size")
+//! - `held`: a new sample every `noise_dt`, N(0, 1/noise_dt) (unit intensity); every
+//!   sample boundary is a breakpoint and a restart (discontinuity) of the solver; inside a
+//!   segment all stages see the same sample (left-continuous evaluation).
+//! - `per-step`: a new unscaled N(0, 1) sample after every accepted step (FDC/Simulink's
+//!   RandomNumber block): the gust intensity becomes σ·√h and depends on the integrator.
+//! - `per-step-scaled`: as `per-step`, scaled by 1/√h with h the solver's next step.
+//! - filter `discrete`: the exact discretisation at `noise_dt` outside the integrator;
+//!   the aircraft sees the gust linearly interpolated between samples, and its slope as
+//!   the rate, so ∫ rate = velocity.
+//!
+//! After a per-step draw the solver is restarted too (FSAL dropped, multistep methods at
+//! order 1): every step is then its own smooth segment.
+
+pub mod signals;
+
+use crate::error::{Error, Result};
+use crate::integrate::{Settings, Solver, Stats, StepError, System};
+use crate::model::state::ix;
+use crate::model::{Beaver, BetaDotMode, Vec12};
+use crate::trim::{trim, TrimPoint, TrimSpec};
+use crate::turbulence::dryden::{
+    coeffs_u, coeffs_vw, stationary_u, stationary_vw, Coeffs, Discrete2,
+};
+use crate::turbulence::{DrydenParams, LengthConvention, NoiseStream, Stream};
+use nalgebra::{SVector, Vector2};
+pub use signals::{Control, ControlInput, DiscreteGust, Shape};
+
+/// Dimension of the simulated system: 12 aircraft states + 5 filter states
+/// [x_u, x_v1, x_v2, x_w1, x_w2].
+pub const NZ: usize = 17;
+type Z = SVector<f64, NZ>;
+
+/// Dryden filter variant.
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, Default, serde::Serialize, serde::Deserialize,
+)]
+#[serde(rename_all = "kebab-case")]
+pub enum FilterVariant {
+    /// FDC UDRYD1/VDRYD1/WDRYD1: coefficients fixed at the trim airspeed.
+    #[default]
+    Constant,
+    /// FDC UDRYD2/VDRYD2/WDRYD2: coefficients follow the airspeed state V(t).
+    Varying,
+    /// Exact (Van Loan) discretisation at `noise_dt`, outside the integrator.
+    Discrete,
+}
+
+/// How the white noise meets the integrator.
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, Default, serde::Serialize, serde::Deserialize,
+)]
+#[serde(rename_all = "kebab-case")]
+pub enum NoiseMode {
+    /// Band-limited: held over `noise_dt`, variance 1/noise_dt, breakpoints at boundaries.
+    #[default]
+    Held,
+    /// New unscaled N(0,1) sample at every accepted step (historical FDC/Simulink).
+    PerStep,
+    /// New sample at every accepted step, variance 1/h.
+    PerStepScaled,
+}
+
+/// Initial state of the filters.
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, Default, serde::Serialize, serde::Deserialize,
+)]
+#[serde(rename_all = "kebab-case")]
+pub enum FilterStart {
+    /// Drawn from the stationary distribution (no warm-up transient).
+    #[default]
+    Stationary,
+    /// Zero (as Simulink's transfer-function blocks).
+    Zero,
+}
+
+macro_rules! names {
+    ($t:ty { $($v:ident => $n:literal),* }) => {
+        impl $t {
+            /// Name used in campaign files, the CLI and outputs.
+            pub fn name(self) -> &'static str { match self { $(<$t>::$v => $n),* } }
+        }
+        impl std::str::FromStr for $t {
+            type Err = Error;
+            fn from_str(s: &str) -> Result<Self> {
+                match s { $($n => Ok(<$t>::$v),)* _ => Err(Error::invalid(stringify!($t), format!("unknown value '{s}', expected one of {}", [$($n),*].join(", ")))) }
+            }
+        }
+    };
+}
+names!(FilterVariant { Constant => "constant", Varying => "varying", Discrete => "discrete" });
+names!(NoiseMode { Held => "held", PerStep => "per-step", PerStepScaled => "per-step-scaled" });
+names!(FilterStart { Stationary => "stationary", Zero => "zero" });
+
+/// Turbulence of a run.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct TurbulenceSpec {
+    /// Intensities and (8785C) scale lengths.
+    pub params: DrydenParams,
+    /// Where the parameters came from, e.g. `oloop2`, `custom`, `mil-f-8785c/moderate`.
+    pub source: String,
+    /// Convention the lengths were given in (labelled in outputs).
+    pub convention: LengthConvention,
+    /// Filter variant.
+    pub filter: FilterVariant,
+    /// Noise mode.
+    pub noise: NoiseMode,
+    /// Noise sample time [s] (held and discrete).
+    pub noise_dt_s: f64,
+    /// Filter initial state.
+    pub start: FilterStart,
+}
+
+impl TurbulenceSpec {
+    /// OLOOP2's turbulence (L = 150 m, σ = 1 m/s), constant coefficients, held noise at 0.01 s.
+    pub fn oloop2() -> Self {
+        TurbulenceSpec {
+            params: DrydenParams::OLOOP2,
+            source: "oloop2".into(),
+            convention: LengthConvention::Mil8785c,
+            filter: FilterVariant::Constant,
+            noise: NoiseMode::Held,
+            noise_dt_s: 0.01,
+            start: FilterStart::Stationary,
+        }
+    }
+}
+
+/// Limits that end a run as diverged.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Envelope {
+    /// Lowest airspeed [m/s].
+    pub v_min_mps: f64,
+    /// Highest airspeed [m/s].
+    pub v_max_mps: f64,
+    /// Largest |α| [rad].
+    pub alpha_max_rad: f64,
+    /// Largest |β| [rad].
+    pub beta_max_rad: f64,
+}
+
+impl Default for Envelope {
+    fn default() -> Self {
+        Envelope {
+            v_min_mps: 20.0,
+            v_max_mps: 100.0,
+            alpha_max_rad: 0.6,
+            beta_max_rad: 0.6,
+        }
+    }
+}
+
+/// Everything one run needs.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct RunSpec {
+    /// Operating point.
+    pub trim: TrimSpec,
+    /// Simulated time [s].
+    pub duration_s: f64,
+    /// Output rate [Hz].
+    pub output_rate_hz: f64,
+    /// Integrator.
+    pub integrator: Settings,
+    /// Turbulence (None = calm air).
+    pub turbulence: Option<TurbulenceSpec>,
+    /// Open-loop control inputs.
+    pub inputs: Vec<ControlInput>,
+    /// Discrete 1 − cos gusts.
+    pub gusts: Vec<DiscreteGust>,
+    /// Campaign seed.
+    pub seed: u64,
+    /// Replicate index (selects the noise streams).
+    pub replicate: u64,
+    /// Divergence limits.
+    pub envelope: Envelope,
+    /// β̇ treatment of the model.
+    pub betadot_mode: BetaDotMode,
+}
+
+impl Default for RunSpec {
+    /// OLOOP2: CR4520 trim, 60 s, rk45 rtol 1e-7, OLOOP2 turbulence, 50 Hz output.
+    fn default() -> Self {
+        RunSpec {
+            trim: TrimSpec::default(),
+            duration_s: 60.0,
+            output_rate_hz: 50.0,
+            integrator: Settings::default(),
+            turbulence: Some(TurbulenceSpec::oloop2()),
+            inputs: vec![],
+            gusts: vec![],
+            seed: 1,
+            replicate: 0,
+            envelope: Envelope::default(),
+            betadot_mode: BetaDotMode::Fdc,
+        }
+    }
+}
+
+impl RunSpec {
+    /// Check every field; errors name it.
+    pub fn validate(&self) -> Result<()> {
+        let pos = |what: &str, v: f64| -> Result<()> {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(Error::invalid(what, format!("must be > 0, got {v}")))
+            }
+        };
+        pos("duration", self.duration_s)?;
+        pos("output_rate", self.output_rate_hz)?;
+        self.integrator.validate()?;
+        if let Some(t) = &self.turbulence {
+            DrydenParams::new(
+                t.params.sigma(),
+                t.params.length(),
+                LengthConvention::Mil8785c,
+            )?;
+            pos("turbulence.noise_dt", t.noise_dt_s)?;
+            if t.filter == FilterVariant::Discrete && t.noise != NoiseMode::Held {
+                return Err(Error::invalid(
+                    "turbulence.noise",
+                    format!("filter 'discrete' is generated outside the integrator and needs noise 'held', got '{}'", t.noise.name()),
+                ));
+            }
+        }
+        let e = &self.envelope;
+        if !(e.v_min_mps < e.v_max_mps && e.alpha_max_rad > 0.0 && e.beta_max_rad > 0.0) {
+            return Err(Error::invalid(
+                "envelope",
+                format!("inconsistent limits {e:?}"),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// How a run ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Status {
+    /// Reached the end time.
+    Completed,
+    /// Trim failed: the operating point does not exist.
+    TrimFailed,
+    /// The state became non-finite.
+    Diverged,
+    /// V, α or β left the envelope.
+    EnvelopeExceeded,
+    /// The controller wanted a step below min_step (policy fail).
+    StepSizeTooSmall,
+    /// Newton failed (gear).
+    NewtonFailure,
+}
+
+impl Status {
+    /// Name in outputs.
+    pub fn name(self) -> &'static str {
+        match self {
+            Status::Completed => "completed",
+            Status::TrimFailed => "trim_failed",
+            Status::Diverged => "diverged",
+            Status::EnvelopeExceeded => "envelope_exceeded",
+            Status::StepSizeTooSmall => "step_size_too_small",
+            Status::NewtonFailure => "newton_failure",
+        }
+    }
+}
+
+/// Recorded channel names, in column order (ARCHITECTURE.md "Contracts").
+pub const CHANNELS: [&str; 38] = [
+    "time_s",
+    "V_mps",
+    "alpha_rad",
+    "beta_rad",
+    "p_radps",
+    "q_radps",
+    "r_radps",
+    "psi_rad",
+    "theta_rad",
+    "phi_rad",
+    "xe_m",
+    "ye_m",
+    "H_m",
+    "de_rad",
+    "da_rad",
+    "dr_rad",
+    "df_rad",
+    "n_rpm",
+    "pz_inhg",
+    "uw_mps",
+    "vw_mps",
+    "ww_mps",
+    "uwdot_mps2",
+    "vwdot_mps2",
+    "wwdot_mps2",
+    "ug_mps",
+    "vg_mps",
+    "wg_mps",
+    "ugdot_mps2",
+    "vgdot_mps2",
+    "wgdot_mps2",
+    "noise_u",
+    "noise_v",
+    "noise_w",
+    "nx_g",
+    "ny_g",
+    "nz_g",
+    "gamma_rad",
+];
+/// Column index of a channel.
+pub fn channel_index(name: &str) -> Option<usize> {
+    CHANNELS.iter().position(|c| *c == name)
+}
+
+/// Result of one run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunOutput {
+    /// How it ended.
+    pub status: Status,
+    /// Why, when not completed.
+    pub message: String,
+    /// Time reached [s].
+    pub t_end_s: f64,
+    /// Solver statistics.
+    pub stats: Stats,
+    /// The trim it started from.
+    pub trim: Option<TrimPoint>,
+    /// One vector per entry of [`CHANNELS`], one value per output time.
+    pub channels: Vec<Vec<f64>>,
+}
+
+impl RunOutput {
+    /// The recorded values of `name`.
+    pub fn channel(&self, name: &str) -> Option<&[f64]> {
+        channel_index(name).map(|i| self.channels[i].as_slice())
+    }
+}
+
+/// Turbulence machinery of a run.
+struct Turb {
+    spec: TurbulenceSpec,
+    v0: f64,
+    /// Constant-coefficient filters (or the discrete design speed).
+    c0: [Coeffs; 3],
+    streams: [NoiseStream; 3],
+    /// White noise in force on the current segment, per axis (filter input).
+    w: [f64; 3],
+    /// Discrete variant: filter states at sample k and k+1, outputs g_k, g_{k+1}.
+    disc: Option<[Discrete2; 3]>,
+    dx: [Vector2<f64>; 3],
+    dx_next: [Vector2<f64>; 3],
+    t_k: f64,
+}
+
+impl Turb {
+    fn new(spec: &TurbulenceSpec, v0: f64, seed: u64, replicate: u64) -> Self {
+        let p = &spec.params;
+        let c0 = [
+            coeffs_u(p.sigma_u_mps, p.l_u_m, v0),
+            coeffs_vw(p.sigma_v_mps, p.l_v_m, v0),
+            coeffs_vw(p.sigma_w_mps, p.l_w_m, v0),
+        ];
+        let streams = [
+            NoiseStream::new(seed, replicate, Stream::TurbU),
+            NoiseStream::new(seed, replicate, Stream::TurbV),
+            NoiseStream::new(seed, replicate, Stream::TurbW),
+        ];
+        let disc = (spec.filter == FilterVariant::Discrete).then(|| {
+            [
+                Discrete2::u(&c0[0], spec.noise_dt_s),
+                Discrete2::vw(&c0[1], spec.noise_dt_s),
+                Discrete2::vw(&c0[2], spec.noise_dt_s),
+            ]
+        });
+        Turb {
+            spec: spec.clone(),
+            v0,
+            c0,
+            streams,
+            w: [0.0; 3],
+            disc,
+            dx: [Vector2::zeros(); 3],
+            dx_next: [Vector2::zeros(); 3],
+            t_k: 0.0,
+        }
+    }
+
+    /// Initial filter state (continuous variants: into z; discrete: internal).
+    fn init(&mut self, z: &mut Z, seed: u64, replicate: u64) {
+        let stationary = self.spec.start == FilterStart::Stationary;
+        let mut init = [
+            NoiseStream::new(seed, replicate, Stream::InitU),
+            NoiseStream::new(seed, replicate, Stream::InitV),
+            NoiseStream::new(seed, replicate, Stream::InitW),
+        ];
+        let mut x0 = [Vector2::zeros(); 3];
+        if stationary {
+            x0[0][0] = stationary_u(&self.c0[0]).sqrt() * init[0].next();
+            for a in 1..3 {
+                let p = stationary_vw(&self.c0[a]);
+                x0[a] = Vector2::new(p[0].sqrt() * init[a].next(), p[1].sqrt() * init[a].next());
+            }
+        }
+        if self.disc.is_some() {
+            self.dx = x0;
+            self.t_k = 0.0;
+            self.dx_next = self.disc_step(&x0);
+        } else {
+            z[12] = x0[0][0];
+            z[13] = x0[1][0];
+            z[14] = x0[1][1];
+            z[15] = x0[2][0];
+            z[16] = x0[2][1];
+        }
+    }
+
+    fn disc_step(&mut self, x: &[Vector2<f64>; 3]) -> [Vector2<f64>; 3] {
+        let d = self.disc.as_ref().expect("discrete variant");
+        let mut out = [Vector2::zeros(); 3];
+        for a in 0..3 {
+            let eta = if d[a].order == 1 {
+                Vector2::new(self.streams[a].next(), 0.0)
+            } else {
+                Vector2::new(self.streams[a].next(), self.streams[a].next())
+            };
+            out[a] = d[a].phi * x[a] + d[a].chol_q * eta;
+        }
+        out
+    }
+
+    /// Held noise / discrete: the sample for the segment starting at sample k.
+    fn held(&mut self, k: u64, t: f64) {
+        if self.disc.is_some() {
+            if k > 0 {
+                self.dx = self.dx_next;
+                let x = self.dx;
+                self.dx_next = self.disc_step(&x);
+            }
+            self.t_k = t;
+        } else {
+            let s = 1.0 / self.spec.noise_dt_s.sqrt();
+            for a in 0..3 {
+                self.streams[a].seek(k);
+                self.w[a] = self.streams[a].next() * s;
+            }
+        }
+    }
+
+    /// Per-step modes: a fresh sample (scaled by 1/√h when asked).
+    fn per_step(&mut self, h: Option<f64>) {
+        let s = match (self.spec.noise, h) {
+            (NoiseMode::PerStepScaled, Some(h)) if h > 0.0 => 1.0 / h.sqrt(),
+            _ => 1.0,
+        };
+        for a in 0..3 {
+            self.w[a] = self.streams[a].next() * s;
+        }
+    }
+
+    /// Gust velocities and rates (body axes) and filter-state derivatives at (t, z).
+    #[inline]
+    fn eval(&self, t: f64, z: &Z, dz: &mut Z) -> ([f64; 3], [f64; 3]) {
+        if let Some(d) = &self.disc {
+            let dt = self.spec.noise_dt_s;
+            let mut g = [0.0; 3];
+            let mut gd = [0.0; 3];
+            for a in 0..3 {
+                let g0 = d[a].c.dot(&self.dx[a]);
+                let g1 = d[a].c.dot(&self.dx_next[a]);
+                gd[a] = (g1 - g0) / dt;
+                g[a] = g0 + gd[a] * (t - self.t_k);
+            }
+            return (g, gd);
+        }
+        let varying = self.spec.filter == FilterVariant::Varying;
+        let p = &self.spec.params;
+        let v = z[ix::V];
+        let cu = if varying {
+            coeffs_u(p.sigma_u_mps, p.l_u_m, v)
+        } else {
+            self.c0[0]
+        };
+        let xd = self.w[0] - cu.a0 * z[12];
+        dz[12] = xd;
+        let mut g = [cu.b0 * z[12], 0.0, 0.0];
+        let mut gd = [cu.b0 * xd, 0.0, 0.0];
+        for (a, (i, sl)) in [
+            (13usize, (p.sigma_v_mps, p.l_v_m)),
+            (15, (p.sigma_w_mps, p.l_w_m)),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            let c = if varying {
+                coeffs_vw(sl.0, sl.1, v)
+            } else {
+                self.c0[a + 1]
+            };
+            let (x1, x2) = (z[i], z[i + 1]);
+            let x2d = self.w[a + 1] - c.a0 * x1 - c.a1 * x2;
+            dz[i] = x2;
+            dz[i + 1] = x2d;
+            g[a + 1] = c.b0 * x1 + c.b1 * x2;
+            gd[a + 1] = c.b0 * x2 + c.b1 * x2d;
+        }
+        let _ = self.v0;
+        (g, gd)
+    }
+}
+
+/// The aircraft + filters as one ODE system.
+struct Aircraft<'a> {
+    model: Beaver,
+    u0: Vec12,
+    inputs: &'a [ControlInput],
+    gusts: &'a [DiscreteGust],
+    turb: Option<Turb>,
+    /// Midpoint of the current segment: discontinuous inputs are evaluated there.
+    t_mid: f64,
+}
+
+impl Aircraft<'_> {
+    /// Full input vector and turbulence-only (g, ġ) at time t for state z; filter
+    /// derivatives into dz. `t_sig` is where discontinuous signals are evaluated.
+    #[inline]
+    fn inputs_at(&self, t: f64, t_sig: f64, z: &Z, dz: &mut Z) -> (Vec12, [f64; 3], [f64; 3]) {
+        let mut u = self.u0;
+        for i in self.inputs {
+            let ts = if i.shape == Shape::Block { t_sig } else { t };
+            u[i.control.index()] += i.value(ts);
+        }
+        let (g, gd) = match &self.turb {
+            Some(tb) => tb.eval(t, z, dz),
+            None => ([0.0; 3], [0.0; 3]),
+        };
+        for a in 0..3 {
+            u[6 + a] += g[a];
+            u[9 + a] += gd[a];
+        }
+        for gu in self.gusts {
+            let (w, wd) = gu.value(t);
+            u[6 + gu.axis.index()] += w;
+            u[9 + gu.axis.index()] += wd;
+        }
+        (u, g, gd)
+    }
+}
+
+impl System<NZ> for Aircraft<'_> {
+    #[inline]
+    fn rhs(&mut self, t: f64, z: &Z) -> Z {
+        let mut dz = Z::zeros();
+        let (u, _, _) = self.inputs_at(t, self.t_mid, z, &mut dz);
+        let x: Vec12 = z.fixed_rows::<12>(0).into_owned();
+        let xd = self.model.derivatives(&x, &u);
+        dz.fixed_rows_mut::<12>(0).copy_from(&xd);
+        dz
+    }
+}
+
+/// Trim at `spec.trim`, then run.
+pub fn simulate(spec: &RunSpec) -> Result<RunOutput> {
+    spec.validate()?;
+    let model = Beaver {
+        betadot_mode: spec.betadot_mode,
+    };
+    match trim(&model, &spec.trim) {
+        Ok(t) => simulate_from(spec, &t),
+        Err(e @ (Error::TrimImpossible(_) | Error::TrimNoConvergence { .. })) => Ok(RunOutput {
+            status: Status::TrimFailed,
+            message: e.to_string(),
+            t_end_s: 0.0,
+            stats: Stats::default(),
+            trim: None,
+            channels: vec![Vec::new(); CHANNELS.len()],
+        }),
+        Err(e) => Err(e),
+    }
+}
+
+/// Run from an already computed trim point (campaigns trim once per operating point).
+pub fn simulate_from(spec: &RunSpec, trim_point: &TrimPoint) -> Result<RunOutput> {
+    spec.validate()?;
+    let model = Beaver {
+        betadot_mode: spec.betadot_mode,
+    };
+    let (x0, u0) = (trim_point.x.to_vector(), trim_point.u.to_vector());
+    let mut z = Z::zeros();
+    z.fixed_rows_mut::<12>(0).copy_from(&x0);
+    let mut turb = spec
+        .turbulence
+        .as_ref()
+        .map(|t| Turb::new(t, x0[ix::V], spec.seed, spec.replicate));
+    if let Some(tb) = turb.as_mut() {
+        tb.init(&mut z, spec.seed, spec.replicate);
+    }
+    let per_step = turb
+        .as_ref()
+        .is_some_and(|t| t.spec.noise != NoiseMode::Held);
+    let noise_dt = turb
+        .as_ref()
+        .filter(|t| t.spec.noise == NoiseMode::Held)
+        .map(|t| t.spec.noise_dt_s);
+    let mut sys = Aircraft {
+        model,
+        u0,
+        inputs: &spec.inputs,
+        gusts: &spec.gusts,
+        turb,
+        t_mid: 0.0,
+    };
+    let mut solver = Solver::<NZ>::new(spec.integrator)?;
+
+    // Event times: input edges inside (0, T), sorted.
+    let t_end = spec.duration_s;
+    let mut events: Vec<f64> = spec
+        .inputs
+        .iter()
+        .flat_map(|i| i.events())
+        .chain(spec.gusts.iter().flat_map(|g| g.events()))
+        .filter(|&e| e > 0.0 && e < t_end)
+        .collect();
+    events.sort_by(f64::total_cmp);
+    events.dedup();
+    let out_dt = 1.0 / spec.output_rate_hz;
+    let n_out = (t_end * spec.output_rate_hz + 1e-9).floor() as usize + 1;
+    let mut rec: Vec<Vec<f64>> = (0..CHANNELS.len())
+        .map(|_| Vec::with_capacity(n_out))
+        .collect();
+
+    // First noise sample / per-step sample.
+    if let Some(tb) = sys.turb.as_mut() {
+        if per_step {
+            tb.per_step(solver.proposed_step());
+        } else {
+            tb.held(0, 0.0);
+        }
+    }
+    let mut t = 0.0f64;
+    record(&sys, t, &z, &mut rec);
+    let (mut k_out, mut k_noise, mut k_ev) = (1usize, 1u64, 0usize);
+    let same = |a: f64, b: f64| a.is_finite() && (a - b).abs() <= 1e-9 * a.abs().max(1.0);
+    let mut status = Status::Completed;
+    let mut message = String::new();
+    'outer: while t < t_end && !same(t, t_end) {
+        let t_out = k_out as f64 * out_dt;
+        let t_noise = noise_dt.map_or(f64::INFINITY, |dt| k_noise as f64 * dt);
+        let t_ev = events.get(k_ev).copied().unwrap_or(f64::INFINITY);
+        let t_stop = t_out.min(t_noise).min(t_ev).min(t_end);
+        sys.t_mid = 0.5 * (t + t_stop);
+        while t < t_stop {
+            if let Err(e) = solver.step(&mut sys, &mut t, &mut z, t_stop) {
+                status = match e {
+                    StepError::StepSizeTooSmall { .. } => Status::StepSizeTooSmall,
+                    StepError::NonFinite { .. } => Status::Diverged,
+                    StepError::NewtonFailure { .. } => Status::NewtonFailure,
+                };
+                message = e.to_string();
+                break 'outer;
+            }
+            if let Some(why) = check_envelope(&z, &spec.envelope) {
+                status = if why.contains("non-finite") {
+                    Status::Diverged
+                } else {
+                    Status::EnvelopeExceeded
+                };
+                message = format!("{why} at t = {t:.4} s");
+                break 'outer;
+            }
+            if per_step {
+                let h = solver.proposed_step();
+                if let Some(tb) = sys.turb.as_mut() {
+                    tb.per_step(h);
+                }
+                solver.discontinuity();
+            }
+        }
+        let mut restart = false;
+        if same(t_noise, t_stop) {
+            if let Some(tb) = sys.turb.as_mut() {
+                tb.held(k_noise, t);
+            }
+            k_noise += 1;
+            restart = true;
+        }
+        while k_ev < events.len() && same(events[k_ev], t_stop) {
+            k_ev += 1;
+            restart = true;
+        }
+        if restart {
+            solver.discontinuity();
+        }
+        if same(t_out, t_stop) {
+            record(&sys, t, &z, &mut rec);
+            k_out += 1;
+        }
+    }
+    Ok(RunOutput {
+        status,
+        message,
+        t_end_s: t,
+        stats: *solver.stats(),
+        trim: Some(trim_point.clone()),
+        channels: rec,
+    })
+}
+
+fn check_envelope(z: &Z, e: &Envelope) -> Option<String> {
+    if !z.iter().all(|v| v.is_finite()) {
+        return Some("non-finite state".into());
+    }
+    let (v, a, b) = (z[ix::V], z[ix::ALPHA], z[ix::BETA]);
+    if v < e.v_min_mps || v > e.v_max_mps {
+        return Some(format!(
+            "airspeed {v:.3} m/s outside [{}, {}]",
+            e.v_min_mps, e.v_max_mps
+        ));
+    }
+    if a.abs() > e.alpha_max_rad {
+        return Some(format!(
+            "|alpha| = {:.4} rad > {}",
+            a.abs(),
+            e.alpha_max_rad
+        ));
+    }
+    if b.abs() > e.beta_max_rad {
+        return Some(format!("|beta| = {:.4} rad > {}", b.abs(), e.beta_max_rad));
+    }
+    None
+}
+
+fn record(sys: &Aircraft, t: f64, z: &Z, rec: &mut [Vec<f64>]) {
+    let mut dz = Z::zeros();
+    // Right-continuous: the inputs in force from t on.
+    let (u, g, gd) = sys.inputs_at(t, t, z, &mut dz);
+    let x: Vec12 = z.fixed_rows::<12>(0).into_owned();
+    let e = sys.model.evaluate(&x, &u);
+    let w = sys.turb.as_ref().map_or([0.0; 3], |tb| tb.w);
+    let mut i = 0;
+    let mut push = |v: f64| {
+        rec[i].push(v);
+        i += 1;
+    };
+    push(t);
+    for k in 0..12 {
+        push(x[k]);
+    }
+    for k in 0..12 {
+        push(u[k]);
+    }
+    for k in 0..3 {
+        push(g[k]);
+    }
+    for k in 0..3 {
+        push(gd[k]);
+    }
+    for k in 0..3 {
+        push(w[k]);
+    }
+    push(e.nx_g);
+    push(e.ny_g);
+    push(e.nz_g);
+    push(e.gamma_rad);
+}

@@ -1,0 +1,5 @@
+//! Statistics: Welch PSD, its expectation for a known process, confidence bands.
+
+pub mod psd;
+
+pub use psd::{Welch, WelchConfig};

@@ -1,0 +1,306 @@
+//! Welch PSD with scipy's conventions and its expected value for a known process.
+//!
+//! `welch` reproduces `scipy.signal.welch(x, fs, window="hann", nperseg, noverlap,
+//! detrend=False, scaling="density", return_onesided=True)`: periodic Hann window,
+//! K = ⌊(N − noverlap)/(nperseg − noverlap)⌋ segments (tail dropped), density scale
+//! 1/(fs Σw²), doubled except at DC and (even nperseg) Nyquist, mean over segments.
+//! Detrending is off: the processes here have known zero mean and detrending biases
+//! the low bins (TURBULENCE.md §3).
+
+use crate::error::{Error, Result};
+use realfft::num_complex::Complex;
+use realfft::{RealFftPlanner, RealToComplex};
+use std::sync::Arc;
+
+/// Welch settings.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct WelchConfig {
+    /// Segment length.
+    pub nperseg: usize,
+    /// Overlap between segments (samples).
+    pub noverlap: usize,
+}
+
+impl WelchConfig {
+    /// Hann, 50 % overlap.
+    pub fn half_overlap(nperseg: usize) -> Self {
+        WelchConfig {
+            nperseg,
+            noverlap: nperseg / 2,
+        }
+    }
+    /// Number of segments for a record of `n` samples.
+    pub fn segments(&self, n: usize) -> usize {
+        if n < self.nperseg {
+            0
+        } else {
+            (n - self.noverlap) / (self.nperseg - self.noverlap)
+        }
+    }
+    /// Frequencies of the one-sided bins [Hz].
+    pub fn frequencies(&self, fs: f64) -> Vec<f64> {
+        (0..=self.nperseg / 2)
+            .map(|j| j as f64 * fs / self.nperseg as f64)
+            .collect()
+    }
+    fn validate(&self) -> Result<()> {
+        if self.nperseg < 2 || self.noverlap >= self.nperseg {
+            return Err(Error::invalid(
+                "psd",
+                format!(
+                    "need nperseg >= 2 and noverlap < nperseg, got {} / {}",
+                    self.nperseg, self.noverlap
+                ),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// Periodic Hann window of length n (scipy `get_window("hann", n)`).
+pub fn hann(n: usize) -> Vec<f64> {
+    (0..n)
+        .map(|i| 0.5 - 0.5 * (std::f64::consts::TAU * i as f64 / n as f64).cos())
+        .collect()
+}
+
+/// A reusable Welch estimator (FFT plan, window and buffers allocated once).
+pub struct Welch {
+    cfg: WelchConfig,
+    window: Vec<f64>,
+    fft: Arc<dyn RealToComplex<f64>>,
+    buf: Vec<f64>,
+    spec: Vec<Complex<f64>>,
+    scratch: Vec<Complex<f64>>,
+}
+
+impl Welch {
+    /// Plan for `cfg`.
+    pub fn new(cfg: WelchConfig) -> Result<Self> {
+        cfg.validate()?;
+        let fft = RealFftPlanner::<f64>::new().plan_fft_forward(cfg.nperseg);
+        let spec = fft.make_output_vec();
+        let scratch = fft.make_scratch_vec();
+        Ok(Welch {
+            cfg,
+            window: hann(cfg.nperseg),
+            fft,
+            buf: vec![0.0; cfg.nperseg],
+            spec,
+            scratch,
+        })
+    }
+
+    /// Settings.
+    pub fn config(&self) -> &WelchConfig {
+        &self.cfg
+    }
+
+    /// One-sided PSD of `x` sampled at `fs` into `out` (length nperseg/2 + 1).
+    /// Returns the number of segments averaged (0 if the record is too short).
+    pub fn psd_into(&mut self, x: &[f64], fs: f64, out: &mut [f64]) -> usize {
+        let l = self.cfg.nperseg;
+        let step = l - self.cfg.noverlap;
+        let k = self.cfg.segments(x.len());
+        out.iter_mut().for_each(|v| *v = 0.0);
+        if k == 0 {
+            return 0;
+        }
+        let wss: f64 = self.window.iter().map(|w| w * w).sum();
+        let scale = 1.0 / (fs * wss);
+        for s in 0..k {
+            let seg = &x[s * step..s * step + l];
+            for i in 0..l {
+                self.buf[i] = seg[i] * self.window[i];
+            }
+            self.fft
+                .process_with_scratch(&mut self.buf, &mut self.spec, &mut self.scratch)
+                .expect("lengths fixed by the plan");
+            for (j, c) in self.spec.iter().enumerate() {
+                out[j] += c.norm_sqr();
+            }
+        }
+        let nb = out.len();
+        for (j, v) in out.iter_mut().enumerate() {
+            let one_sided = if j == 0 || (l % 2 == 0 && j == nb - 1) {
+                1.0
+            } else {
+                2.0
+            };
+            *v *= one_sided * scale / k as f64;
+        }
+        k
+    }
+
+    /// One-sided PSD of `x` (allocating the result).
+    pub fn psd(&mut self, x: &[f64], fs: f64) -> Vec<f64> {
+        let mut out = vec![0.0; self.cfg.nperseg / 2 + 1];
+        self.psd_into(x, fs, &mut out);
+        out
+    }
+
+    /// Expected value of one run's Welch estimate for a stationary zero-mean process
+    /// with autocovariance `r[k]` (k = 0..nperseg−1) at the sample rate `fs`:
+    /// E[P(f_j)] = a·Σ_k c_w[k] R[k] e^(−i2πjk/L), c_w = w ⋆ w (TURBULENCE.md §3).
+    /// Includes window leakage and all aliasing present in `r`.
+    pub fn expected(&mut self, r: &[f64], fs: f64) -> Result<Vec<f64>> {
+        let l = self.cfg.nperseg;
+        if r.len() < l {
+            return Err(Error::invalid(
+                "psd",
+                format!("need {l} autocovariance lags, got {}", r.len()),
+            ));
+        }
+        let w = &self.window;
+        let cw = |k: usize| -> f64 { (0..l - k).map(|n| w[n] * w[n + k]).sum() };
+        // b[m] = a[m] + a[m − L] folds the lags −(L−1)…L−1 onto one DFT period.
+        let mut b = vec![0.0; l];
+        b[0] = cw(0) * r[0];
+        for m in 1..l {
+            let a = cw(m) * r[m];
+            b[m] += a;
+            b[l - m] += a;
+        }
+        self.fft
+            .process_with_scratch(&mut b, &mut self.spec, &mut self.scratch)
+            .expect("lengths fixed by the plan");
+        let wss: f64 = w.iter().map(|x| x * x).sum();
+        let scale = 1.0 / (fs * wss);
+        let nb = self.spec.len();
+        Ok(self
+            .spec
+            .iter()
+            .enumerate()
+            .map(|(j, c)| {
+                let one_sided = if j == 0 || (l % 2 == 0 && j == nb - 1) {
+                    1.0
+                } else {
+                    2.0
+                };
+                one_sided * scale * c.re
+            })
+            .collect())
+    }
+
+    /// Equivalent degrees of freedom of one run's estimate with `k` segments:
+    /// ν = 2K/(1 + 2Σ_{m=1}^{K−1}(1 − m/K)ρ_w(mS)²), ρ_w(d) = Σw[n]w[n+d]/Σw²
+    /// (Welch 1967; Percival & Walden 1993 eq. 292b). 15.26 for Hann, 50 %, K = 8.
+    pub fn edof(&self, k: usize) -> f64 {
+        let l = self.cfg.nperseg;
+        let step = l - self.cfg.noverlap;
+        let w = &self.window;
+        let wss: f64 = w.iter().map(|x| x * x).sum();
+        let mut s = 0.0;
+        for m in 1..k {
+            let d = m * step;
+            if d >= l {
+                break;
+            }
+            let rho: f64 = (0..l - d).map(|n| w[n] * w[n + d]).sum::<f64>() / wss;
+            s += (1.0 - m as f64 / k as f64) * rho * rho;
+        }
+        2.0 * k as f64 / (1.0 + 2.0 * s)
+    }
+}
+
+/// Standard normal quantile (Acklam's rational approximation, relative error < 1.2e-9).
+pub fn normal_quantile(p: f64) -> f64 {
+    const A: [f64; 6] = [
+        -3.969683028665376e1,
+        2.209460984245205e2,
+        -2.759285104469687e2,
+        1.383577518672690e2,
+        -3.066479806614716e1,
+        2.506628277459239,
+    ];
+    const B: [f64; 5] = [
+        -5.447609879822406e1,
+        1.615858368580409e2,
+        -1.556989798598866e2,
+        6.680131188771972e1,
+        -1.328068155288572e1,
+    ];
+    const C: [f64; 6] = [
+        -7.784894002430293e-3,
+        -3.223964580411365e-1,
+        -2.400758277161838,
+        -2.549732539343734,
+        4.374664141464968,
+        2.938163982698783,
+    ];
+    const D: [f64; 4] = [
+        7.784695709041462e-3,
+        3.224671290700398e-1,
+        2.445134137142996,
+        3.754408661907416,
+    ];
+    let pl = 0.02425;
+    if p < pl {
+        let q = (-2.0 * p.ln()).sqrt();
+        (((((C[0] * q + C[1]) * q + C[2]) * q + C[3]) * q + C[4]) * q + C[5])
+            / ((((D[0] * q + D[1]) * q + D[2]) * q + D[3]) * q + 1.0)
+    } else if p <= 1.0 - pl {
+        let q = p - 0.5;
+        let r = q * q;
+        (((((A[0] * r + A[1]) * r + A[2]) * r + A[3]) * r + A[4]) * r + A[5]) * q
+            / (((((B[0] * r + B[1]) * r + B[2]) * r + B[3]) * r + B[4]) * r + 1.0)
+    } else {
+        -normal_quantile(1.0 - p)
+    }
+}
+
+/// Quantile of χ²_ν/ν (Wilson–Hilferty; accurate to < 0.1 % for ν ≥ 30).
+pub fn chi2_over_nu_quantile(p: f64, nu: f64) -> f64 {
+    let z = normal_quantile(p);
+    let c = 2.0 / (9.0 * nu);
+    (1.0 - c + z * c.sqrt()).powi(3)
+}
+
+/// Variance of the mean square (1/N)Σx² of N samples of a zero-mean Gaussian process
+/// with autocovariance r: (2/N²)[N r₀² + 2Σ_{k≥1}(N − k) r_k²] (TURBULENCE.md §3).
+pub fn mean_square_variance(r: &[f64], n: usize) -> f64 {
+    let nf = n as f64;
+    let mut s = nf * r[0] * r[0];
+    for (k, rk) in r.iter().enumerate().skip(1).take(n.saturating_sub(1)) {
+        s += 2.0 * (nf - k as f64) * rk * rk;
+    }
+    2.0 * s / (nf * nf)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn edof_hann_half_overlap_k8() {
+        let w = Welch::new(WelchConfig::half_overlap(4096)).unwrap();
+        assert!((w.edof(8) - 15.26).abs() < 0.01, "{}", w.edof(8));
+    }
+
+    /// White noise of variance s² has a flat one-sided density 2s²/fs; Parseval: the
+    /// PSD integrates to the variance. The expectation for r = [s², 0, …] is that density.
+    #[test]
+    fn white_noise_density_and_expectation() {
+        let mut w = Welch::new(WelchConfig::half_overlap(256)).unwrap();
+        let mut r = vec![0.0; 256];
+        r[0] = 4.0;
+        let e = w.expected(&r, 100.0).unwrap();
+        for (j, v) in e.iter().enumerate() {
+            let want = if j == 0 || j == 128 {
+                4.0 / 100.0
+            } else {
+                8.0 / 100.0
+            };
+            assert!((v - want).abs() < 1e-12, "bin {j}: {v}");
+        }
+    }
+
+    #[test]
+    fn quantiles() {
+        assert!((normal_quantile(0.995) - 2.5758293035489).abs() < 1e-8);
+        assert!((normal_quantile(0.5)).abs() < 1e-12);
+        // TURBULENCE.md §3: ν = 3052 → 99 % band [0.935, 1.067].
+        assert!((chi2_over_nu_quantile(0.005, 3052.0) - 0.935).abs() < 0.001);
+        assert!((chi2_over_nu_quantile(0.995, 3052.0) - 1.067).abs() < 0.001);
+    }
+}
