@@ -37,6 +37,9 @@ pub enum Error {
     /// A numerical failure (singular matrix, non-finite value) outside trim.
     #[error("numerical failure: {0}")]
     Numerical(String),
+    /// Writing or reading an output file (Arrow/Parquet).
+    #[error("output: {0}")]
+    Output(String),
     /// File or stream I/O.
     #[error("{path}: {source}")]
     Io {

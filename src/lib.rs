@@ -14,6 +14,7 @@ pub mod error;
 pub mod integrate;
 pub mod linearize;
 pub mod model;
+pub mod output;
 pub mod sim;
 pub mod stats;
 pub mod trim;

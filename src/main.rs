@@ -22,16 +22,22 @@ enum Command {
     Trim(cli::trim::TrimArgs),
     /// Trim, linearise (A, B, C, D) and identify the classical modes (ACLIN's job).
     Linearize(cli::trim::LinArgs),
+    /// One run (OLOOP1/OLOOP2): trim, integrate through Dryden turbulence and/or open-loop
+    /// inputs, write a Parquet time series and print a summary.
+    Simulate(cli::simulate::SimArgs),
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match &cli.command {
-        Command::Trim(a) => cli::trim::run_trim(a),
-        Command::Linearize(a) => cli::trim::run_linearize(a),
+        Command::Trim(a) => cli::trim::run_trim(a).map(|_| true),
+        Command::Linearize(a) => cli::trim::run_linearize(a).map(|_| true),
+        Command::Simulate(a) => cli::simulate::run_simulate(a),
     };
     match result {
-        Ok(()) => ExitCode::SUCCESS,
+        Ok(true) => ExitCode::SUCCESS,
+        // The run itself ended early (diverged, step too small …): reported, status 1.
+        Ok(false) => ExitCode::from(1),
         Err(e) => {
             eprintln!("error: {}", format!("{e:#}").replace('\n', " "));
             ExitCode::from(2)

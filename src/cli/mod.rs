@@ -1,4 +1,5 @@
 //! Command-line layer: parse, call the library, print. No physics here.
 
 pub mod oppoint;
+pub mod simulate;
 pub mod trim;

@@ -765,3 +765,36 @@ fn record(sys: &Aircraft, t: f64, z: &Z, rec: &mut [Vec<f64>]) {
     push(e.nz_g);
     push(e.gamma_rad);
 }
+
+/// Write a run's time series to `path` (one row per output time, one column per
+/// channel of [`CHANNELS`]), with the spec, status and solver statistics as metadata.
+pub fn write_run(path: &std::path::Path, spec: &RunSpec, out: &RunOutput) -> Result<()> {
+    let cols: Vec<&[f64]> = out.channels.iter().map(|c| c.as_slice()).collect();
+    let mut meta = vec![
+        (
+            "beaver_mc.run_spec".to_string(),
+            serde_json::to_string(spec).unwrap_or_default(),
+        ),
+        (
+            "beaver_mc.status".to_string(),
+            out.status.name().to_string(),
+        ),
+        ("beaver_mc.message".to_string(), out.message.clone()),
+        (
+            "beaver_mc.stats".to_string(),
+            serde_json::to_string(&out.stats).unwrap_or_default(),
+        ),
+    ];
+    if let Some(t) = &spec.turbulence {
+        meta.push((
+            "beaver_mc.turbulence.convention".into(),
+            t.convention.label().into(),
+        ));
+        meta.push(("beaver_mc.turbulence.source".into(), t.source.clone()));
+        meta.push((
+            "beaver_mc.turbulence.lengths_in_convention_m".into(),
+            format!("{:?}", t.params.length_in(t.convention)),
+        ));
+    }
+    crate::output::write_f64_table(path, &CHANNELS, &cols, &meta)
+}

@@ -182,12 +182,14 @@ impl std::str::FromStr for ControlInput {
             "flaps" => Control::Flaps,
             "rpm" => Control::Rpm,
             "pz" => Control::Pz,
-            _ => return Err(Error::invalid(
-                "input",
-                format!(
+            _ => {
+                return Err(Error::invalid(
+                    "input",
+                    format!(
                     "'{spec}': unknown control '{c}' (elevator, aileron, rudder, flaps, rpm, pz)"
                 ),
-            )),
+                ))
+            }
         };
         let shape = match sh {
             "block" => Shape::Block,

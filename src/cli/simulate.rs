@@ -1,0 +1,249 @@
+//! `beaver-mc simulate`: one run (OLOOP1 / OLOOP2) to a Parquet time series.
+
+use super::oppoint::OpPoint;
+use anyhow::{Context, Result};
+use beaver_mc::integrate::{Method, MinStepPolicy, Settings, METHODS_HELP};
+use beaver_mc::sim::{
+    simulate, write_run, ControlInput, DiscreteGust, FilterStart, FilterVariant, NoiseMode,
+    RunSpec, TurbulenceSpec,
+};
+use beaver_mc::turbulence::{Axis, DrydenParams, LengthConvention, Severity};
+use clap::Args;
+use std::path::PathBuf;
+
+/// Arguments of `simulate`.
+#[derive(Debug, Args)]
+#[command(after_help = METHODS_HELP)]
+pub struct SimArgs {
+    #[command(flatten)]
+    op: OpPoint,
+    /// Simulated time [s].
+    #[arg(long, default_value_t = 60.0)]
+    duration: f64,
+    /// Integrator: euler, rk4, rk23, rk45, rk45-fehlberg, adams, gear.
+    #[arg(long, default_value = "rk45")]
+    integrator: String,
+    /// Relative tolerance (adaptive methods).
+    #[arg(long, default_value_t = 1e-7)]
+    rtol: f64,
+    /// Absolute tolerance (adaptive methods).
+    #[arg(long, default_value_t = 1e-7)]
+    atol: f64,
+    /// Minimum step [s] (adaptive methods; 0 = none).
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    min_step: f64,
+    /// Maximum step [s].
+    #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
+    max_step: f64,
+    /// Fixed step [s] (required by euler/rk4; makes rk23/rk45 fixed-step).
+    #[arg(long, allow_negative_numbers = true)]
+    step: Option<f64>,
+    /// First step [s] (adaptive methods).
+    #[arg(long)]
+    initial_step: Option<f64>,
+    /// What to do below min_step: accept (count it, as Simulink) or fail.
+    #[arg(long, default_value = "accept")]
+    min_step_policy: String,
+    /// Turbulence: none, oloop2 (L = 150 m, σ = 1 m/s), custom (--sigma-*, --length-*),
+    /// or a MIL-F-8785C preset at the altitude: light, moderate, severe.
+    #[arg(long, default_value = "oloop2")]
+    turbulence: String,
+    /// σu [m/s] (custom).
+    #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
+    sigma_u: f64,
+    /// σv [m/s] (custom).
+    #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
+    sigma_v: f64,
+    /// σw [m/s] (custom).
+    #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
+    sigma_w: f64,
+    /// Lu [m] (custom).
+    #[arg(long, default_value_t = 150.0, allow_negative_numbers = true)]
+    length_u: f64,
+    /// Lv [m] (custom).
+    #[arg(long, default_value_t = 150.0, allow_negative_numbers = true)]
+    length_v: f64,
+    /// Lw [m] (custom).
+    #[arg(long, default_value_t = 150.0, allow_negative_numbers = true)]
+    length_w: f64,
+    /// Convention of the custom lengths: mil-f-8785c or mil-hdbk-1797 (v, w halved).
+    #[arg(long, default_value = "mil-f-8785c")]
+    length_convention: String,
+    /// Dryden filter: constant (UDRYD1), varying (UDRYD2, V(t)), discrete (exact).
+    #[arg(long, default_value = "constant")]
+    filter: String,
+    /// Noise: held (every --noise-dt, variance 1/noise_dt), per-step (N(0,1) per
+    /// accepted step, historical), per-step-scaled (variance 1/h).
+    #[arg(long, default_value = "held")]
+    noise: String,
+    /// Noise sample time [s] (held noise and the discrete filter).
+    #[arg(long, default_value_t = 0.01, allow_negative_numbers = true)]
+    noise_dt: f64,
+    /// Filter initial state: stationary or zero.
+    #[arg(long, default_value = "stationary")]
+    start: String,
+    /// Seed of the noise streams.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Replicate index (selects the streams under the seed).
+    #[arg(long, default_value_t = 0)]
+    replicate: u64,
+    /// Control input, repeatable: CONTROL:block|ramp:amplitude=A,start=T0,duration=T
+    /// (CONTROL: elevator, aileron, rudder, flaps [rad], rpm [RPM], pz [inHg]).
+    #[arg(long = "input")]
+    inputs: Vec<String>,
+    /// Discrete gust, repeatable: u|v|w:1-cos:amplitude=A,start=T0,duration=T [m/s, s].
+    #[arg(long = "gust")]
+    gusts: Vec<String>,
+    /// Output rate [Hz].
+    #[arg(long, default_value_t = 50.0, allow_negative_numbers = true)]
+    output_rate: f64,
+    /// Parquet file for the time series.
+    #[arg(long, default_value = "run.parquet")]
+    out: PathBuf,
+    /// Print the summary as JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+fn parse<T: std::str::FromStr<Err = beaver_mc::Error>>(s: &str) -> Result<T> {
+    Ok(s.parse::<T>()?)
+}
+
+/// Build the library's run spec from the flags.
+pub fn run_spec(a: &SimArgs) -> Result<RunSpec> {
+    let method: Method = parse(&a.integrator)?;
+    let policy = match a.min_step_policy.as_str() {
+        "accept" => MinStepPolicy::Accept,
+        "fail" => MinStepPolicy::Fail,
+        o => anyhow::bail!("invalid min-step-policy: unknown value '{o}', expected accept or fail"),
+    };
+    let integrator = Settings {
+        method,
+        step: a.step,
+        rtol: a.rtol,
+        atol: a.atol,
+        min_step: a.min_step,
+        max_step: a.max_step,
+        initial_step: a.initial_step,
+        min_step_policy: policy,
+    };
+    let convention = match a.length_convention.as_str() {
+        "mil-f-8785c" => LengthConvention::Mil8785c,
+        "mil-hdbk-1797" => LengthConvention::Mil1797,
+        o => anyhow::bail!(
+            "invalid length-convention: unknown value '{o}', expected mil-f-8785c or mil-hdbk-1797"
+        ),
+    };
+    let base = |params: DrydenParams, source: String, convention| -> Result<TurbulenceSpec> {
+        Ok(TurbulenceSpec {
+            params,
+            source,
+            convention,
+            filter: parse::<FilterVariant>(&a.filter)?,
+            noise: parse::<NoiseMode>(&a.noise)?,
+            noise_dt_s: a.noise_dt,
+            start: parse::<FilterStart>(&a.start)?,
+        })
+    };
+    let turbulence = match a.turbulence.as_str() {
+        "none" => None,
+        "oloop2" => Some(base(DrydenParams::OLOOP2, "oloop2".into(), LengthConvention::Mil8785c)?),
+        "custom" => Some(base(
+            DrydenParams::new([a.sigma_u, a.sigma_v, a.sigma_w], [a.length_u, a.length_v, a.length_w], convention)?,
+            "custom".into(),
+            convention,
+        )?),
+        s @ ("light" | "moderate" | "severe") => {
+            let sev = match s {
+                "light" => Severity::Light,
+                "moderate" => Severity::Moderate,
+                _ => Severity::Severe,
+            };
+            Some(base(DrydenParams::mil_8785c(a.op.altitude, sev)?, format!("mil-f-8785c/{s}"), LengthConvention::Mil8785c)?)
+        }
+        o => anyhow::bail!("invalid turbulence: unknown value '{o}', expected none, oloop2, custom, light, moderate or severe"),
+    };
+    let inputs = a
+        .inputs
+        .iter()
+        .map(|s| parse::<ControlInput>(s))
+        .collect::<Result<Vec<_>>>()?;
+    let gusts = a
+        .gusts
+        .iter()
+        .map(|s| parse::<DiscreteGust>(s))
+        .collect::<Result<Vec<_>>>()?;
+    let spec = RunSpec {
+        trim: a.op.spec(),
+        duration_s: a.duration,
+        output_rate_hz: a.output_rate,
+        integrator,
+        turbulence,
+        inputs,
+        gusts,
+        seed: a.seed,
+        replicate: a.replicate,
+        ..RunSpec::default()
+    };
+    spec.validate()?;
+    Ok(spec)
+}
+
+/// Run `simulate`.
+pub fn run_simulate(a: &SimArgs) -> Result<bool> {
+    let spec = run_spec(a)?;
+    let out = simulate(&spec)?;
+    write_run(&a.out, &spec, &out).with_context(|| format!("writing {}", a.out.display()))?;
+    let st = out.stats;
+    let mut gusts = vec![];
+    if let Some(t) = &spec.turbulence {
+        for ax in Axis::ALL {
+            let name = ["ug_mps", "vg_mps", "wg_mps"][ax.index()];
+            let x = out.channel(name).unwrap_or(&[]);
+            let ms = if x.is_empty() {
+                f64::NAN
+            } else {
+                x.iter().map(|v| v * v).sum::<f64>() / x.len() as f64
+            };
+            let s2 = t.params.sigma()[ax.index()].powi(2);
+            gusts.push((name, ms, s2));
+        }
+    }
+    if a.json {
+        let g: Vec<_> = gusts.iter().map(|(n, ms, s2)| serde_json::json!({"channel": n, "mean_square": ms, "sigma_squared": s2})).collect();
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&serde_json::json!({
+                "status": out.status.name(), "message": out.message, "t_end_s": out.t_end_s,
+                "stats": st, "gusts": g, "out": a.out.display().to_string(),
+                "rows": out.channels[0].len(),
+            }))?
+        );
+    } else {
+        println!(
+            "status      {}{}",
+            out.status.name(),
+            if out.message.is_empty() {
+                String::new()
+            } else {
+                format!(" ({})", out.message)
+            }
+        );
+        println!("t_end       {:.4} s of {} s", out.t_end_s, spec.duration_s);
+        println!(
+            "solver      {}: {} steps, {} rejected, {} rhs evaluations, {} clamped at min_step, h in [{:.3e}, {:.3e}] s",
+            spec.integrator.method, st.steps, st.rejected, st.rhs_evals, st.clamped_min_step, st.h_min, st.h_max
+        );
+        for (n, ms, s2) in &gusts {
+            println!("{n:<11} mean square {ms:.4} (m/s)^2 vs sigma^2 {s2:.4} (ratio {:.3}; one run, see `run` for ensembles)", ms / s2);
+        }
+        println!(
+            "wrote       {} ({} rows x {} channels)",
+            a.out.display(),
+            out.channels[0].len(),
+            out.channels.len()
+        );
+    }
+    Ok(out.status == beaver_mc::sim::Status::Completed)
+}
