@@ -24,7 +24,7 @@ enum Command {
     Linearize(cli::trim::LinArgs),
     /// One run (OLOOP1/OLOOP2): trim, integrate through Dryden turbulence and/or open-loop
     /// inputs, write a Parquet time series and print a summary.
-    Simulate(cli::simulate::SimArgs),
+    Simulate(Box<cli::simulate::SimArgs>),
 }
 
 fn main() -> ExitCode {

@@ -18,16 +18,16 @@ pub struct SimArgs {
     #[command(flatten)]
     op: OpPoint,
     /// Simulated time [s].
-    #[arg(long, default_value_t = 60.0)]
+    #[arg(long, default_value_t = 60.0, allow_negative_numbers = true)]
     duration: f64,
     /// Integrator: euler, rk4, rk23, rk45, rk45-fehlberg, adams, gear.
     #[arg(long, default_value = "rk45")]
     integrator: String,
     /// Relative tolerance (adaptive methods).
-    #[arg(long, default_value_t = 1e-7)]
+    #[arg(long, default_value_t = 1e-7, allow_negative_numbers = true)]
     rtol: f64,
     /// Absolute tolerance (adaptive methods).
-    #[arg(long, default_value_t = 1e-7)]
+    #[arg(long, default_value_t = 1e-7, allow_negative_numbers = true)]
     atol: f64,
     /// Minimum step [s] (adaptive methods; 0 = none).
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
@@ -39,7 +39,7 @@ pub struct SimArgs {
     #[arg(long, allow_negative_numbers = true)]
     step: Option<f64>,
     /// First step [s] (adaptive methods).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     initial_step: Option<f64>,
     /// What to do below min_step: accept (count it, as Simulink) or fail.
     #[arg(long, default_value = "accept")]

@@ -121,8 +121,11 @@ pub fn write_f64_table(
     write_batches(path, schema, &[batch], metadata)
 }
 
+/// Key-value metadata of a Parquet file.
+pub type KeyValues = Vec<(String, String)>;
+
 /// Read a Parquet file: its record batches and key-value metadata.
-pub fn read_parquet(path: &Path) -> Result<(Vec<RecordBatch>, Vec<(String, String)>)> {
+pub fn read_parquet(path: &Path) -> Result<(Vec<RecordBatch>, KeyValues)> {
     let file = std::fs::File::open(path).map_err(|e| Error::Io {
         path: path.display().to_string(),
         source: e,

@@ -204,6 +204,7 @@ impl Welch {
 }
 
 /// Standard normal quantile (Acklam's rational approximation, relative error < 1.2e-9).
+#[allow(clippy::excessive_precision)] // coefficients as published by Acklam
 pub fn normal_quantile(p: f64) -> f64 {
     const A: [f64; 6] = [
         -3.969683028665376e1,

@@ -86,3 +86,90 @@ fn cli_bad_input_is_a_one_line_error_with_nonzero_status() {
         );
     }
 }
+
+#[test]
+fn cli_simulate_writes_parquet_and_reports() {
+    let dir = std::env::temp_dir().join(format!("beaver-cli-sim-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let out = dir.join("run.parquet");
+    let (code, stdout, err) = beaver(&[
+        "simulate",
+        "--duration",
+        "5",
+        "--integrator",
+        "rk4",
+        "--step",
+        "0.01",
+        "--output-rate",
+        "50",
+        "--input",
+        "elevator:block:amplitude=-0.01,start=1,duration=1",
+        "--gust",
+        "w:1-cos:amplitude=1,start=1,duration=2",
+        "--out",
+        out.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    assert_eq!(v["status"], "completed");
+    assert_eq!(v["rows"], 251);
+    assert_eq!(v["stats"]["steps"], 500);
+    let (batches, kv) = beaver_mc::output::read_parquet(&out).unwrap();
+    let t = beaver_mc::output::f64_column(&batches, "time_s").unwrap();
+    assert_eq!(t.len(), 251);
+    assert!((t[250] - 5.0).abs() < 1e-12);
+    for ch in beaver_mc::sim::CHANNELS {
+        assert!(
+            beaver_mc::output::f64_column(&batches, ch).is_some(),
+            "missing column {ch}"
+        );
+    }
+    assert!(kv
+        .iter()
+        .any(|(k, v)| k == "beaver_mc.turbulence.convention" && v == "mil-f-8785c"));
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn cli_simulate_bad_flags_are_clear_errors() {
+    for (args, needle) in [
+        (
+            vec!["simulate", "--turbulence", "custom", "--sigma-w", "-1"],
+            "sigma_w",
+        ),
+        (
+            vec!["simulate", "--turbulence", "custom", "--length-u", "0"],
+            "length_u",
+        ),
+        (vec!["simulate", "--noise-dt", "0"], "noise_dt"),
+        (vec!["simulate", "--noise-dt", "-0.01"], "noise_dt"),
+        (
+            vec!["simulate", "--integrator", "rk5"],
+            "unknown method 'rk5'",
+        ),
+        (vec!["simulate", "--integrator", "rk4"], "needs a step"),
+        (
+            vec!["simulate", "--filter", "fancy"],
+            "unknown value 'fancy'",
+        ),
+        (vec!["simulate", "--noise", "pink"], "unknown value 'pink'"),
+        (
+            vec!["simulate", "--filter", "discrete", "--noise", "per-step"],
+            "needs noise 'held'",
+        ),
+        (
+            vec!["simulate", "--input", "elevator:block:amplitude=1"],
+            "duration missing",
+        ),
+        (vec!["simulate", "--duration", "-5"], "duration"),
+    ] {
+        let (code, _, err) = beaver(&args);
+        assert_eq!(code, 2, "{args:?}: {err}");
+        let first = err.lines().next().unwrap_or_default();
+        assert!(
+            first.starts_with("error: ") && first.contains(needle),
+            "{args:?}: {err}"
+        );
+    }
+}

@@ -5,3 +5,4 @@ mod common;
 mod fdc_reference;
 mod integrators;
 mod model_props;
+mod turbulence;
