@@ -37,6 +37,9 @@ pub enum Error {
     /// A numerical failure (singular matrix, non-finite value) outside trim.
     #[error("numerical failure: {0}")]
     Numerical(String),
+    /// A campaign file is malformed: names the file, the key path and what was expected.
+    #[error("{0}")]
+    Spec(String),
     /// Writing or reading an output file (Arrow/Parquet).
     #[error("output: {0}")]
     Output(String),

@@ -10,6 +10,7 @@
 // Numerical kernels index several arrays in lockstep; index loops read as the formulas do.
 #![allow(clippy::needless_range_loop)]
 
+pub mod campaign;
 pub mod error;
 pub mod integrate;
 pub mod linearize;

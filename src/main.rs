@@ -25,19 +25,22 @@ enum Command {
     /// One run (OLOOP1/OLOOP2): trim, integrate through Dryden turbulence and/or open-loop
     /// inputs, write a Parquet time series and print a summary.
     Simulate(Box<cli::simulate::SimArgs>),
+    /// A campaign: the grid of a TOML file x replicates, in parallel blocks, to a Parquet
+    /// dataset. Exit status 0 when every run completed, 1 when some did not (their
+    /// status is in runs/), 2 on a bad spec, 130 when interrupted.
+    Run(cli::run::RunArgs),
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match &cli.command {
-        Command::Trim(a) => cli::trim::run_trim(a).map(|_| true),
-        Command::Linearize(a) => cli::trim::run_linearize(a).map(|_| true),
-        Command::Simulate(a) => cli::simulate::run_simulate(a),
+        Command::Trim(a) => cli::trim::run_trim(a).map(|_| 0),
+        Command::Linearize(a) => cli::trim::run_linearize(a).map(|_| 0),
+        Command::Simulate(a) => cli::simulate::run_simulate(a).map(|ok| if ok { 0 } else { 1 }),
+        Command::Run(a) => cli::run::run_run(a),
     };
     match result {
-        Ok(true) => ExitCode::SUCCESS,
-        // The run itself ended early (diverged, step too small …): reported, status 1.
-        Ok(false) => ExitCode::from(1),
+        Ok(code) => ExitCode::from(code),
         Err(e) => {
             eprintln!("error: {}", format!("{e:#}").replace('\n', " "));
             ExitCode::from(2)

@@ -11,6 +11,7 @@ use parquet::arrow::ArrowWriter;
 use parquet::basic::{Compression, Encoding};
 use parquet::file::metadata::KeyValue;
 use parquet::file::properties::WriterProperties;
+use parquet::schema::types::ColumnPath;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
@@ -21,8 +22,9 @@ fn out_err(path: &Path, e: impl std::fmt::Display) -> Error {
     Error::Output(format!("{}: {e}", path.display()))
 }
 
-/// Writer properties used for every file.
-pub fn writer_properties(metadata: &[(String, String)]) -> WriterProperties {
+/// Writer properties for `schema`: floats BYTE_STREAM_SPLIT without dictionary, strings
+/// dictionary-encoded, integers plain; provenance key-values added.
+pub fn writer_properties(schema: &Schema, metadata: &[(String, String)]) -> WriterProperties {
     let mut kv: Vec<KeyValue> = metadata
         .iter()
         .map(|(k, v)| KeyValue::new(k.clone(), v.clone()))
@@ -32,26 +34,61 @@ pub fn writer_properties(metadata: &[(String, String)]) -> WriterProperties {
         env!("CARGO_PKG_VERSION").to_string(),
     ));
     kv.push(KeyValue::new(
+        "beaver_mc.git_commit".into(),
+        env!("BEAVER_MC_GIT_COMMIT").to_string(),
+    ));
+    kv.push(KeyValue::new(
         "beaver_mc.schema_version".into(),
         SCHEMA_VERSION.to_string(),
     ));
-    WriterProperties::builder()
+    let mut b = WriterProperties::builder()
         .set_compression(Compression::SNAPPY)
         .set_dictionary_enabled(false)
-        .set_encoding(Encoding::BYTE_STREAM_SPLIT)
         .set_max_row_group_row_count(Some(1 << 20))
-        .set_key_value_metadata(Some(kv))
-        .build()
+        .set_key_value_metadata(Some(kv));
+    for f in schema.fields() {
+        let col = ColumnPath::from(f.name().as_str());
+        match f.data_type() {
+            DataType::Float64 | DataType::Float32 => {
+                b = b.set_column_encoding(col, Encoding::BYTE_STREAM_SPLIT)
+            }
+            DataType::Utf8 => b = b.set_column_dictionary_enabled(col, true),
+            _ => {}
+        }
+    }
+    b.build()
 }
 
-/// The temporary sibling a file is written to before the rename.
+/// The temporary sibling a file is written to before the rename. It starts with '.',
+/// so dataset readers (pyarrow, polars, DuckDB globs) never pick up a half-written part.
 pub fn temp_path(path: &Path) -> PathBuf {
-    let mut name = path
-        .file_name()
-        .map(|n| n.to_os_string())
-        .unwrap_or_default();
+    let mut name = std::ffi::OsString::from(".");
+    name.push(path.file_name().unwrap_or_default());
     name.push(format!(".tmp-{}", std::process::id()));
     path.with_file_name(name)
+}
+
+/// Write `bytes` to `path` atomically (temporary sibling, fsync, rename).
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    use std::io::Write;
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(|e| Error::Io {
+            path: dir.display().to_string(),
+            source: e,
+        })?;
+    }
+    let tmp = temp_path(path);
+    let io = |e| Error::Io {
+        path: tmp.display().to_string(),
+        source: e,
+    };
+    let mut f = std::fs::File::create(&tmp).map_err(io)?;
+    f.write_all(bytes).map_err(io)?;
+    f.sync_all().map_err(io)?;
+    std::fs::rename(&tmp, path).map_err(|e| Error::Io {
+        path: path.display().to_string(),
+        source: e,
+    })
 }
 
 /// Write `batches` (all of `schema`) to `path` atomically.
@@ -73,8 +110,9 @@ pub fn write_batches(
             path: tmp.display().to_string(),
             source: e,
         })?;
-        let mut w = ArrowWriter::try_new(file, schema, Some(writer_properties(metadata)))
-            .map_err(|e| out_err(path, e))?;
+        let props = writer_properties(&schema, metadata);
+        let mut w =
+            ArrowWriter::try_new(file, schema, Some(props)).map_err(|e| out_err(path, e))?;
         for b in batches {
             w.write(b).map_err(|e| out_err(path, e))?;
         }

@@ -226,6 +226,29 @@ impl RunSpec {
                 ));
             }
         }
+        // A fixed step is never silently shortened: output times and held-noise sample
+        // boundaries are breakpoints, so the step must fit between them.
+        if let Some(h) = self.integrator.step {
+            let out_dt = 1.0 / self.output_rate_hz;
+            if h > out_dt * (1.0 + 1e-9) {
+                return Err(Error::invalid(
+                    "integrator.step",
+                    format!("fixed step {h} s exceeds the output interval {out_dt} s (output times are breakpoints); lower the output rate or the step"),
+                ));
+            }
+            if let Some(t) = self
+                .turbulence
+                .as_ref()
+                .filter(|t| t.noise == NoiseMode::Held)
+            {
+                if h > t.noise_dt_s * (1.0 + 1e-9) {
+                    return Err(Error::invalid(
+                        "integrator.step",
+                        format!("fixed step {h} s exceeds the held-noise sample time {} s (every sample boundary is a breakpoint); use step <= noise_dt", t.noise_dt_s),
+                    ));
+                }
+            }
+        }
         let e = &self.envelope;
         if !(e.v_min_mps < e.v_max_mps && e.alpha_max_rad > 0.0 && e.beta_max_rad > 0.0) {
             return Err(Error::invalid(

@@ -1,0 +1,391 @@
+//! The campaign file (TOML), as written: every grid setting is a value or a list.
+//!
+//! Unknown keys are rejected (`deny_unknown_fields`); type errors come from the TOML
+//! parser with line and column; value errors name the key path and index
+//! (`turbulence.sigma_u[2]: must be > 0, got -1`).
+
+use serde::de::{self, Deserializer, IntoDeserializer, SeqAccess, Visitor};
+use serde::{Deserialize, Serialize};
+use std::fmt;
+use std::marker::PhantomData;
+
+/// A setting given once or as a list (a grid axis).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(untagged)]
+pub enum OneOrMany<T> {
+    /// One value.
+    One(T),
+    /// A grid axis.
+    Many(Vec<T>),
+}
+
+impl<T: Clone> OneOrMany<T> {
+    /// The values (one or many).
+    pub fn values(&self) -> Vec<T> {
+        match self {
+            OneOrMany::One(v) => vec![v.clone()],
+            OneOrMany::Many(v) => v.clone(),
+        }
+    }
+}
+
+impl<'de, T: Deserialize<'de>> Deserialize<'de> for OneOrMany<T> {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V<T>(PhantomData<T>);
+        macro_rules! scalar {
+            ($($f:ident: $t:ty),*) => {$(
+                fn $f<E: de::Error>(self, v: $t) -> Result<Self::Value, E> {
+                    T::deserialize(v.into_deserializer()).map(OneOrMany::One)
+                }
+            )*};
+        }
+        impl<'de, T: Deserialize<'de>> Visitor<'de> for V<T> {
+            type Value = OneOrMany<T>;
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                f.write_str("a value or a list of values")
+            }
+            scalar!(visit_i64: i64, visit_u64: u64, visit_f64: f64, visit_bool: bool);
+            fn visit_str<E: de::Error>(self, v: &str) -> Result<Self::Value, E> {
+                T::deserialize(v.into_deserializer()).map(OneOrMany::One)
+            }
+            fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Self::Value, A::Error> {
+                let mut out = Vec::new();
+                while let Some(x) = seq.next_element()? {
+                    out.push(x);
+                }
+                Ok(OneOrMany::Many(out))
+            }
+        }
+        d.deserialize_any(V(PhantomData))
+    }
+}
+
+/// The whole file.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct CampaignSpec {
+    /// `[campaign]`: name, seed, replicates, durations, outputs.
+    pub campaign: CampaignSection,
+    /// `[operating_point]`.
+    #[serde(default)]
+    pub operating_point: OperatingPoint,
+    /// `[turbulence]`.
+    #[serde(default)]
+    pub turbulence: TurbulenceSection,
+    /// `[integrator]`.
+    #[serde(default)]
+    pub integrator: IntegratorSection,
+    /// `[[cells]]`: explicit combinations; each overrides keys of the sections above.
+    #[serde(default)]
+    pub cells: Vec<CellOverride>,
+}
+
+/// `[campaign]`.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct CampaignSection {
+    /// Campaign name.
+    pub name: String,
+    /// Master seed of every noise stream.
+    #[serde(default = "d_seed")]
+    pub seed: u64,
+    /// Replicates per cell.
+    pub replicates: u64,
+    /// Simulated time per run [s].
+    pub duration: f64,
+    /// Output (recording) rate [Hz].
+    #[serde(default = "d_rate")]
+    pub output_rate: f64,
+    /// Initial time discarded from the statistics [s].
+    #[serde(default)]
+    pub warmup: f64,
+    /// Same turbulence for every cell's replicate r (true) or independent cells.
+    #[serde(default = "d_true")]
+    pub common_random_numbers: bool,
+    /// Runs per block (the unit of commit, resume and sharding).
+    #[serde(default = "d_block")]
+    pub block_size: u64,
+    /// Time series output: `"off"` (default), or a table.
+    #[serde(default)]
+    pub timeseries: TimeseriesSetting,
+    /// PSD settings.
+    #[serde(default)]
+    pub psd: PsdSection,
+}
+
+fn d_seed() -> u64 {
+    1
+}
+fn d_rate() -> f64 {
+    50.0
+}
+fn d_true() -> bool {
+    true
+}
+fn d_block() -> u64 {
+    32
+}
+
+/// `timeseries = "off"` or `timeseries = { decimate = 5, channels = [...] }`.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize, Default)]
+#[serde(untagged)]
+pub enum TimeseriesSetting {
+    /// No time series.
+    #[default]
+    Off,
+    /// `"off"` or `"all"`.
+    Word(String),
+    /// Decimation factor and channel list.
+    Table(TimeseriesTable),
+}
+
+/// Time series options.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct TimeseriesTable {
+    /// Keep every n-th output sample.
+    #[serde(default = "d_one")]
+    pub decimate: u64,
+    /// Channels (default: all).
+    #[serde(default)]
+    pub channels: Option<Vec<String>>,
+}
+
+fn d_one() -> u64 {
+    1
+}
+
+/// `[campaign.psd]`.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct PsdSection {
+    /// Segment length (samples at the output rate).
+    #[serde(default = "d_nperseg")]
+    pub nperseg: usize,
+    /// Overlap fraction of a segment, 0 ≤ overlap < 1.
+    #[serde(default = "d_overlap")]
+    pub overlap: f64,
+    /// Window (only "hann").
+    #[serde(default = "d_window")]
+    pub window: String,
+    /// Channels whose per-run PSD is stored.
+    #[serde(default = "d_psd_channels")]
+    pub channels: Vec<String>,
+}
+
+fn d_nperseg() -> usize {
+    512
+}
+fn d_overlap() -> f64 {
+    0.5
+}
+fn d_window() -> String {
+    "hann".into()
+}
+/// Default PSD channels: the gusts and the aircraft response.
+pub fn d_psd_channels() -> Vec<String> {
+    [
+        "ug_mps",
+        "vg_mps",
+        "wg_mps",
+        "V_mps",
+        "alpha_rad",
+        "beta_rad",
+        "p_radps",
+        "q_radps",
+        "r_radps",
+        "theta_rad",
+        "phi_rad",
+        "nz_g",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect()
+}
+
+impl Default for PsdSection {
+    fn default() -> Self {
+        PsdSection {
+            nperseg: d_nperseg(),
+            overlap: d_overlap(),
+            window: d_window(),
+            channels: d_psd_channels(),
+        }
+    }
+}
+
+// Defaults of the grid settings (serde needs functions).
+fn d0() -> OneOrMany<f64> {
+    OneOrMany::One(45.0)
+}
+fn d1() -> OneOrMany<f64> {
+    OneOrMany::One(609.6)
+}
+fn d2() -> OneOrMany<f64> {
+    OneOrMany::One(0.0)
+}
+fn d3() -> OneOrMany<f64> {
+    OneOrMany::One(1800.0)
+}
+fn d4() -> OneOrMany<String> {
+    OneOrMany::One("oloop2".to_string())
+}
+fn d5() -> OneOrMany<f64> {
+    OneOrMany::One(1.0)
+}
+fn d6() -> OneOrMany<f64> {
+    OneOrMany::One(150.0)
+}
+fn d7() -> OneOrMany<String> {
+    OneOrMany::One("mil-f-8785c".to_string())
+}
+fn d8() -> OneOrMany<String> {
+    OneOrMany::One("constant".to_string())
+}
+fn d9() -> OneOrMany<String> {
+    OneOrMany::One("held".to_string())
+}
+fn d10() -> OneOrMany<f64> {
+    OneOrMany::One(0.01)
+}
+fn d11() -> OneOrMany<String> {
+    OneOrMany::One("stationary".to_string())
+}
+fn d12() -> OneOrMany<String> {
+    OneOrMany::One("rk45".to_string())
+}
+fn d13() -> OneOrMany<f64> {
+    OneOrMany::One(1e-7)
+}
+fn d14() -> OneOrMany<String> {
+    OneOrMany::One("accept".to_string())
+}
+
+/// `[operating_point]`.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct OperatingPoint {
+    /// True airspeed [m/s].
+    #[serde(default = "d0")]
+    pub speed: OneOrMany<f64>,
+    /// Altitude [m].
+    #[serde(default = "d1")]
+    pub altitude: OneOrMany<f64>,
+    /// Flaps [rad].
+    #[serde(default = "d2")]
+    pub flaps: OneOrMany<f64>,
+    /// Engine speed [RPM].
+    #[serde(default = "d3")]
+    pub rpm: OneOrMany<f64>,
+    /// Flight-path angle [rad] (pz solved).
+    #[serde(default = "d2")]
+    pub gamma: OneOrMany<f64>,
+}
+
+impl Default for OperatingPoint {
+    fn default() -> Self {
+        OperatingPoint {
+            speed: OneOrMany::One(45.0),
+            altitude: OneOrMany::One(609.6),
+            flaps: OneOrMany::One(0.0),
+            rpm: OneOrMany::One(1800.0),
+            gamma: OneOrMany::One(0.0),
+        }
+    }
+}
+
+/// `[turbulence]`.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct TurbulenceSection {
+    /// `none`, `oloop2`, `custom` (σ, L below), or MIL-F-8785C `light`, `moderate`, `severe`.
+    #[serde(default = "d4")]
+    pub preset: OneOrMany<String>,
+    /// σu [m/s] (custom).
+    #[serde(default = "d5")]
+    pub sigma_u: OneOrMany<f64>,
+    /// σv [m/s] (custom).
+    #[serde(default = "d5")]
+    pub sigma_v: OneOrMany<f64>,
+    /// σw [m/s] (custom).
+    #[serde(default = "d5")]
+    pub sigma_w: OneOrMany<f64>,
+    /// Lu [m] (custom).
+    #[serde(default = "d6")]
+    pub length_u: OneOrMany<f64>,
+    /// Lv [m] (custom).
+    #[serde(default = "d6")]
+    pub length_v: OneOrMany<f64>,
+    /// Lw [m] (custom).
+    #[serde(default = "d6")]
+    pub length_w: OneOrMany<f64>,
+    /// Convention of the custom lengths: `mil-f-8785c` or `mil-hdbk-1797`.
+    #[serde(default = "d7")]
+    pub length_convention: OneOrMany<String>,
+    /// `constant`, `varying`, `discrete`.
+    #[serde(default = "d8")]
+    pub filter: OneOrMany<String>,
+    /// `held`, `per-step`, `per-step-scaled`.
+    #[serde(default = "d9")]
+    pub noise: OneOrMany<String>,
+    /// Noise sample time [s].
+    #[serde(default = "d10")]
+    pub noise_dt: OneOrMany<f64>,
+    /// `stationary` or `zero`.
+    #[serde(default = "d11")]
+    pub start: OneOrMany<String>,
+}
+
+impl Default for TurbulenceSection {
+    fn default() -> Self {
+        toml::from_str("").expect("all defaults")
+    }
+}
+
+/// `[integrator]`.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct IntegratorSection {
+    /// euler, rk4, rk23, rk45, rk45-fehlberg, adams, gear.
+    #[serde(default = "d12")]
+    pub method: OneOrMany<String>,
+    /// Relative tolerance.
+    #[serde(default = "d13")]
+    pub rtol: OneOrMany<f64>,
+    /// Absolute tolerance.
+    #[serde(default = "d13")]
+    pub atol: OneOrMany<f64>,
+    /// Minimum step [s].
+    #[serde(default = "d2")]
+    pub min_step: OneOrMany<f64>,
+    /// Maximum step [s].
+    #[serde(default = "d5")]
+    pub max_step: OneOrMany<f64>,
+    /// Step of the fixed-step methods (euler, rk4) [s]; ignored by adaptive methods.
+    #[serde(default = "d10")]
+    pub step: OneOrMany<f64>,
+    /// `accept` or `fail`.
+    #[serde(default = "d14")]
+    pub min_step_policy: OneOrMany<String>,
+}
+
+impl Default for IntegratorSection {
+    fn default() -> Self {
+        toml::from_str("").expect("all defaults")
+    }
+}
+
+/// One `[[cells]]` entry: any key of the grid sections, overriding the base.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct CellOverride {
+    /// Overrides of `[operating_point]`.
+    #[serde(default)]
+    pub operating_point: Option<toml::Table>,
+    /// Overrides of `[turbulence]`.
+    #[serde(default)]
+    pub turbulence: Option<toml::Table>,
+    /// Overrides of `[integrator]`.
+    #[serde(default)]
+    pub integrator: Option<toml::Table>,
+}

@@ -1,0 +1,57 @@
+//! Column builders for the dataset tables (one place where column types live).
+
+use crate::error::{Error, Result};
+use arrow_array::{ArrayRef, Float64Array, RecordBatch, StringArray, UInt64Array};
+use arrow_schema::{DataType, Field, Schema};
+use std::sync::Arc;
+
+/// A column under construction.
+pub enum Col {
+    /// 64-bit floats.
+    F64(Vec<f64>),
+    /// Unsigned integers.
+    U64(Vec<u64>),
+    /// Strings (dictionary-encoded on disk).
+    Str(Vec<String>),
+}
+
+/// Named columns → a record batch.
+#[derive(Default)]
+pub struct Table {
+    cols: Vec<(String, Col)>,
+}
+
+impl Table {
+    /// Add a column.
+    pub fn push(&mut self, name: impl Into<String>, c: Col) {
+        self.cols.push((name.into(), c));
+    }
+    /// Build the batch (all columns must have equal length).
+    pub fn batch(self) -> Result<(Arc<Schema>, RecordBatch)> {
+        let fields: Vec<Field> = self
+            .cols
+            .iter()
+            .map(|(n, c)| {
+                let t = match c {
+                    Col::F64(_) => DataType::Float64,
+                    Col::U64(_) => DataType::UInt64,
+                    Col::Str(_) => DataType::Utf8,
+                };
+                Field::new(n, t, false)
+            })
+            .collect();
+        let schema = Arc::new(Schema::new(fields));
+        let arrays: Vec<ArrayRef> = self
+            .cols
+            .into_iter()
+            .map(|(_, c)| match c {
+                Col::F64(v) => Arc::new(Float64Array::from(v)) as ArrayRef,
+                Col::U64(v) => Arc::new(UInt64Array::from(v)) as ArrayRef,
+                Col::Str(v) => Arc::new(StringArray::from(v)) as ArrayRef,
+            })
+            .collect();
+        let batch = RecordBatch::try_new(schema.clone(), arrays)
+            .map_err(|e| Error::Output(e.to_string()))?;
+        Ok((schema, batch))
+    }
+}

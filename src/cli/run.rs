@@ -1,0 +1,232 @@
+//! `beaver-mc run`: a campaign to a Parquet dataset.
+
+use anyhow::Result;
+use beaver_mc::campaign::{execute, Campaign, ExecOptions, Observer, Shard};
+use beaver_mc::sim::Status;
+use clap::Args;
+use indicatif::{ProgressBar, ProgressStyle};
+use std::io::IsTerminal;
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::Arc;
+use std::time::Instant;
+
+/// Arguments of `run`.
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    /// Campaign file (TOML), e.g. campaigns/quick.toml.
+    spec: PathBuf,
+    /// Dataset folder (runs/, psd/, timeseries/, manifest.json).
+    #[arg(long, default_value = "out")]
+    out: PathBuf,
+    /// Worker threads (default: all cores; `SLURM_CPUS_PER_TASK` when set).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Run only the blocks of shard I of N (I from 0 to N−1), e.g. 2/8.
+    #[arg(long)]
+    shard: Option<String>,
+    /// Continue a dataset: run only its uncommitted blocks (same spec required).
+    #[arg(long)]
+    resume: bool,
+    /// Print the expanded cells and run count, run nothing.
+    #[arg(long)]
+    dry_run: bool,
+    /// No progress output.
+    #[arg(long)]
+    quiet: bool,
+    /// Print the summary as JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+struct Progress {
+    bar: Option<ProgressBar>,
+    done: AtomicU64,
+    failed: AtomicU64,
+    total: u64,
+    start: Instant,
+    last_line: std::sync::Mutex<Instant>,
+    quiet: bool,
+}
+
+impl Observer for Progress {
+    fn run_done(&self, status: Status) {
+        let n = self.done.fetch_add(1, Ordering::SeqCst) + 1;
+        if status != Status::Completed {
+            self.failed.fetch_add(1, Ordering::SeqCst);
+        }
+        if let Some(b) = &self.bar {
+            b.inc(1);
+        } else if !self.quiet {
+            let mut last = self.last_line.lock().expect("lock");
+            if last.elapsed().as_secs_f64() >= 5.0 || n == self.total {
+                *last = Instant::now();
+                let rate = n as f64 / self.start.elapsed().as_secs_f64().max(1e-9);
+                let eta = (self.total - n) as f64 / rate.max(1e-9);
+                eprintln!(
+                    "progress: {n}/{} runs, {rate:.1} runs/s, ETA {eta:.0} s, {} failed",
+                    self.total,
+                    self.failed.load(Ordering::SeqCst)
+                );
+            }
+        }
+    }
+}
+
+/// Run `run`. Returns the process exit code.
+pub fn run_run(a: &RunArgs) -> Result<u8> {
+    let c = Campaign::load(&a.spec)?;
+    if a.dry_run {
+        print_dry_run(&c, a.json)?;
+        return Ok(0);
+    }
+    let shard = match (
+        &a.shard,
+        std::env::var("SLURM_ARRAY_TASK_ID"),
+        std::env::var("SLURM_ARRAY_TASK_COUNT"),
+    ) {
+        (Some(s), _, _) => s.parse::<Shard>()?,
+        (None, Ok(i), Ok(n)) => format!("{i}/{n}").parse::<Shard>()?,
+        _ => Shard::default(),
+    };
+    let threads = a.threads.or_else(|| {
+        std::env::var("SLURM_CPUS_PER_TASK")
+            .ok()
+            .and_then(|s| s.parse().ok())
+    });
+    if a.out.join("manifest.json").exists() && !a.resume && shard.count == 1 {
+        anyhow::bail!(
+            "{} already holds a dataset; pass --resume to run its uncommitted blocks (committed blocks are never re-run), or choose another --out",
+            a.out.display()
+        );
+    }
+    let stop = Arc::new(AtomicBool::new(false));
+    {
+        let s = stop.clone();
+        let _ = ctrlc::set_handler(move || {
+            if s.swap(true, Ordering::SeqCst) {
+                std::process::exit(130); // second Ctrl-C: leave now (committed blocks are safe)
+            }
+            eprintln!("\ninterrupt: finishing the runs in progress; committed blocks stay (run again with --resume)");
+        });
+    }
+    let mine = (0..c.n_blocks())
+        .filter(|b| b % shard.count == shard.index)
+        .map(|b| c.block_runs(b).count() as u64)
+        .sum::<u64>();
+    let bar = (!a.quiet && std::io::stderr().is_terminal()).then(|| {
+        let b = ProgressBar::new(mine);
+        b.set_style(
+            ProgressStyle::with_template("{bar:40} {pos}/{len} runs  {per_sec}  ETA {eta}")
+                .expect("template"),
+        );
+        b
+    });
+    let progress = Progress {
+        bar,
+        done: AtomicU64::new(0),
+        failed: AtomicU64::new(0),
+        total: mine,
+        start: Instant::now(),
+        last_line: std::sync::Mutex::new(Instant::now()),
+        quiet: a.quiet,
+    };
+    let abort_after_blocks = std::env::var("BEAVER_MC_TEST_ABORT_AFTER_BLOCKS")
+        .ok()
+        .and_then(|s| s.parse().ok());
+    let opts = ExecOptions {
+        out: a.out.clone(),
+        threads,
+        shard,
+        stop: Some(&stop),
+        abort_after_blocks,
+        observer: Some(&progress),
+    };
+    let s = execute(&c, &opts)?;
+    if let Some(b) = &progress.bar {
+        b.finish_and_clear();
+    }
+    let elapsed = progress.start.elapsed().as_secs_f64();
+    if a.json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(
+                &serde_json::json!({"summary": s, "elapsed_s": elapsed, "out": a.out})
+            )?
+        );
+    } else {
+        let ran: u64 = s.runs_by_status.values().sum();
+        println!(
+            "{}: {ran} runs in {} blocks in {elapsed:.1} s ({:.1} runs/s); {} blocks already committed; shard {}/{}",
+            c.spec.campaign.name,
+            s.blocks_run,
+            ran as f64 / elapsed.max(1e-9),
+            s.blocks_skipped,
+            shard.index,
+            shard.count
+        );
+        println!("  this process: {:?}", s.runs_by_status);
+        println!(
+            "  dataset {}: {}/{} blocks committed, runs {:?}",
+            a.out.display(),
+            s.dataset_blocks_committed,
+            s.dataset_blocks_total,
+            s.dataset_runs_by_status
+        );
+        if s.failed() > 0 {
+            println!(
+                "  {} runs did not complete (status and message in runs/)",
+                s.failed()
+            );
+        }
+    }
+    if s.interrupted {
+        eprintln!(
+            "interrupted: {} of {} blocks committed; run again with --resume",
+            s.dataset_blocks_committed, s.dataset_blocks_total
+        );
+        return Ok(130);
+    }
+    Ok(if s.failed() > 0 { 1 } else { 0 })
+}
+
+fn print_dry_run(c: &Campaign, json: bool) -> Result<()> {
+    if json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(
+                &serde_json::json!({"name": c.spec.campaign.name, "cells": c.cells, "n_cells": c.n_cells(), "replicates": c.spec.campaign.replicates, "n_runs": c.n_runs(), "n_blocks": c.n_blocks(), "spec_sha256": c.sha256})
+            )?
+        );
+        return Ok(());
+    }
+    println!(
+        "campaign '{}': {} cells x {} replicates = {} runs in {} blocks of {}",
+        c.spec.campaign.name,
+        c.n_cells(),
+        c.spec.campaign.replicates,
+        c.n_runs(),
+        c.n_blocks(),
+        c.block_size()
+    );
+    println!(
+        "{:>5} {:>6} {:>8} {:>9} {:>9} {:>9} {:>14} {:>9} {:>9} {:>9}",
+        "cell", "V", "H", "turb", "filter", "noise", "noise_dt", "method", "min_step", "step"
+    );
+    for cell in &c.cells {
+        println!(
+            "{:>5} {:>6} {:>8} {:>9} {:>9} {:>9} {:>14} {:>9} {:>9} {:>9}",
+            cell.cell_index,
+            cell.speed_mps,
+            cell.altitude_m,
+            cell.turbulence,
+            cell.filter,
+            cell.noise,
+            cell.noise_dt_s,
+            cell.integrator,
+            cell.min_step_s,
+            cell.step_s
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,382 @@
+//! Campaign runner: determinism, resume after a crash, failure isolation, spec errors.
+
+use crate::cli::beaver;
+use arrow_array::{Array, RecordBatch};
+use beaver_mc::campaign::{execute, Campaign, ExecOptions, Shard};
+use std::path::{Path, PathBuf};
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("beaver-it-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn quick() -> Campaign {
+    Campaign::load(Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/campaigns/quick.toml"
+    )))
+    .unwrap()
+}
+
+fn opts(out: &Path, threads: usize, shard: Shard) -> ExecOptions<'static> {
+    ExecOptions {
+        out: out.to_path_buf(),
+        threads: Some(threads),
+        shard,
+        stop: None,
+        abort_after_blocks: None,
+        observer: None,
+    }
+}
+
+/// Every part file of a dataset, by relative path, with the wall-time column removed.
+fn content(dir: &Path) -> Vec<(String, Vec<RecordBatch>)> {
+    let mut out = vec![];
+    for sub in ["runs", "psd", "timeseries"] {
+        let Ok(rd) = std::fs::read_dir(dir.join(sub)) else {
+            continue;
+        };
+        let mut names: Vec<String> = rd
+            .flatten()
+            .map(|e| e.file_name().to_string_lossy().to_string())
+            .filter(|n| !n.starts_with('.'))
+            .collect();
+        names.sort();
+        for n in names {
+            let (batches, _) = beaver_mc::output::read_parquet(&dir.join(sub).join(&n)).unwrap();
+            let batches = batches
+                .into_iter()
+                .map(|b| {
+                    let keep: Vec<usize> = (0..b.num_columns())
+                        .filter(|&i| b.schema().field(i).name() != "wall_time_s")
+                        .collect();
+                    b.project(&keep).unwrap()
+                })
+                .collect();
+            out.push((format!("{sub}/{n}"), batches));
+        }
+    }
+    out
+}
+
+#[test]
+fn campaign_is_deterministic_across_threads_and_shards() {
+    let c = quick();
+    let (a, b, s) = (tmp("det1"), tmp("det2"), tmp("det3"));
+    execute(&c, &opts(&a, 1, Shard::default())).unwrap();
+    execute(&c, &opts(&b, 2, Shard::default())).unwrap();
+    for i in 0..3 {
+        execute(&c, &opts(&s, 1, Shard { index: i, count: 3 })).unwrap();
+    }
+    let ca = content(&a);
+    assert_eq!(ca.len(), 2 * c.n_blocks() as usize);
+    assert_eq!(ca, content(&b), "1 vs 2 threads");
+    assert_eq!(ca, content(&s), "1 process vs 3 shards");
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(s.join("manifest.json")).unwrap()).unwrap();
+    assert_eq!(m["complete"], true);
+    assert_eq!(m["runs_by_status"]["completed"], c.n_runs());
+    assert_eq!(m["spec_sha256"].as_str().unwrap(), c.sha256);
+    // Runs table: one row per run, settings as columns; PSD long format.
+    let (runs, kv) = beaver_mc::output::read_parquet(&a.join("runs/part-000000.parquet")).unwrap();
+    let schema = runs[0].schema();
+    for col in [
+        "run_index",
+        "cell_index",
+        "replicate",
+        "integrator",
+        "status",
+        "steps",
+        "rhs_evals",
+        "ug_mps_var",
+        "nz_g_max",
+    ] {
+        assert!(schema.field_with_name(col).is_ok(), "runs/ lacks {col}");
+    }
+    assert!(kv
+        .iter()
+        .any(|(k, v)| k == "beaver_mc.spec_sha256" && *v == c.sha256));
+    for d in [a, b, s] {
+        std::fs::remove_dir_all(d).unwrap();
+    }
+}
+
+/// Common random numbers: every cell's replicate r sees the same held noise.
+#[test]
+fn campaign_common_random_numbers() {
+    let c = quick();
+    let (cell0, r0, s0) = c.run(2); // replicate 1, cell 0
+    let (cell1, r1, s1) = c.run(3); // replicate 1, cell 1
+    assert_eq!((cell0.cell_index, cell1.cell_index, r0, r1), (0, 1, 1, 1));
+    let o0 = beaver_mc::sim::simulate(&s0).unwrap();
+    let o1 = beaver_mc::sim::simulate(&s1).unwrap();
+    assert_eq!(
+        o0.channel("noise_w").unwrap(),
+        o1.channel("noise_w").unwrap()
+    );
+    let indep = Campaign::parse(
+        &c.raw.replace(
+            "block_size = 2",
+            "block_size = 2\ncommon_random_numbers = false",
+        ),
+        "x.toml",
+    )
+    .unwrap();
+    let (_, _, t0) = indep.run(2);
+    let (_, _, t1) = indep.run(3);
+    assert_ne!(t0.replicate, t1.replicate);
+}
+
+#[test]
+fn campaign_killed_midway_resumes_to_the_same_dataset() {
+    let spec = concat!(env!("CARGO_MANIFEST_DIR"), "/campaigns/quick.toml");
+    let (full, cut) = (tmp("full"), tmp("cut"));
+    let (code, _, err) = beaver(&[
+        "run",
+        spec,
+        "--out",
+        full.to_str().unwrap(),
+        "--threads",
+        "1",
+        "--quiet",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_beaver-mc"))
+        .args([
+            "run",
+            spec,
+            "--out",
+            cut.to_str().unwrap(),
+            "--threads",
+            "1",
+            "--quiet",
+        ])
+        .env("BEAVER_MC_TEST_ABORT_AFTER_BLOCKS", "2")
+        .output()
+        .unwrap();
+    assert!(
+        !o.status.success(),
+        "the test hook should have aborted the run"
+    );
+    let committed = beaver_mc::campaign::committed_blocks(&cut).unwrap();
+    assert_eq!(committed.len(), 2, "two blocks committed before the crash");
+    // Without --resume the folder is refused; with it only the missing blocks run.
+    let (code, _, err) = beaver(&["run", spec, "--out", cut.to_str().unwrap(), "--quiet"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("--resume"), "{err}");
+    let (code, out, err) = beaver(&[
+        "run",
+        spec,
+        "--out",
+        cut.to_str().unwrap(),
+        "--resume",
+        "--quiet",
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["summary"]["blocks_run"], 2);
+    assert_eq!(v["summary"]["blocks_skipped"], 2);
+    assert_eq!(content(&full), content(&cut));
+    // Running once more changes nothing.
+    let (code, out, _) = beaver(&[
+        "run",
+        spec,
+        "--out",
+        cut.to_str().unwrap(),
+        "--resume",
+        "--quiet",
+        "--json",
+    ]);
+    assert_eq!(code, 0);
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["summary"]["blocks_run"], 0);
+    assert_eq!(content(&full), content(&cut));
+    for d in [full, cut] {
+        std::fs::remove_dir_all(d).unwrap();
+    }
+}
+
+#[test]
+fn campaign_isolates_failed_runs() {
+    let text = r#"
+[campaign]
+name = "failures"
+replicates = 2
+duration = 40.0
+output_rate = 2.0
+block_size = 3
+[campaign.psd]
+nperseg = 32
+[integrator]
+method = "rk4"
+step = 0.01
+[[cells]]
+[[cells]]
+operating_point = { speed = 200.0 }          # no trim: needs far more than take-off power
+[[cells]]
+integrator = { method = "euler", step = 0.5 } # forward Euler unstable on the roll mode
+turbulence = { preset = "none" }             # (held noise would cut the step to noise_dt)
+"#;
+    let c = Campaign::parse(text, "failures.toml").unwrap();
+    assert_eq!(c.n_cells(), 3);
+    let out = tmp("fail");
+    let s = execute(&c, &opts(&out, 2, Shard::default())).unwrap();
+    assert_eq!(s.runs_by_status.get("completed"), Some(&2));
+    assert_eq!(s.runs_by_status.get("trim_failed"), Some(&2));
+    let bad: u64 = s
+        .runs_by_status
+        .iter()
+        .filter(|(k, _)| k.as_str() == "envelope_exceeded" || k.as_str() == "diverged")
+        .map(|(_, v)| v)
+        .sum();
+    assert_eq!(bad, 2, "{:?}", s.runs_by_status);
+    assert_eq!(s.failed(), 4);
+    let mut statuses = vec![];
+    for b in 0..c.n_blocks() {
+        let (batches, _) =
+            beaver_mc::output::read_parquet(&out.join(format!("runs/part-{b:06}.parquet")))
+                .unwrap();
+        for batch in batches {
+            let st = batch
+                .column_by_name("status")
+                .unwrap()
+                .as_any()
+                .downcast_ref::<arrow_array::StringArray>()
+                .unwrap()
+                .clone();
+            let msg = batch
+                .column_by_name("message")
+                .unwrap()
+                .as_any()
+                .downcast_ref::<arrow_array::StringArray>()
+                .unwrap()
+                .clone();
+            for i in 0..st.len() {
+                statuses.push((st.value(i).to_string(), msg.value(i).to_string()));
+            }
+        }
+    }
+    assert_eq!(statuses.len(), 6);
+    assert!(
+        statuses
+            .iter()
+            .any(|(s, m)| s == "trim_failed" && m.contains("engine")),
+        "{statuses:?}"
+    );
+    assert!(
+        statuses
+            .iter()
+            .any(|(s, m)| s != "completed" && s != "trim_failed" && m.contains("at t =")),
+        "{statuses:?}"
+    );
+    // The CLI says so in its exit status.
+    let spec = out.join("failures.toml");
+    std::fs::write(&spec, text).unwrap();
+    let (code, stdout, _) = beaver(&[
+        "run",
+        spec.to_str().unwrap(),
+        "--out",
+        out.join("again").to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert_eq!(code, 1);
+    assert!(stdout.contains("4 runs did not complete"), "{stdout}");
+    std::fs::remove_dir_all(out).unwrap();
+}
+
+#[test]
+fn campaign_malformed_specs_are_clear_errors() {
+    let base =
+        "[campaign]\nname = \"x\"\nreplicates = 1\nduration = 10.0\n[campaign.psd]\nnperseg = 64\n";
+    let cases = [
+        (
+            format!("{base}[turbulence]\nsigm_u = 1.0\n"),
+            "unknown field `sigm_u`",
+        ),
+        (
+            format!("{base}[turbulence]\nsigma_u = [1.0, 2.0, -1.0]\npreset = \"custom\"\n"),
+            "turbulence.sigma_u[2]: must be >= 0, got -1",
+        ),
+        (
+            format!("{base}[operating_point]\nspeed = []\n"),
+            "operating_point.speed: empty list",
+        ),
+        (
+            format!("{base}[integrator]\nmethod = \"rk4\"\nstep = -0.01\n"),
+            "integrator.step: must be > 0, got -0.01",
+        ),
+        (
+            format!("{base}[integrator]\nrtol = \"tight\"\n"),
+            "invalid type: string \"tight\", expected f64",
+        ),
+        (
+            format!("{base}[integrator]\nmethod = [\"rk45\", \"rk5\"]\n"),
+            "integrator.method[1]: unknown method 'rk5'",
+        ),
+        (
+            format!("{base}[turbulence]\nfilter = \"fancy\"\n"),
+            "turbulence.filter: unknown value 'fancy'",
+        ),
+        (
+            "[campaign]\nname = \"x\"\nduration = 10.0\n".to_string(),
+            "missing field `replicates`",
+        ),
+        (
+            format!("{base}[[cells]]\nturbulence = {{ noise_dtt = 0.1 }}\n"),
+            "cells[0].turbulence",
+        ),
+        (
+            format!("{base}[turbulence]\nfilter = \"discrete\"\nnoise = \"per-step\"\n"),
+            "needs noise 'held'",
+        ),
+        (
+            base.replace("nperseg = 64", "nperseg = 4096"),
+            "campaign.psd.nperseg",
+        ),
+        (
+            format!("{base}[integrator]\nmethod = \"rk4\"\nstep = 0.05\n"),
+            "integrator.step: fixed step 0.05 s exceeds the held-noise sample time 0.01 s",
+        ),
+    ];
+    for (text, needle) in cases {
+        let e = Campaign::parse(&text, "bad.toml")
+            .expect_err(needle)
+            .to_string();
+        assert!(
+            e.starts_with("bad.toml: ") && e.contains(needle),
+            "expected '{needle}' in: {e}"
+        );
+    }
+    // And through the CLI: exit status 2, one clear line.
+    let d = tmp("badspec");
+    std::fs::create_dir_all(&d).unwrap();
+    let f = d.join("bad.toml");
+    std::fs::write(
+        &f,
+        format!("{base}[integrator]\nmethod = \"rk4\"\nstep = -1.0\n"),
+    )
+    .unwrap();
+    let (code, _, err) = beaver(&["run", f.to_str().unwrap(), "--dry-run"]);
+    assert_eq!(code, 2);
+    assert!(
+        err.starts_with("error: ") && err.contains("integrator.step"),
+        "{err}"
+    );
+    std::fs::remove_dir_all(d).unwrap();
+}
+
+#[test]
+fn campaign_dry_run_lists_cells() {
+    let spec = concat!(env!("CARGO_MANIFEST_DIR"), "/campaigns/min-step.toml");
+    let (code, out, _) = beaver(&["run", spec, "--dry-run", "--json"]);
+    assert_eq!(code, 0);
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["n_cells"], 10);
+    assert_eq!(v["n_runs"], 500);
+    // Last key varies fastest: min_step cycles within each noise mode.
+    assert_eq!(v["cells"][0]["noise"], "per-step");
+    assert_eq!(v["cells"][1]["min_step_s"], 0.01);
+    assert_eq!(v["cells"][5]["noise"], "held");
+}
