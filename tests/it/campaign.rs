@@ -336,8 +336,8 @@ fn campaign_malformed_specs_are_clear_errors() {
             "campaign.psd.nperseg",
         ),
         (
-            format!("{base}[integrator]\nmethod = \"rk4\"\nstep = 0.05\n"),
-            "integrator.step: fixed step 0.05 s exceeds the held-noise sample time 0.01 s",
+            format!("{base}[integrator]\nmethod = \"rk4\"\nstep = 0.015\n"),
+            "integrator.step: fixed step 0.015 s exceeds the held-noise sample time 0.01 s",
         ),
     ];
     for (text, needle) in cases {
