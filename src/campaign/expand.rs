@@ -457,13 +457,15 @@ fn resolve(
                 LengthConvention::Mil8785c,
             ))
         }
-        o => return Err(spec_err(
-            file,
-            &at(5),
-            format!(
+        o => {
+            return Err(spec_err(
+                file,
+                &at(5),
+                format!(
                 "unknown preset \"{o}\", expected none, oloop2, custom, light, moderate or severe"
             ),
-        )),
+            ))
+        }
     };
     let step_opt = method.is_fixed_step().then_some(step);
     let settings = Settings {

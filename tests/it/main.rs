@@ -6,4 +6,5 @@ mod common;
 mod fdc_reference;
 mod integrators;
 mod model_props;
+mod python;
 mod turbulence;

@@ -1,0 +1,82 @@
+//! The dataset as notebooks see it: pyarrow (pinned, installed here into a local venv)
+//! reads the folder as it stands.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+/// A venv under the cargo target dir with analysis/requirements.txt installed.
+fn venv() -> PathBuf {
+    let root = Path::new(env!("CARGO_TARGET_TMPDIR")).join("pyenv");
+    let py = root.join("bin/python");
+    let req = Path::new(env!("CARGO_MANIFEST_DIR")).join("analysis/requirements.txt");
+    let stamp = root.join(".requirements");
+    let wanted = std::fs::read_to_string(&req).unwrap();
+    if std::fs::read_to_string(&stamp).ok().as_deref() != Some(wanted.as_str()) {
+        let ok = Command::new("python3")
+            .args(["-m", "venv", "--clear"])
+            .arg(&root)
+            .status()
+            .expect("python3 must be installed")
+            .success();
+        assert!(ok, "python3 -m venv failed");
+        let o = Command::new(&py)
+            .args([
+                "-m",
+                "pip",
+                "install",
+                "--quiet",
+                "--disable-pip-version-check",
+                "-r",
+            ])
+            .arg(&req)
+            .output()
+            .unwrap();
+        assert!(
+            o.status.success(),
+            "pip install failed:\n{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        std::fs::write(&stamp, wanted).unwrap();
+    }
+    py
+}
+
+#[test]
+fn python_pyarrow_reads_the_dataset_as_it_stands() {
+    let c = beaver_mc::campaign::Campaign::load(Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/campaigns/quick.toml"
+    )))
+    .unwrap();
+    let out = std::env::temp_dir().join(format!("beaver-it-py-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let opts = beaver_mc::campaign::ExecOptions {
+        out: out.clone(),
+        threads: Some(2),
+        shard: Default::default(),
+        stop: None,
+        abort_after_blocks: None,
+        observer: None,
+    };
+    beaver_mc::campaign::execute(&c, &opts).unwrap();
+    // A stray temporary file (as a crash leaves) must not disturb readers.
+    std::fs::write(out.join("runs/.part-000009.parquet.tmp-1"), b"partial").unwrap();
+    let py = venv();
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("analysis/smoke_read_dataset.py");
+    let o = Command::new(py).arg(script).arg(&out).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    println!("{v}");
+    assert_eq!(v["runs"], c.n_runs());
+    assert_eq!(v["runs"], v["n_runs_manifest"]);
+    assert_eq!(v["psd_rows"], v["psd_rows_expected"]);
+    assert_eq!(v["run_index_unique"], true);
+    assert_eq!(v["ensemble_runs"], c.spec.campaign.replicates);
+    // Frequency grid k·fs/nperseg up to Nyquist; densities finite and non-negative.
+    let (fs, nperseg) = (c.spec.campaign.output_rate, c.spec.campaign.psd.nperseg);
+    assert!((v["df_hz"].as_f64().unwrap() - fs / nperseg as f64).abs() < 1e-12);
+    assert!((v["f_max_hz"].as_f64().unwrap() - fs / 2.0).abs() < 1e-12);
+    assert_eq!(v["n_bins"], nperseg / 2 + 1);
+    assert_eq!(v["psd_finite_nonnegative"], true);
+    std::fs::remove_dir_all(out).unwrap();
+}
