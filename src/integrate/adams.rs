@@ -173,12 +173,7 @@ where
             } else {
                 f64::INFINITY
             };
-            let at_floor = h <= self.settings.min_step && !reaches;
-            let floor_accept = at_floor
-                && finite
-                && self.settings.min_step > 0.0
-                && self.settings.min_step_policy == super::MinStepPolicy::Accept;
-            if err <= 1.0 || floor_accept {
+            if err <= 1.0 || self.floor_accept(h, reaches, finite) {
                 if err > 1.0 {
                     self.stats.clamped_min_step += 1;
                 }
@@ -231,7 +226,6 @@ where
                 self.stats.accept(h);
                 return Ok(());
             }
-            self.stats.rejected += 1;
             self.adams.fails += 1;
             // Second failure in a row: drop an order; third: restart at order 1 (ode113).
             if self.adams.fails == 2 && self.adams.k > 1 {
@@ -241,23 +235,8 @@ where
                 self.adams.k = 1;
                 self.adams.steps_at_order = 0;
             }
-            if !finite && at_floor {
-                return Err(StepError::NonFinite { t_s: *t });
-            }
             grow_limit = 1.0;
-            let fac = if finite {
-                (0.9 * err.powf(-1.0 / (k as f64 + 1.0))).clamp(0.2, 0.9)
-            } else {
-                0.2
-            };
-            let wanted = h * fac;
-            if wanted < 1e-14 * t.abs().max(1.0) {
-                return Err(StepError::StepSizeTooSmall {
-                    t_s: *t,
-                    h_wanted_s: wanted,
-                });
-            }
-            self.h = self.min_step_check(*t, wanted)?;
+            self.after_reject(*t, h, err, k as f64, finite, 0.9, reaches)?;
         }
     }
 }

@@ -234,11 +234,7 @@ where
             }
             let d = xc - x_pred;
             let err = self.err_norm(&d, x, &xc) / (k as f64 + 1.0);
-            let at_floor = h <= self.settings.min_step && !reaches;
-            let floor_accept = at_floor
-                && self.settings.min_step > 0.0
-                && self.settings.min_step_policy == super::MinStepPolicy::Accept;
-            if err <= 1.0 || floor_accept {
+            if err <= 1.0 || self.floor_accept(h, reaches, true) {
                 if err > 1.0 {
                     self.stats.clamped_min_step += 1;
                 }
@@ -305,7 +301,6 @@ where
                 self.stats.accept(h);
                 return Ok(());
             }
-            self.stats.rejected += 1;
             self.bdf.fails += 1;
             if self.bdf.fails >= 2 && self.bdf.k > 1 {
                 self.bdf.k -= 1;
@@ -313,14 +308,7 @@ where
                 self.bdf.prev_d_valid = false;
             }
             grow_limit = 1.0;
-            let wanted = h * (0.9 * err.powf(-1.0 / (k as f64 + 1.0))).clamp(0.2, 0.9);
-            if wanted < 1e-14 * t.abs().max(1.0) {
-                return Err(StepError::StepSizeTooSmall {
-                    t_s: *t,
-                    h_wanted_s: wanted,
-                });
-            }
-            self.h = self.min_step_check(*t, wanted)?;
+            self.after_reject(*t, h, err, k as f64, true, 0.9, reaches)?;
         }
     }
 }

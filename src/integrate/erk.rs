@@ -137,12 +137,7 @@ where
             } else {
                 f64::INFINITY
             };
-            let at_floor = h <= self.settings.min_step && !reaches;
-            let floor_accept = at_floor
-                && finite
-                && self.settings.min_step > 0.0
-                && self.settings.min_step_policy == super::MinStepPolicy::Accept;
-            if err <= 1.0 || floor_accept {
+            if err <= 1.0 || self.floor_accept(h, reaches, finite) {
                 if err > 1.0 {
                     self.stats.clamped_min_step += 1;
                 }
@@ -172,28 +167,8 @@ where
                 self.stats.accept(h);
                 return Ok(());
             }
-            self.stats.rejected += 1;
-            if !finite && at_floor {
-                return Err(StepError::NonFinite { t_s: *t });
-            }
             grow_limit = 1.0;
-            let fac = if finite {
-                (0.9 * err.powf(-1.0 / (q + 1.0))).clamp(0.2, 1.0)
-            } else {
-                0.2
-            };
-            let wanted = h * fac;
-            if wanted < 1e-14 * t.abs().max(1.0) {
-                return Err(if finite {
-                    StepError::StepSizeTooSmall {
-                        t_s: *t,
-                        h_wanted_s: wanted,
-                    }
-                } else {
-                    StepError::NonFinite { t_s: *t }
-                });
-            }
-            self.h = self.min_step_check(*t, wanted)?;
+            self.after_reject(*t, h, err, q, finite, 1.0, reaches)?;
         }
     }
 }

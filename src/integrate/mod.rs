@@ -508,6 +508,55 @@ where
         }
     }
 
+    /// A step that failed its error test is nevertheless taken when it already is at
+    /// `min_step` under the `accept` policy (and was not shortened to land on a stop).
+    fn floor_accept(&self, h: f64, reaches: bool, finite: bool) -> bool {
+        h <= self.settings.min_step
+            && !reaches
+            && finite
+            && self.settings.min_step > 0.0
+            && self.settings.min_step_policy == MinStepPolicy::Accept
+    }
+
+    /// Count a rejected step and choose the next trial: h·0.9·err^(−1/(q+1)) limited to
+    /// [0.2, max_fac] (0.2 after a non-finite trial). Fails when the trial was non-finite
+    /// at `min_step`, when the step falls below round-off, or below `min_step` under the
+    /// `fail` policy.
+    #[allow(clippy::too_many_arguments)]
+    fn after_reject(
+        &mut self,
+        t: f64,
+        h: f64,
+        err: f64,
+        q: f64,
+        finite: bool,
+        max_fac: f64,
+        reaches: bool,
+    ) -> Result<(), StepError> {
+        self.stats.rejected += 1;
+        if !finite && h <= self.settings.min_step && !reaches {
+            return Err(StepError::NonFinite { t_s: t });
+        }
+        let fac = if finite {
+            (0.9 * err.powf(-1.0 / (q + 1.0))).clamp(0.2, max_fac)
+        } else {
+            0.2
+        };
+        let wanted = h * fac;
+        if wanted < 1e-14 * t.abs().max(1.0) {
+            return Err(if finite {
+                StepError::StepSizeTooSmall {
+                    t_s: t,
+                    h_wanted_s: wanted,
+                }
+            } else {
+                StepError::NonFinite { t_s: t }
+            });
+        }
+        self.h = self.min_step_check(t, wanted)?;
+        Ok(())
+    }
+
     /// Apply the min-step policy to a wanted step; Err when it must fail.
     fn min_step_check(&self, t: f64, h_wanted: f64) -> Result<f64, StepError> {
         let hmin = self.settings.min_step;
