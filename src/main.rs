@@ -29,6 +29,9 @@ enum Command {
     /// dataset. Exit status 0 when every run completed, 1 when some did not (their
     /// status is in runs/), 2 on a bad spec, 130 when interrupted.
     Run(cli::run::RunArgs),
+    /// Ensemble statistics of a dataset against Dryden theory: writes DIR/stats/ and a
+    /// verdict table; exit status 0 when every applicable verdict passes, 1 otherwise.
+    Analyze(cli::analyze::AnalyzeArgs),
 }
 
 fn main() -> ExitCode {
@@ -38,6 +41,7 @@ fn main() -> ExitCode {
         Command::Linearize(a) => cli::trim::run_linearize(a).map(|_| 0),
         Command::Simulate(a) => cli::simulate::run_simulate(a).map(|ok| if ok { 0 } else { 1 }),
         Command::Run(a) => cli::run::run_run(a),
+        Command::Analyze(a) => cli::analyze::run_analyze(a),
     };
     match result {
         Ok(code) => ExitCode::from(code),

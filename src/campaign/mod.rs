@@ -16,6 +16,7 @@
 //! runs the blocks b with b mod N = I. A folder holding a different campaign (other
 //! spec hash) is refused.
 
+pub mod analyze;
 pub mod expand;
 pub mod spec;
 pub mod table;

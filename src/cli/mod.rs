@@ -1,5 +1,6 @@
 //! Command-line layer: parse, call the library, print. No physics here.
 
+pub mod analyze;
 pub mod oppoint;
 pub mod run;
 pub mod simulate;
