@@ -49,6 +49,9 @@ pub struct ChannelResult {
     pub note: String,
     /// Airspeed the theory is evaluated at [m/s].
     pub v_theory_mps: f64,
+    /// Ensemble-mean mean square / σ² of the cell's parameters (every turbulent cell,
+    /// with or without applicable theory; e.g. the per-step noise studies).
+    pub variance_ratio_observed: f64,
     /// The comparison (when applicable).
     pub verdict: Option<CellVerdict>,
     /// Expected Welch estimate per bin (when applicable).
@@ -193,6 +196,7 @@ pub fn analyze(dir: &Path, opts: &AnalyzeOptions) -> Result<Analysis> {
                 applicable: false,
                 note: String::new(),
                 v_theory_mps: f64::NAN,
+                variance_ratio_observed: f64::NAN,
                 verdict: None,
                 expected: vec![],
             };
@@ -201,6 +205,15 @@ pub fn analyze(dir: &Path, opts: &AnalyzeOptions) -> Result<Analysis> {
                 results.push(res);
                 continue;
             };
+            if !done.is_empty() {
+                let s2 = t.params.sigma()[a].powi(2);
+                res.variance_ratio_observed = done
+                    .iter()
+                    .map(|k| runs[k].stats[*g].1 + runs[k].stats[*g].0.powi(2))
+                    .sum::<f64>()
+                    / done.len() as f64
+                    / s2;
+            }
             let noise = if opts.force_held_theory {
                 NoiseMode::Held
             } else {

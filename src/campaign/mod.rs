@@ -278,12 +278,111 @@ fn channel_stats(x: &[f64]) -> [f64; 4] {
     [mean, var, lo, hi]
 }
 
+/// What a block keeps of a finished run: its summary, never the full time series
+/// (memory per block is independent of the run length unless time series are asked).
 struct RunRow {
+    run_index: u64,
+    cell: u64,
+    replicate: u64,
+    status: Status,
+    message: String,
+    t_end_s: f64,
+    stats: crate::integrate::Stats,
+    trim_residual: f64,
+    /// mean, var, min, max per channel (CHANNELS without time_s), after the warm-up.
+    ch_stats: Vec<[f64; 4]>,
+    /// Welch PSD per PSD channel (completed runs only).
+    psd: Vec<Vec<f64>>,
+    /// Decimated time series: time, then the selected channels.
+    ts: Option<Vec<Vec<f64>>>,
+    wall_s: f64,
+}
+
+/// Time-series selection of the campaign: (decimation, channel names).
+fn timeseries_selection(c: &Campaign) -> Option<(u64, Vec<String>)> {
+    let all = || {
+        CHANNELS
+            .iter()
+            .skip(1)
+            .map(|s| s.to_string())
+            .collect::<Vec<_>>()
+    };
+    match &c.spec.campaign.timeseries {
+        TimeseriesSetting::Off => None,
+        TimeseriesSetting::Word(w) if w == "off" => None,
+        TimeseriesSetting::Word(_) => Some((1, all())),
+        TimeseriesSetting::Table(tt) => Some((
+            tt.decimate,
+            tt.channels
+                .clone()
+                .unwrap_or_else(all)
+                .into_iter()
+                .filter(|c| c != "time_s")
+                .collect(),
+        )),
+    }
+}
+
+fn summarise(
+    c: &Campaign,
+    welch: &mut Welch,
     run_index: u64,
     cell: u64,
     replicate: u64,
     out: RunOutput,
     wall_s: f64,
+) -> RunRow {
+    let cs = &c.spec.campaign;
+    let skip = (cs.warmup * cs.output_rate).ceil() as usize;
+    let ch_stats = out
+        .channels
+        .iter()
+        .skip(1)
+        .map(|ch| channel_stats(ch.get(skip..).unwrap_or(&[])))
+        .collect();
+    let psd = if out.status == Status::Completed {
+        cs.psd
+            .channels
+            .iter()
+            .map(|ch| {
+                welch.psd(
+                    &out.channel(ch).expect("validated channel")[skip..],
+                    cs.output_rate,
+                )
+            })
+            .collect()
+    } else {
+        vec![]
+    };
+    let ts = timeseries_selection(c).map(|(dec, chans)| {
+        let pick = |x: &[f64]| {
+            x.iter()
+                .step_by(dec as usize)
+                .copied()
+                .collect::<Vec<f64>>()
+        };
+        let mut v = vec![pick(&out.channels[0])];
+        v.extend(
+            chans
+                .iter()
+                .map(|ch| pick(out.channel(ch).expect("validated channel"))),
+        );
+        v
+    });
+    RunRow {
+        run_index,
+        cell,
+        replicate,
+        status: out.status,
+        trim_residual: out.trim.as_ref().map_or(f64::NAN, |t| t.residual),
+        message: out.message,
+        t_end_s: out.t_end_s,
+        stats: out.stats,
+        ch_stats,
+        psd,
+        ts,
+        wall_s,
+    }
 }
 
 /// Trims, once per distinct operating point (a failed trim is kept as its message).
@@ -319,6 +418,7 @@ fn trims(c: &Campaign) -> Vec<std::result::Result<TrimPoint, String>> {
 fn run_one(
     c: &Campaign,
     trims: &[std::result::Result<TrimPoint, String>],
+    welch: &mut Welch,
     run_index: u64,
 ) -> Result<RunRow> {
     let (cell, replicate, spec) = c.run(run_index);
@@ -334,13 +434,16 @@ fn run_one(
             channels: vec![Vec::new(); CHANNELS.len()],
         },
     };
-    Ok(RunRow {
+    let wall = t0.elapsed().as_secs_f64();
+    Ok(summarise(
+        c,
+        welch,
         run_index,
-        cell: cell.cell_index,
+        cell.cell_index,
         replicate,
         out,
-        wall_s: t0.elapsed().as_secs_f64(),
-    })
+        wall,
+    ))
 }
 
 fn provenance(c: &Campaign, b: u64) -> Vec<(String, String)> {
@@ -359,7 +462,6 @@ fn provenance(c: &Campaign, b: u64) -> Vec<(String, String)> {
 
 fn write_block(c: &Campaign, out: &Path, b: u64, rows: &[RunRow]) -> Result<BlockMarker> {
     let cs = &c.spec.campaign;
-    let skip = (cs.warmup * cs.output_rate).ceil() as usize;
     let meta = provenance(c, b);
     // runs/
     let mut t = Table::default();
@@ -393,22 +495,18 @@ fn write_block(c: &Campaign, out: &Path, b: u64, rows: &[RunRow]) -> Result<Bloc
     scol!("min_step_policy" => min_step_policy);
     t.push(
         "status",
-        Col::Str(
-            rows.iter()
-                .map(|r| r.out.status.name().to_string())
-                .collect(),
-        ),
+        Col::Str(rows.iter().map(|r| r.status.name().to_string()).collect()),
     );
     t.push(
         "message",
-        Col::Str(rows.iter().map(|r| r.out.message.clone()).collect()),
+        Col::Str(rows.iter().map(|r| r.message.clone()).collect()),
     );
     t.push(
         "t_end_s",
-        Col::F64(rows.iter().map(|r| r.out.t_end_s).collect()),
+        Col::F64(rows.iter().map(|r| r.t_end_s).collect()),
     );
     macro_rules! ucol {
-        ($($name:literal => $f:ident),*) => {$( t.push($name, Col::U64(rows.iter().map(|r| r.out.stats.$f).collect())); )*};
+        ($($name:literal => $f:ident),*) => {$( t.push($name, Col::U64(rows.iter().map(|r| r.stats.$f).collect())); )*};
     }
     ucol!("steps" => steps, "rejected_steps" => rejected, "rhs_evals" => rhs_evals, "jac_evals" => jac_evals, "lu_decomps" => lu_decomps, "newton_failures" => newton_failures, "clamped_min_step" => clamped_min_step, "restarts" => restarts);
     t.push(
@@ -416,8 +514,8 @@ fn write_block(c: &Campaign, out: &Path, b: u64, rows: &[RunRow]) -> Result<Bloc
         Col::F64(
             rows.iter()
                 .map(|r| {
-                    if r.out.stats.steps > 0 {
-                        r.out.stats.h_min
+                    if r.stats.steps > 0 {
+                        r.stats.h_min
                     } else {
                         f64::NAN
                     }
@@ -430,8 +528,8 @@ fn write_block(c: &Campaign, out: &Path, b: u64, rows: &[RunRow]) -> Result<Bloc
         Col::F64(
             rows.iter()
                 .map(|r| {
-                    if r.out.stats.steps > 0 {
-                        r.out.stats.h_max
+                    if r.stats.steps > 0 {
+                        r.stats.h_max
                     } else {
                         f64::NAN
                     }
@@ -441,32 +539,17 @@ fn write_block(c: &Campaign, out: &Path, b: u64, rows: &[RunRow]) -> Result<Bloc
     );
     t.push(
         "trim_residual",
-        Col::F64(
-            rows.iter()
-                .map(|r| r.out.trim.as_ref().map_or(f64::NAN, |t| t.residual))
-                .collect(),
-        ),
+        Col::F64(rows.iter().map(|r| r.trim_residual).collect()),
     );
     t.push(
         "wall_time_s",
         Col::F64(rows.iter().map(|r| r.wall_s).collect()),
     );
-    let stats: Vec<Vec<[f64; 4]>> = rows
-        .iter()
-        .map(|r| {
-            r.out
-                .channels
-                .iter()
-                .skip(1)
-                .map(|ch| channel_stats(ch.get(skip..).unwrap_or(&[])))
-                .collect()
-        })
-        .collect();
     for (k, ch) in CHANNELS.iter().enumerate().skip(1) {
         for (s, suffix) in ["mean", "var", "min", "max"].iter().enumerate() {
             t.push(
                 format!("{ch}_{suffix}"),
-                Col::F64(stats.iter().map(|st| st[k - 1][s]).collect()),
+                Col::F64(rows.iter().map(|r| r.ch_stats[k - 1][s]).collect()),
             );
         }
     }
@@ -480,15 +563,11 @@ fn write_block(c: &Campaign, out: &Path, b: u64, rows: &[RunRow]) -> Result<Bloc
         nperseg: cs.psd.nperseg,
         noverlap: (cs.psd.overlap * cs.psd.nperseg as f64).round() as usize,
     };
-    let mut welch = Welch::new(cfg)?;
     let freqs = cfg.frequencies(cs.output_rate);
     let (mut ri, mut chn, mut fr, mut ps) = (vec![], vec![], vec![], vec![]);
-    let mut spec_buf = vec![0.0; freqs.len()];
-    for r in rows.iter().filter(|r| r.out.status == Status::Completed) {
-        for ch in &cs.psd.channels {
-            let x = &r.out.channel(ch).expect("validated channel")[skip..];
-            welch.psd_into(x, cs.output_rate, &mut spec_buf);
-            for (f, p) in freqs.iter().zip(&spec_buf) {
+    for r in rows.iter().filter(|r| r.status == Status::Completed) {
+        for (ch, spec) in cs.psd.channels.iter().zip(&r.psd) {
+            for (f, p) in freqs.iter().zip(spec) {
                 ri.push(r.run_index);
                 chn.push(ch.clone());
                 fr.push(*f);
@@ -509,35 +588,25 @@ fn write_block(c: &Campaign, out: &Path, b: u64, rows: &[RunRow]) -> Result<Bloc
     parts.push(psd_part);
 
     // timeseries/ (when asked): long format, decimated.
-    let ts = match &cs.timeseries {
-        TimeseriesSetting::Off => None,
-        TimeseriesSetting::Word(w) if w == "off" => None,
-        TimeseriesSetting::Word(_) => Some((1u64, None)),
-        TimeseriesSetting::Table(tt) => Some((tt.decimate, tt.channels.clone())),
-    };
-    if let Some((dec, chans)) = ts {
-        let chans: Vec<String> =
-            chans.unwrap_or_else(|| CHANNELS.iter().skip(1).map(|s| s.to_string()).collect());
+    if let Some((_, chans)) = timeseries_selection(c) {
         let mut t = Table::default();
         let mut run_col = vec![];
         let mut time_col = vec![];
         let mut data: Vec<Vec<f64>> = vec![vec![]; chans.len()];
         for r in rows {
-            let time = &r.out.channels[0];
-            for i in (0..time.len()).step_by(dec as usize) {
+            let Some(ts) = &r.ts else { continue };
+            for i in 0..ts[0].len() {
                 run_col.push(r.run_index);
-                time_col.push(time[i]);
-                for (k, ch) in chans.iter().enumerate() {
-                    data[k].push(r.out.channel(ch).expect("validated channel")[i]);
+                time_col.push(ts[0][i]);
+                for k in 0..chans.len() {
+                    data[k].push(ts[k + 1][i]);
                 }
             }
         }
         t.push("run_index", Col::U64(run_col));
         t.push("time_s", Col::F64(time_col));
         for (k, ch) in chans.iter().enumerate() {
-            if ch != "time_s" {
-                t.push(ch.clone(), Col::F64(std::mem::take(&mut data[k])));
-            }
+            t.push(ch.clone(), Col::F64(std::mem::take(&mut data[k])));
         }
         let (schema, batch) = t.batch()?;
         let ts_part = format!("timeseries/{}", part_name(b));
@@ -547,7 +616,7 @@ fn write_block(c: &Campaign, out: &Path, b: u64, rows: &[RunRow]) -> Result<Bloc
 
     let mut by = BTreeMap::new();
     for r in rows {
-        *by.entry(r.out.status.name().to_string()).or_insert(0) += 1;
+        *by.entry(r.status.name().to_string()).or_insert(0) += 1;
     }
     let range = c.block_runs(b);
     let marker = BlockMarker {
@@ -688,15 +757,27 @@ pub fn execute(c: &Campaign, opts: &ExecOptions) -> Result<Summary> {
             if stopped() {
                 return;
             }
+            let cs = &c.spec.campaign;
+            let cfg = WelchConfig {
+                nperseg: cs.psd.nperseg,
+                noverlap: (cs.psd.overlap * cs.psd.nperseg as f64).round() as usize,
+            };
+            let mut welch = match Welch::new(cfg) {
+                Ok(w) => w,
+                Err(e) => {
+                    *failure.lock().expect("lock") = Some(e);
+                    return;
+                }
+            };
             let mut rows = Vec::with_capacity(c.block_size() as usize);
             for ri in c.block_runs(b) {
                 if stopped() {
                     return; // abandon the block: it stays uncommitted
                 }
-                match run_one(c, &trims, ri) {
+                match run_one(c, &trims, &mut welch, ri) {
                     Ok(r) => {
                         if let Some(o) = opts.observer {
-                            o.run_done(r.out.status);
+                            o.run_done(r.status);
                         }
                         rows.push(r);
                     }
