@@ -508,11 +508,11 @@ where
         }
     }
 
-    /// A step that failed its error test is nevertheless taken when it already is at
-    /// `min_step` under the `accept` policy (and was not shortened to land on a stop).
-    fn floor_accept(&self, h: f64, reaches: bool, finite: bool) -> bool {
+    /// A step that failed its error test is nevertheless taken when it already is at or
+    /// below `min_step` under the `accept` policy — also when a stop shortened it: the
+    /// controller cannot go lower, and retrying would loop (issue 5 regression).
+    fn floor_accept(&self, h: f64, _reaches: bool, finite: bool) -> bool {
         h <= self.settings.min_step
-            && !reaches
             && finite
             && self.settings.min_step > 0.0
             && self.settings.min_step_policy == MinStepPolicy::Accept
@@ -534,7 +534,8 @@ where
         reaches: bool,
     ) -> Result<(), StepError> {
         self.stats.rejected += 1;
-        if !finite && h <= self.settings.min_step && !reaches {
+        let _ = reaches;
+        if !finite && h <= self.settings.min_step {
             return Err(StepError::NonFinite { t_s: t });
         }
         let fac = if finite {
