@@ -173,7 +173,7 @@ where
             } else {
                 f64::INFINITY
             };
-            if err <= 1.0 || self.floor_accept(h, reaches, finite) {
+            if err <= 1.0 || self.floor_accept(h, h_prop, finite) {
                 if err > 1.0 {
                     self.stats.clamped_min_step += 1;
                 }
@@ -236,7 +236,7 @@ where
                 self.adams.steps_at_order = 0;
             }
             grow_limit = 1.0;
-            self.after_reject(*t, h, err, k as f64, finite, 0.9, reaches)?;
+            self.after_reject(*t, h, err, k as f64, finite, 0.9, h_prop)?;
         }
     }
 }

@@ -234,7 +234,7 @@ where
             }
             let d = xc - x_pred;
             let err = self.err_norm(&d, x, &xc) / (k as f64 + 1.0);
-            if err <= 1.0 || self.floor_accept(h, reaches, true) {
+            if err <= 1.0 || self.floor_accept(h, h_prop, true) {
                 if err > 1.0 {
                     self.stats.clamped_min_step += 1;
                 }
@@ -308,7 +308,7 @@ where
                 self.bdf.prev_d_valid = false;
             }
             grow_limit = 1.0;
-            self.after_reject(*t, h, err, k as f64, true, 0.9, reaches)?;
+            self.after_reject(*t, h, err, k as f64, true, 0.9, h_prop)?;
         }
     }
 }

@@ -137,7 +137,7 @@ where
             } else {
                 f64::INFINITY
             };
-            if err <= 1.0 || self.floor_accept(h, reaches, finite) {
+            if err <= 1.0 || self.floor_accept(h, h_prop, finite) {
                 if err > 1.0 {
                     self.stats.clamped_min_step += 1;
                 }
@@ -168,7 +168,7 @@ where
                 return Ok(());
             }
             grow_limit = 1.0;
-            self.after_reject(*t, h, err, q, finite, 1.0, reaches)?;
+            self.after_reject(*t, h, err, q, finite, 1.0, h_prop)?;
         }
     }
 }

@@ -511,11 +511,18 @@ where
     /// A step that failed its error test is nevertheless taken when it already is at or
     /// below `min_step` under the `accept` policy — also when a stop shortened it: the
     /// controller cannot go lower, and retrying would loop (issue 5 regression).
-    fn floor_accept(&self, h: f64, _reaches: bool, finite: bool) -> bool {
-        h <= self.settings.min_step
+    /// `h` is the trial step and `h_prop` the controller's proposal before it was fitted to
+    /// the stop (which may stretch it by 1 %): the floor is reached when either is at
+    /// `min_step` up to round-off.
+    fn floor_accept(&self, h: f64, h_prop: f64, finite: bool) -> bool {
+        self.at_floor(h, h_prop)
             && finite
             && self.settings.min_step > 0.0
             && self.settings.min_step_policy == MinStepPolicy::Accept
+    }
+
+    fn at_floor(&self, h: f64, h_prop: f64) -> bool {
+        h.min(h_prop) <= self.settings.min_step * (1.0 + 1e-9)
     }
 
     /// Count a rejected step and choose the next trial: h·0.9·err^(−1/(q+1)) limited to
@@ -531,11 +538,10 @@ where
         q: f64,
         finite: bool,
         max_fac: f64,
-        reaches: bool,
+        h_prop: f64,
     ) -> Result<(), StepError> {
         self.stats.rejected += 1;
-        let _ = reaches;
-        if !finite && h <= self.settings.min_step {
+        if !finite && self.at_floor(h, h_prop) {
             return Err(StepError::NonFinite { t_s: t });
         }
         let fac = if finite {

@@ -321,7 +321,12 @@ fn regress_min_step_larger_than_the_interval_to_a_stop() {
     // x' = −50x: rk45 wants h ≈ 0.02 at tol 1e-8; stops every 0.01 s, min_step 0.1.
     let f = |_t: f64, x: &SVector<f64, 1>| x * -50.0;
     for policy in [MinStepPolicy::Accept, MinStepPolicy::Fail] {
-        let settings = Settings { min_step: 0.1, max_step: 1.0, min_step_policy: policy, ..Settings::adaptive(Method::Rk45, 1e-12, 1e-12) };
+        let settings = Settings {
+            min_step: 0.1,
+            max_step: 1.0,
+            min_step_policy: policy,
+            ..Settings::adaptive(Method::Rk45, 1e-12, 1e-12)
+        };
         let mut s = Solver::<1>::new(settings).unwrap();
         let (mut t, mut x) = (0.0, SVector::<f64, 1>::new(1.0));
         let mut r = Ok(());
@@ -338,7 +343,10 @@ fn regress_min_step_larger_than_the_interval_to_a_stop() {
                 assert_eq!(t, 1.0);
                 assert!(s.stats().clamped_min_step > 0);
             }
-            MinStepPolicy::Fail => assert!(matches!(r, Err(StepError::StepSizeTooSmall { .. })), "{r:?}"),
+            MinStepPolicy::Fail => assert!(
+                matches!(r, Err(StepError::StepSizeTooSmall { .. })),
+                "{r:?}"
+            ),
         }
     }
 }
