@@ -85,8 +85,13 @@ pub fn run_analyze(a: &AnalyzeArgs) -> Result<u8> {
                     );
                 }
                 None => println!(
-                    "{:>4} {:<7} {:>4} {:>4}  n/a: {}",
-                    r.cell_index, r.channel, r.n_runs, r.n_excluded, r.note
+                    "{:>4} {:<7} {:>4} {:>4}  n/a: {} (mean square / sigma^2 = {:.4})",
+                    r.cell_index,
+                    r.channel,
+                    r.n_runs,
+                    r.n_excluded,
+                    r.note,
+                    r.variance_ratio_observed
                 ),
             }
         }
