@@ -482,3 +482,51 @@ fn theory_val_nonlinear_matches_linear_for_small_inputs() {
         );
     }
 }
+
+/// scipy_val: our Welch reproduces `scipy.signal.welch` on the same samples to 1e-10
+/// relative (tests/data/welch_golden.json, scipy 1.15.3), for even and odd segment
+/// lengths, with and without overlap.
+#[test]
+fn scipy_val_welch_matches_scipy() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/welch_golden.json");
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    let x: Vec<f64> = v["x"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|a| a.as_f64().unwrap())
+        .collect();
+    let fs = v["fs"].as_f64().unwrap();
+    for case in v["cases"].as_array().unwrap() {
+        let cfg = WelchConfig {
+            nperseg: case["nperseg"].as_u64().unwrap() as usize,
+            noverlap: case["noverlap"].as_u64().unwrap() as usize,
+        };
+        let mut w = Welch::new(cfg).unwrap();
+        let got = w.psd(&x, fs);
+        let want: Vec<f64> = case["psd"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|a| a.as_f64().unwrap())
+            .collect();
+        let f: Vec<f64> = case["f"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|a| a.as_f64().unwrap())
+            .collect();
+        assert_eq!(got.len(), want.len(), "{cfg:?}");
+        for (a, b) in cfg.frequencies(fs).iter().zip(&f) {
+            assert!((a - b).abs() <= 1e-12 * b.abs().max(1.0));
+        }
+        let worst = got
+            .iter()
+            .zip(&want)
+            .map(|(a, b)| ((a - b) / b).abs())
+            .fold(0.0, f64::max);
+        println!("{cfg:?}: worst relative deviation from scipy {worst:.2e}");
+        assert!(worst <= 1e-10, "{cfg:?}: {worst}");
+    }
+}
