@@ -466,7 +466,11 @@ impl Turb {
         } else {
             let s = 1.0 / self.spec.noise_dt_s.sqrt();
             for a in 0..3 {
-                self.streams[a].seek(k);
+                // Sample k of the axis stream; sequential access needs no seek (a seek
+                // regenerates a ChaCha block: 17 % of a run before this check).
+                if self.streams[a].position() != k {
+                    self.streams[a].seek(k);
+                }
                 self.w[a] = self.streams[a].next() * s;
             }
         }

@@ -164,3 +164,40 @@ mod tests {
         );
     }
 }
+
+#[cfg(test)]
+mod golden {
+    use super::*;
+
+    /// Golden first draws of stream (seed 42, replicate 0, TurbU) and (42, 0, TurbW):
+    /// any change of generator, key derivation, stream addressing or Gaussian transform
+    /// changes every campaign's turbulence and must show here (STYLE.md P4).
+    #[test]
+    fn golden_first_draws() {
+        let mut u = NoiseStream::new(42, 0, Stream::TurbU);
+        let got: Vec<f64> = (0..8).map(|_| u.next()).collect();
+        let mut w = NoiseStream::new(42, 0, Stream::TurbW);
+        let got_w: Vec<f64> = (0..4).map(|_| w.next()).collect();
+        println!("{got:?}\n{got_w:?}");
+        assert_eq!(got, GOLDEN_U);
+        assert_eq!(got_w, GOLDEN_W);
+    }
+
+    // Pinned 2026-12-13 (issue 4), rand_chacha 0.9.0 ChaCha8, own Box–Muller.
+    const GOLDEN_U: [f64; 8] = [
+        -0.32306321556171397,
+        1.4160769148196728,
+        -0.8020521990853564,
+        0.877091048309736,
+        0.5644819662670518,
+        0.25389075835135,
+        -0.12376581575175778,
+        1.188021752240584,
+    ];
+    const GOLDEN_W: [f64; 4] = [
+        -1.6593901439559944,
+        -0.4586923375459523,
+        -0.943005584529146,
+        -0.5432569839464518,
+    ];
+}

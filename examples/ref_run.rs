@@ -1,0 +1,32 @@
+//! The reference OLOOP2 run (rk4 at 0.01 s, held noise) in a loop, for profilers:
+//! `cargo run --release --example ref_run -- 20`.
+use beaver_mc::integrate::{Method, Settings};
+use beaver_mc::sim::{simulate_from, RunSpec};
+fn main() {
+    let n: usize = std::env::args()
+        .nth(1)
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(20);
+    let spec = RunSpec {
+        integrator: Settings::fixed(Method::Rk4, 0.01),
+        ..RunSpec::default()
+    };
+    let tp = beaver_mc::trim::trim(&beaver_mc::model::Beaver::fdc(), &spec.trim).unwrap();
+    let t0 = std::time::Instant::now();
+    let mut acc = 0.0;
+    for r in 0..n {
+        let out = simulate_from(
+            &RunSpec {
+                replicate: r as u64,
+                ..spec.clone()
+            },
+            &tp,
+        )
+        .unwrap();
+        acc += out.channels[1][100];
+    }
+    println!(
+        "{:.2} ms per run ({acc})",
+        t0.elapsed().as_secs_f64() * 1e3 / n as f64
+    );
+}
