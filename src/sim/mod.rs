@@ -333,6 +333,19 @@ pub const CHANNELS: [&str; 38] = [
     "nz_g",
     "gamma_rad",
 ];
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// CHANNELS spells the state and control names of the model exactly.
+    #[test]
+    fn channel_names_agree_with_the_model() {
+        assert_eq!(&CHANNELS[1..13], &crate::model::STATE_NAMES[..]);
+        assert_eq!(&CHANNELS[13..19], &crate::model::INPUT_NAMES[..6]);
+        assert_eq!(&CHANNELS[19..25], &crate::model::INPUT_NAMES[6..]);
+    }
+}
+
 /// Column index of a channel.
 pub fn channel_index(name: &str) -> Option<usize> {
     CHANNELS.iter().position(|c| *c == name)
@@ -365,7 +378,6 @@ impl RunOutput {
 /// Turbulence machinery of a run.
 struct Turb {
     spec: TurbulenceSpec,
-    v0: f64,
     /// Constant-coefficient filters (or the discrete design speed).
     c0: [Coeffs; 3],
     streams: [NoiseStream; 3],
@@ -400,7 +412,6 @@ impl Turb {
         });
         Turb {
             spec: spec.clone(),
-            v0,
             c0,
             streams,
             w: [0.0; 3],
@@ -533,7 +544,6 @@ impl Turb {
             g[a + 1] = c.b0 * x1 + c.b1 * x2;
             gd[a + 1] = c.b0 * x2 + c.b1 * x2d;
         }
-        let _ = self.v0;
         (g, gd)
     }
 }
