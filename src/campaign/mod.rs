@@ -278,6 +278,31 @@ fn channel_stats(x: &[f64]) -> [f64; 4] {
     [mean, var, lo, hi]
 }
 
+/// Samples of the start-up window of each gust axis for `cell` (none without turbulence).
+pub fn startup_samples(c: &Campaign, cell: u64) -> Option<[usize; 3]> {
+    let cl = &c.cells[cell as usize];
+    let t = cl.run.turbulence.as_ref()?;
+    let fs = c.spec.campaign.output_rate;
+    Some(crate::turbulence::Axis::ALL.map(|a| {
+        let w = crate::turbulence::spectra::startup_window_s(&t.params, a, cl.speed_mps);
+        ((w * fs).round() as usize).max(1)
+    }))
+}
+
+fn startup_mean_squares(c: &Campaign, cell: u64, out: &RunOutput, skip: usize) -> [f64; 3] {
+    let Some(n) = startup_samples(c, cell) else {
+        return [f64::NAN; 3];
+    };
+    let mut ms = [f64::NAN; 3];
+    for (a, ch) in ["ug_mps", "vg_mps", "wg_mps"].iter().enumerate() {
+        let x = out.channel(ch).unwrap_or(&[]);
+        if let Some(w) = x.get(skip..skip + n[a]) {
+            ms[a] = w.iter().map(|v| v * v).sum::<f64>() / n[a] as f64;
+        }
+    }
+    ms
+}
+
 /// What a block keeps of a finished run: its summary, never the full time series
 /// (memory per block is independent of the run length unless time series are asked).
 struct RunRow {
@@ -291,6 +316,8 @@ struct RunRow {
     trim_residual: f64,
     /// mean, var, min, max per channel (CHANNELS without time_s), after the warm-up.
     ch_stats: Vec<[f64; 4]>,
+    /// Mean square of ug, vg, wg over the start-up window (TURBULENCE.md §3.1 test 7).
+    startup_ms: [f64; 3],
     /// Welch PSD per PSD channel (completed runs only).
     psd: Vec<Vec<f64>>,
     /// Decimated time series: time, then the selected channels.
@@ -340,6 +367,7 @@ fn summarise(
         .skip(1)
         .map(|ch| channel_stats(ch.get(skip..).unwrap_or(&[])))
         .collect();
+    let startup_ms = startup_mean_squares(c, cell, &out, skip);
     let psd = if out.status == Status::Completed {
         cs.psd
             .channels
@@ -379,6 +407,7 @@ fn summarise(
         t_end_s: out.t_end_s,
         stats: out.stats,
         ch_stats,
+        startup_ms,
         psd,
         ts,
         wall_s,
@@ -386,7 +415,7 @@ fn summarise(
 }
 
 /// Trims, once per distinct operating point (a failed trim is kept as its message).
-fn trims(c: &Campaign) -> Vec<std::result::Result<TrimPoint, String>> {
+pub(crate) fn trims(c: &Campaign) -> Vec<std::result::Result<TrimPoint, String>> {
     let mut cache: BTreeMap<[u64; 5], std::result::Result<TrimPoint, String>> = BTreeMap::new();
     c.cells
         .iter()
@@ -552,6 +581,12 @@ fn write_block(c: &Campaign, out: &Path, b: u64, rows: &[RunRow]) -> Result<Bloc
                 Col::F64(rows.iter().map(|r| r.ch_stats[k - 1][s]).collect()),
             );
         }
+    }
+    for (a, ch) in ["ug_mps", "vg_mps", "wg_mps"].iter().enumerate() {
+        t.push(
+            format!("{ch}_ms_startup"),
+            Col::F64(rows.iter().map(|r| r.startup_ms[a]).collect()),
+        );
     }
     let (schema, batch) = t.batch()?;
     let runs_part = format!("runs/{}", part_name(b));

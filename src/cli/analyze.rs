@@ -16,6 +16,11 @@ pub struct AnalyzeArgs {
     /// Print the whole analysis as JSON.
     #[arg(long)]
     json: bool,
+    /// Let the aircraft-response verdicts (nonlinear model vs its linear prediction)
+    /// decide the exit status too; by default they are reported only, because the
+    /// nonlinear aircraft legitimately departs from its linearisation at second order.
+    #[arg(long)]
+    gate_response: bool,
 }
 
 /// Run `analyze`; exit code 0 when every applicable verdict passes, 1 otherwise.
@@ -24,6 +29,7 @@ pub fn run_analyze(a: &AnalyzeArgs) -> Result<u8> {
         &a.dir,
         &AnalyzeOptions {
             allow_partial: a.allow_partial,
+            gate_response: a.gate_response,
             ..Default::default()
         },
     )?;
@@ -36,7 +42,7 @@ pub fn run_analyze(a: &AnalyzeArgs) -> Result<u8> {
             an.name, an.blocks[0], an.blocks[1], an.runs_by_status
         );
         println!(
-            "{:>4} {:<7} {:>4} {:>4} {:>8} {:>8} {:>8} {:>8} {:>8} {:>7}  verdict",
+            "{:>4} {:<9} {:>4} {:>4} {:>8} {:>8} {:>8} {:>8} {:>8} {:>7} {:>8}  verdict",
             "cell",
             "channel",
             "runs",
@@ -46,7 +52,8 @@ pub fn run_analyze(a: &AnalyzeArgs) -> Result<u8> {
             "bandpow",
             "logbias",
             "worstsub",
-            "cover"
+            "cover",
+            "startup"
         );
         for r in &an.results {
             match &r.verdict {
@@ -69,23 +76,42 @@ pub fn run_analyze(a: &AnalyzeArgs) -> Result<u8> {
                         .filter(|c| !c.pass)
                         .map(|c| c.name.as_str())
                         .collect();
+                    let num = |x: f64| {
+                        if x.is_finite() {
+                            format!("{x:+.4}")
+                        } else {
+                            "-".into()
+                        }
+                    };
+                    let verdict = if v.pass {
+                        "PASS".to_string()
+                    } else {
+                        format!("FAIL ({})", failed.join(", "))
+                    };
+                    let info = if r.kind == "response" && !a.gate_response {
+                        " [response: informative]"
+                    } else {
+                        ""
+                    };
                     println!(
-                        "{:>4} {:<7} {:>4} {:>4} {:>+8.4} {:>+8.4} {:>+8.4} {:>+8.4} {:>+8.4} {:>7.3}  {}",
+                        "{:>4} {:<9} {:>4} {:>4} {:>8} {:>8} {:>8} {:>8} {:>8} {:>7.3} {:>8}  {}{}",
                         r.cell_index,
                         r.channel,
                         r.n_runs,
                         r.n_excluded,
-                        g("variance_ratio"),
-                        g("mean_over_sigma"),
-                        g("band_power"),
-                        g("log_bias"),
-                        worst,
+                        num(g("variance_ratio")),
+                        num(g("mean_over_sigma")),
+                        num(g("band_power")),
+                        num(g("log_bias")),
+                        num(worst),
                         g("coverage"),
-                        if v.pass { "PASS".to_string() } else { format!("FAIL ({})", failed.join(", ")) }
+                        num(g("startup")),
+                        verdict,
+                        info
                     );
                 }
                 None => println!(
-                    "{:>4} {:<7} {:>4} {:>4}  n/a: {} (mean square / sigma^2 = {:.4})",
+                    "{:>4} {:<9} {:>4} {:>4}  n/a: {} (mean square / sigma^2 = {:.4})",
                     r.cell_index,
                     r.channel,
                     r.n_runs,
@@ -95,9 +121,19 @@ pub fn run_analyze(a: &AnalyzeArgs) -> Result<u8> {
                 ),
             }
         }
+        let has_response = an
+            .results
+            .iter()
+            .any(|r| r.kind == "response" && r.verdict.is_some());
         println!(
-            "overall: {}  (wrote {}/stats/)",
+            "overall: {}{}  (wrote {}/stats/)",
             if an.pass { "PASS" } else { "FAIL" },
+            match (has_response, an.pass_response, a.gate_response) {
+                (false, _, _) => "",
+                (true, true, _) => "; response vs linear model: PASS",
+                (true, false, true) => "; response vs linear model: FAIL",
+                (true, false, false) => "; response vs linear model: FAIL (informative)",
+            },
             a.dir.display()
         );
     }

@@ -81,15 +81,82 @@ fn check(name: &str, value: f64, se: f64, tol: f64) -> Check {
     }
 }
 
-/// Compare one cell's channel with the expected Welch estimate `expected` (per bin) and
-/// the sampled autocovariance `r` (lags at the output rate), σ for the mean test.
-pub fn compare(
-    s: &CellSeries,
-    r: &[f64],
-    expected: &[f64],
-    sigma: f64,
-    welch: &Welch,
-) -> CellVerdict {
+/// Engineering tolerances of the acceptance rule (TURBULENCE.md §3.1).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct Tolerances {
+    /// Variance ratio − 1.
+    pub variance: f64,
+    /// Mean / σ.
+    pub mean: f64,
+    /// ln band power ratio.
+    pub band_power: f64,
+    /// ln mean bin ratio over the band.
+    pub log_bias: f64,
+    /// Same on each sub-band.
+    pub sub_band: f64,
+    /// Per-bin band widened by e^(±this) before the coverage count.
+    pub coverage_widen: f64,
+    /// Start-up mean square ratio − 1.
+    pub startup: f64,
+}
+
+impl Tolerances {
+    /// Gust channels: the process is known exactly (TURBULENCE.md §3.1 table).
+    pub const GUST: Tolerances = Tolerances {
+        variance: 0.03,
+        mean: 0.02,
+        band_power: 0.03,
+        log_bias: 0.03,
+        sub_band: 0.05,
+        coverage_widen: 0.0,
+        startup: 0.10,
+    };
+    /// Aircraft response against the linear prediction: the nonlinear model departs from
+    /// it at second order in the perturbation. With σ/V = 1/45 the relative error of the
+    /// response power is of order 2σ/V ≈ 4.4 %, hence 5 % on whole-band statistics, 10 %
+    /// on sub-bands (fewer bins, mode peaks shift with the operating point), and each bin's
+    /// χ² band widened by 10 % before it is counted.
+    pub const RESPONSE: Tolerances = Tolerances {
+        variance: 0.05,
+        mean: f64::NAN,
+        band_power: 0.05,
+        log_bias: 0.05,
+        sub_band: 0.10,
+        coverage_widen: 0.10,
+        startup: f64::NAN,
+    };
+}
+
+/// Start-up statistic inputs: per-run mean square over the first `n` samples and its
+/// expectation.
+pub struct Startup<'a> {
+    /// Per-run mean square over the start-up window.
+    pub mean_squares: &'a [f64],
+    /// Expected mean square (the filters' start as configured).
+    pub expected: f64,
+    /// Samples in the window.
+    pub n: usize,
+}
+
+/// What one channel is compared with.
+pub struct Reference<'a> {
+    /// Stationary autocovariance at the output rate (gust channels): enables the
+    /// variance and mean tests with their theoretical standard errors.
+    pub r: Option<&'a [f64]>,
+    /// Expected Welch estimate per bin.
+    pub expected: &'a [f64],
+    /// σ of the channel (mean test).
+    pub sigma: f64,
+    /// Start-up test, when asked.
+    pub startup: Option<Startup<'a>>,
+    /// Tolerances.
+    pub tol: Tolerances,
+}
+
+/// Compare one cell's channel with its reference (TURBULENCE.md §3.1).
+pub fn compare(s: &CellSeries, reference: &Reference, welch: &Welch) -> CellVerdict {
+    let expected = reference.expected;
+    let tol = reference.tol;
     let m = s.psds.len();
     let nb = expected.len();
     let nperseg = welch.config().nperseg;
@@ -97,30 +164,33 @@ pub fn compare(
     let band = [3usize.min(nb - 1), (nperseg / 4).min(nb - 1)];
     let bins: Vec<usize> = (band[0]..=band[1]).collect();
     let mut checks = vec![];
-    // 1. Variance ratio.
-    let (ms, ms_sd) = mean_sd(s.mean_squares);
-    let se_theory = (mean_square_variance(r, s.n_samples) / m as f64).sqrt();
-    let se = se_theory.max(ms_sd / (m as f64).sqrt()) / r[0];
-    checks.push(check("variance_ratio", ms / r[0] - 1.0, se, 0.03));
-    // 2. Mean / σ: Var(mean) = (1/N²)[N R0 + 2Σ(N−k)R_k].
-    let n = s.n_samples as f64;
-    let mut vm = n * r[0];
-    for (k, rk) in r
-        .iter()
-        .enumerate()
-        .skip(1)
-        .take(s.n_samples.saturating_sub(1))
-    {
-        vm += 2.0 * (n - k as f64) * rk;
+    if let Some(r) = reference.r {
+        // 1. Variance ratio.
+        let (ms, ms_sd) = mean_sd(s.mean_squares);
+        let se_theory = (mean_square_variance(r, s.n_samples) / m as f64).sqrt();
+        let se = se_theory.max(ms_sd / (m as f64).sqrt()) / r[0];
+        checks.push(check("variance_ratio", ms / r[0] - 1.0, se, tol.variance));
+        // 2. Mean / σ: Var(mean) = (1/N²)[N R0 + 2Σ(N−k)R_k].
+        let n = s.n_samples as f64;
+        let mut vm = n * r[0];
+        for (k, rk) in r
+            .iter()
+            .enumerate()
+            .skip(1)
+            .take(s.n_samples.saturating_sub(1))
+        {
+            vm += 2.0 * (n - k as f64) * rk;
+        }
+        let se_mean = ((vm / (n * n)).max(0.0) / m as f64).sqrt();
+        let (mu, mu_sd) = mean_sd(s.means);
+        let sigma = reference.sigma;
+        checks.push(check(
+            "mean_over_sigma",
+            mu / sigma,
+            se_mean.max(mu_sd / (m as f64).sqrt()) / sigma,
+            tol.mean,
+        ));
     }
-    let se_mean = ((vm / (n * n)).max(0.0) / m as f64).sqrt();
-    let (mu, mu_sd) = mean_sd(s.means);
-    checks.push(check(
-        "mean_over_sigma",
-        mu / sigma,
-        se_mean.max(mu_sd / (m as f64).sqrt()) / sigma,
-        0.02,
-    ));
     // Ensemble-mean PSD.
     let psd_mean: Vec<f64> = (0..nb)
         .map(|j| s.psds.iter().map(|p| p[j]).sum::<f64>() / m as f64)
@@ -134,14 +204,14 @@ pub fn compare(
     let sum_e: f64 = bins.iter().map(|&j| expected[j]).sum();
     let bp = (bins.iter().map(|&j| psd_mean[j]).sum::<f64>() / sum_e).ln();
     let se_bp = per_run(&|p| (bins.iter().map(|&j| p[j]).sum::<f64>() / sum_e).ln());
-    checks.push(check("band_power", bp, se_bp, 0.03));
+    checks.push(check("band_power", bp, se_bp, tol.band_power));
     // 4. Log-spectral bias over the band, 5. on 4 log-spaced sub-bands.
     let log_bias = |sel: &[usize], p: &[f64]| {
         (sel.iter().map(|&j| p[j] / expected[j]).sum::<f64>() / sel.len() as f64).ln()
     };
     let lb = log_bias(&bins, &psd_mean);
     let se_lb = per_run(&|p| log_bias(&bins, p));
-    checks.push(check("log_bias", lb, se_lb, 0.03));
+    checks.push(check("log_bias", lb, se_lb, tol.log_bias));
     let (f0, f1) = (band[0] as f64, band[1] as f64 + 1.0);
     for q in 0..4 {
         let lo = (f0 * (f1 / f0).powf(q as f64 / 4.0)).round() as usize;
@@ -152,17 +222,26 @@ pub fn compare(
         }
         let v = log_bias(&sel, &psd_mean);
         let se_s = per_run(&|p| log_bias(&sel, p));
-        checks.push(check(&format!("log_bias_sub{}", q + 1), v, se_s, 0.05));
+        checks.push(check(
+            &format!("log_bias_sub{}", q + 1),
+            v,
+            se_s,
+            tol.sub_band,
+        ));
     }
-    // 6. Coverage of the per-bin 99 % χ² band.
+    // 6. Coverage of the per-bin 99 % χ² band (widened by the tolerance, if any).
     let nu = m as f64 * welch.edof(s.segments);
     let (lo, hi) = (
         chi2_over_nu_quantile(0.005, nu),
         chi2_over_nu_quantile(0.995, nu),
     );
+    let (lo_w, hi_w) = (
+        lo * (-tol.coverage_widen).exp(),
+        hi * tol.coverage_widen.exp(),
+    );
     let inside = bins
         .iter()
-        .filter(|&&j| (lo..=hi).contains(&(psd_mean[j] / expected[j])))
+        .filter(|&&j| (lo_w..=hi_w).contains(&(psd_mean[j] / expected[j])))
         .count();
     let cov = inside as f64 / bins.len() as f64;
     checks.push(Check {
@@ -172,6 +251,15 @@ pub fn compare(
         limit: 0.95,
         pass: cov >= 0.95,
     });
+    // 7. Start-up mean square.
+    if let Some(st) = &reference.startup {
+        let (ms, sd) = mean_sd(st.mean_squares);
+        let se_theory = reference
+            .r
+            .map_or(0.0, |r| (mean_square_variance(r, st.n) / m as f64).sqrt());
+        let se = se_theory.max(sd / (m as f64).sqrt()) / st.expected;
+        checks.push(check("startup", ms / st.expected - 1.0, se, tol.startup));
+    }
     let pass = checks.iter().all(|c| c.pass);
     CellVerdict {
         n_runs: m,
@@ -180,7 +268,7 @@ pub fn compare(
         checks,
         pass,
         psd_mean,
-        band_lo: lo,
-        band_hi: hi,
+        band_lo: lo_w,
+        band_hi: hi_w,
     }
 }

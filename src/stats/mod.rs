@@ -4,3 +4,4 @@ pub mod ensemble;
 pub mod psd;
 
 pub use psd::{Welch, WelchConfig};
+pub mod response;

@@ -152,23 +152,33 @@ impl Welch {
             ));
         }
         let w = &self.window;
-        let cw = |k: usize| -> f64 { (0..l - k).map(|n| w[n] * w[n + k]).sum() };
+        let lag_sums: Vec<f64> = (0..l)
+            .map(|k| r[k] * (0..l - k).map(|n| w[n] * w[n + k]).sum::<f64>())
+            .collect();
+        Ok(self.expected_from_lag_sums(&lag_sums, fs))
+    }
+
+    /// Expected value of one segment's estimate from its window-weighted lag sums
+    /// c[d] = Σ_n w[n]·w[n+d]·R(n, n+d), d = 0..nperseg−1, of a zero-mean process that
+    /// need not be stationary (R(n, n+d) = E[x_n x_{n+d}] within the segment):
+    /// E[P(f_j)] = a·(c[0] + 2Σ_d c[d] cos(2πjd/L)).
+    pub fn expected_from_lag_sums(&mut self, c: &[f64], fs: f64) -> Vec<f64> {
+        let l = self.cfg.nperseg;
+        assert_eq!(c.len(), l, "one lag sum per lag 0..nperseg-1");
         // b[m] = a[m] + a[m − L] folds the lags −(L−1)…L−1 onto one DFT period.
         let mut b = vec![0.0; l];
-        b[0] = cw(0) * r[0];
+        b[0] = c[0];
         for m in 1..l {
-            let a = cw(m) * r[m];
-            b[m] += a;
-            b[l - m] += a;
+            b[m] += c[m];
+            b[l - m] += c[m];
         }
         self.fft
             .process_with_scratch(&mut b, &mut self.spec, &mut self.scratch)
             .expect("lengths fixed by the plan");
-        let wss: f64 = w.iter().map(|x| x * x).sum();
+        let wss: f64 = self.window.iter().map(|x| x * x).sum();
         let scale = 1.0 / (fs * wss);
         let nb = self.spec.len();
-        Ok(self
-            .spec
+        self.spec
             .iter()
             .enumerate()
             .map(|(j, c)| {
@@ -179,7 +189,12 @@ impl Welch {
                 };
                 one_sided * scale * c.re
             })
-            .collect())
+            .collect()
+    }
+
+    /// The window (periodic Hann, as `scipy.signal.get_window("hann", L)`).
+    pub fn window(&self) -> &[f64] {
+        &self.window
     }
 
     /// Equivalent degrees of freedom of one run's estimate with `k` segments:

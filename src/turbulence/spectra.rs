@@ -59,6 +59,16 @@ pub fn variance(p: &DrydenParams, axis: Axis) -> f64 {
     s * s
 }
 
+/// Start-up window of TURBULENCE.md §3.1 test 7, T/N_eff = 2∫₀^∞ρ²(τ)dτ [s]: L/V for u,
+/// 5L/(8V) for v and w (one "independent sample" of the mean square).
+pub fn startup_window_s(p: &DrydenParams, axis: Axis, v_mps: f64) -> f64 {
+    let (_, l) = axis.sl(p);
+    match axis {
+        Axis::U => l / v_mps,
+        _ => 5.0 * l / (8.0 * v_mps),
+    }
+}
+
 /// Autocovariance R(τ): u: σ²e^(−x); v, w: σ²e^(−x)(1 − x/2), x = V|τ|/L.
 pub fn autocovariance(p: &DrydenParams, axis: Axis, tau_s: f64, v_mps: f64) -> f64 {
     let (s, l) = axis.sl(p);

@@ -7,13 +7,23 @@ use beaver_mc::turbulence::DrydenParams;
 use std::path::PathBuf;
 
 fn dataset(name: &str, turbulence: &str, integrator: &str) -> PathBuf {
+    dataset_sized(name, turbulence, integrator, 40, 200.0)
+}
+
+fn dataset_sized(
+    name: &str,
+    turbulence: &str,
+    integrator: &str,
+    replicates: u64,
+    duration_s: f64,
+) -> PathBuf {
     let text = format!(
         r#"
 [campaign]
 name = "{name}"
 seed = 4242
-replicates = 40
-duration = 200.0
+replicates = {replicates}
+duration = {duration_s}
 output_rate = 50.0
 block_size = 10
 [campaign.psd]
@@ -222,4 +232,189 @@ operating_point = { speed = 200.0 }
         .iter()
         .all(|r| r.n_runs == 3 && r.n_excluded == 0 && r.applicable));
     std::fs::remove_dir_all(dir).unwrap();
+}
+
+/// TURBULENCE.md §2 item 3 / §5.2: filters started at zero (as Simulink's transfer-function
+/// blocks) fail the start-up test alone (mean square ≈ 0.57σ² over the first correlation
+/// time); the stationary start passes it (in `theory_val_analyze_correct_generators_pass`).
+/// One run holds about one independent sample of that mean square (SE ≈ √2/√M), so 300
+/// runs resolve the 43 % deficit at > 5 SE; at 100 s the whole-run variance is low by only
+/// τ/(2T) ≈ 1.7 %, inside its tolerance.
+#[test]
+fn theory_val_analyze_zero_filter_start_fails_only_the_startup_test() {
+    let out = dataset_sized(
+        "zero-start",
+        "preset = \"oloop2\"\nnoise_dt = 0.02\nstart = \"zero\"",
+        "method = \"rk4\"\nstep = 0.02",
+        300,
+        100.0,
+    );
+    let f = failing_checks(&out, &AnalyzeOptions::default());
+    assert_eq!(
+        f,
+        vec!["ug_mps:startup", "vg_mps:startup", "wg_mps:startup"],
+        "{f:?}"
+    );
+    let a = analyze(&out, &AnalyzeOptions::default()).unwrap();
+    for r in &a.results {
+        let st = r
+            .verdict
+            .as_ref()
+            .unwrap()
+            .checks
+            .iter()
+            .find(|c| c.name == "startup");
+        let v = st.unwrap().value;
+        // u: 1 − (1 − e^(−2))/2 ≈ 0.57 expected; v, w similar (TURBULENCE.md §2).
+        assert!((-0.6..-0.3).contains(&v), "{}: startup {v}", r.channel);
+    }
+    std::fs::remove_dir_all(out).unwrap();
+}
+
+/// The aircraft response (V α β p q r θ φ nz) matches the linear model's prediction
+/// (8-state reduction + Dryden filters, ZOH noise, start-up transient) where the linear
+/// model must hold — small turbulence, σ = 0.25 m/s, where the second-order terms are
+/// 1/16 of their size at σ = 1 — and a wrong prediction (σ × 1.1, i.e. power × 1.21) fails.
+#[test]
+fn theory_val_analyze_response_matches_the_linear_model() {
+    let text = r#"
+[campaign]
+name = "an-response"
+seed = 77
+replicates = 80
+duration = 60.0
+output_rate = 50.0
+block_size = 20
+[campaign.psd]
+nperseg = 256
+[turbulence]
+preset = "custom"
+sigma_u = 0.25
+sigma_v = 0.25
+sigma_w = 0.25
+noise_dt = 0.01
+[integrator]
+method = "rk4"
+step = 0.01
+"#;
+    let c = Campaign::parse(text, "an-response.toml").unwrap();
+    let out = std::env::temp_dir().join(format!("beaver-it-an-resp-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let opts = ExecOptions {
+        out: out.clone(),
+        threads: Some(2),
+        shard: Shard::default(),
+        stop: None,
+        abort_after_blocks: None,
+        observer: None,
+    };
+    assert_eq!(execute(&c, &opts).unwrap().failed(), 0);
+    let gated = AnalyzeOptions {
+        gate_response: true,
+        ..Default::default()
+    };
+    let a = analyze(&out, &gated).unwrap();
+    let response: Vec<_> = a.results.iter().filter(|r| r.kind == "response").collect();
+    assert_eq!(response.len(), 9);
+    for r in &response {
+        let v = r
+            .verdict
+            .as_ref()
+            .unwrap_or_else(|| panic!("{}: {}", r.channel, r.note));
+        for c in &v.checks {
+            println!(
+                "{} {}: {:+.4} ± {:.4} (limit {:.4})",
+                r.channel, c.name, c.value, c.se, c.limit
+            );
+        }
+        assert!(v.pass, "{}: {:?}", r.channel, v.checks);
+    }
+    assert!(a.pass && a.pass_response);
+    let wrong = AnalyzeOptions {
+        gate_response: true,
+        theory_override: Some(
+            DrydenParams::new(
+                [0.275; 3],
+                [150.0; 3],
+                beaver_mc::turbulence::LengthConvention::Mil8785c,
+            )
+            .unwrap(),
+        ),
+        ..Default::default()
+    };
+    let a = analyze(&out, &wrong).unwrap();
+    for r in a.results.iter().filter(|r| r.kind == "response") {
+        let v = r.verdict.as_ref().unwrap();
+        let bp = v.checks.iter().find(|c| c.name == "band_power").unwrap();
+        assert!(!bp.pass, "{}: σ×1.1 not caught: {bp:?}", r.channel);
+        assert!(
+            (bp.value + 1.21f64.ln()).abs() < 0.05,
+            "{}: {bp:?}",
+            r.channel
+        );
+    }
+    assert!(!a.pass);
+    std::fs::remove_dir_all(out).unwrap();
+}
+
+/// A first-order (u-form) filter used for v and w is caught by the PSD tests against the
+/// second-order Dryden v/w theory, while its variance is right (TURBULENCE.md §5.2).
+#[test]
+fn theory_val_first_order_filter_for_v_and_w_fails() {
+    use beaver_mc::stats::ensemble::{compare, CellSeries, Reference, Tolerances};
+    use beaver_mc::stats::{Welch, WelchConfig};
+    use beaver_mc::turbulence::noise::{NoiseStream, Stream};
+    use beaver_mc::turbulence::spectra::{sampled_autocovariance, SampledModel};
+    use beaver_mc::turbulence::Axis;
+    let p = DrydenParams::OLOOP2;
+    let (v, dt, n, m) = (45.0, 0.02, 10_001usize, 40u64);
+    let cfg = WelchConfig::half_overlap(1024);
+    let mut welch = Welch::new(cfg).unwrap();
+    for axis in [Axis::V, Axis::W] {
+        let (sigma, l) = (p.sigma()[axis.index()], p.length()[axis.index()]);
+        // Exact samples of the first-order process σ²e^(−V|τ|/L).
+        let phi = (-v * dt / l).exp();
+        let q = sigma * (1.0 - phi * phi).sqrt();
+        let (mut means, mut mss, mut psds) = (vec![], vec![], vec![]);
+        for run in 0..m {
+            let mut s = NoiseStream::new(99, run, Stream::TurbV);
+            let mut x = sigma * s.next();
+            let xs: Vec<f64> = (0..n)
+                .map(|_| {
+                    let y = x;
+                    x = phi * x + q * s.next();
+                    y
+                })
+                .collect();
+            let mean = xs.iter().sum::<f64>() / n as f64;
+            means.push(mean);
+            mss.push(xs.iter().map(|y| y * y).sum::<f64>() / n as f64);
+            psds.push(welch.psd(&xs, 1.0 / dt));
+        }
+        let r = sampled_autocovariance(&p, axis, v, dt, SampledModel::Exact, n);
+        let expected = welch.expected(&r, 1.0 / dt).unwrap();
+        let series = CellSeries {
+            means: &means,
+            mean_squares: &mss,
+            psds: &psds,
+            n_samples: n,
+            segments: cfg.segments(n),
+        };
+        let reference = Reference {
+            r: Some(&r),
+            expected: &expected,
+            sigma,
+            startup: None,
+            tol: Tolerances::GUST,
+        };
+        let verdict = compare(&series, &reference, &welch);
+        let get = |name: &str| verdict.checks.iter().find(|c| c.name == name).unwrap();
+        println!("{axis:?}: {:?}", verdict.checks);
+        assert!(
+            get("variance_ratio").pass,
+            "{axis:?}: the variance is right"
+        );
+        assert!(!get("log_bias").pass && !get("coverage").pass, "{axis:?}");
+        assert!(!verdict.pass);
+    }
 }
