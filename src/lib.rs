@@ -16,6 +16,7 @@ pub mod integrate;
 pub mod linearize;
 pub mod model;
 pub mod output;
+pub mod report;
 pub mod sim;
 pub mod stats;
 pub mod trim;

@@ -32,6 +32,10 @@ enum Command {
     /// Ensemble statistics of a dataset against Dryden theory: writes DIR/stats/ and a
     /// verdict table; exit status 0 when every applicable verdict passes, 1 otherwise.
     Analyze(cli::analyze::AnalyzeArgs),
+    /// Plots (PNG and SVG) and an index.html of a dataset: ensemble PSD vs theory with
+    /// the 99 % band per channel and cell, response PSD vs the linear prediction,
+    /// variance ratio vs every factor that varies between cells, the verdict table.
+    Report(cli::report::ReportArgs),
 }
 
 fn main() -> ExitCode {
@@ -42,6 +46,7 @@ fn main() -> ExitCode {
         Command::Simulate(a) => cli::simulate::run_simulate(a).map(|ok| if ok { 0 } else { 1 }),
         Command::Run(a) => cli::run::run_run(a),
         Command::Analyze(a) => cli::analyze::run_analyze(a),
+        Command::Report(a) => cli::report::run_report(a),
     };
     match result {
         Ok(code) => ExitCode::from(code),

@@ -83,6 +83,8 @@ pub struct Analysis {
     pub blocks: [u64; 2],
     /// Runs by status over the dataset.
     pub runs_by_status: BTreeMap<String, u64>,
+    /// The campaign's cells (resolved settings).
+    pub cells: Vec<super::expand::Cell>,
     /// Per cell × gust channel.
     pub results: Vec<ChannelResult>,
     /// Frequencies of the PSD bins [Hz].
@@ -463,6 +465,7 @@ pub fn analyze(dir: &Path, opts: &AnalyzeOptions) -> Result<Analysis> {
         name: cs.name.clone(),
         blocks: [markers.len() as u64, c.n_blocks()],
         runs_by_status: by,
+        cells: c.cells.clone(),
         results,
         frequencies_hz: freqs,
         pass,

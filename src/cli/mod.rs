@@ -2,6 +2,7 @@
 
 pub mod analyze;
 pub mod oppoint;
+pub mod report;
 pub mod run;
 pub mod simulate;
 pub mod trim;

@@ -231,6 +231,11 @@ operating_point = { speed = 200.0 }
     assert!(cell0
         .iter()
         .all(|r| r.n_runs == 3 && r.n_excluded == 0 && r.applicable));
+    // The report shows the excluded runs and the cell without theory, and does not fail.
+    let (code, so, se) = beaver(&["report", out.to_str().unwrap()]);
+    assert_eq!(code, 0, "{so}{se}");
+    let html = std::fs::read_to_string(out.join("report/index.html")).unwrap();
+    assert!(html.contains("trim_failed: 3") && html.contains("n/a: fewer than 2 completed runs"));
     std::fs::remove_dir_all(dir).unwrap();
 }
 
@@ -417,4 +422,56 @@ fn theory_val_first_order_filter_for_v_and_w_fails() {
         assert!(!get("log_bias").pass && !get("coverage").pass, "{axis:?}");
         assert!(!verdict.pass);
     }
+}
+
+/// `report` writes a PSD picture per cell and channel kind, a variance picture per
+/// varying factor, as valid PNG (of the stated size) and SVG, and an index.html that
+/// links every picture and lists every cell × channel verdict.
+#[test]
+fn report_writes_pictures_and_index() {
+    let out = std::env::temp_dir().join(format!("beaver-it-report-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let spec = concat!(env!("CARGO_MANIFEST_DIR"), "/campaigns/quick.toml");
+    let (code, so, se) = beaver(&["run", spec, "--out", out.to_str().unwrap()]);
+    assert_eq!(code, 0, "{so}{se}");
+    let (code, so, se) = beaver(&["report", out.to_str().unwrap()]);
+    assert_eq!(code, 0, "{so}{se}");
+    let rep = out.join("report");
+    let html = std::fs::read_to_string(rep.join("index.html")).unwrap();
+    for stem in [
+        "psd_cell0_gusts",
+        "psd_cell0_response",
+        "psd_cell1_gusts",
+        "psd_cell1_response",
+        "variance_vs_integrator",
+    ] {
+        let png = std::fs::read(rep.join(format!("{stem}.png"))).unwrap();
+        assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n", "{stem}");
+        // IHDR: width, height big-endian at bytes 16..24.
+        let w = u32::from_be_bytes(png[16..20].try_into().unwrap());
+        assert_eq!(w, 1350, "{stem}");
+        let svg = std::fs::read_to_string(rep.join(format!("{stem}.svg"))).unwrap();
+        assert!(
+            svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"),
+            "{stem}"
+        );
+        assert!(
+            html.contains(&format!("src=\"{stem}.svg\"")),
+            "{stem} not linked"
+        );
+    }
+    for ch in ["ug_mps", "vg_mps", "wg_mps", "V_mps", "alpha_rad", "nz_g"] {
+        assert_eq!(
+            html.matches(&format!("<td class=l>{ch}</td>")).count(),
+            2,
+            "{ch}: one row per cell"
+        );
+    }
+    // No temp files are left behind.
+    assert!(std::fs::read_dir(&rep).unwrap().all(|e| !e
+        .unwrap()
+        .file_name()
+        .to_string_lossy()
+        .starts_with('.')));
+    std::fs::remove_dir_all(out).unwrap();
 }

@@ -1,0 +1,684 @@
+//! `report`: plots (PNG and SVG) and an `index.html` of an analysed dataset.
+//!
+//! - `psd_cell{N}_gusts` / `psd_cell{N}_response`: the ensemble-mean PSD of every channel
+//!   against its expected Welch estimate with the 99 % band (shaded) and the continuous
+//!   theory (dashed: Φ(f) for gusts, |G(jω)|²Φ for the response), log–log, the test band
+//!   between the dotted lines;
+//! - `variance_vs_{factor}`: the gust mean square / σ² against every factor that varies
+//!   between cells (min_step, noise_dt, integrator, noise, filter …), one line per
+//!   combination of the other varying factors, with ±3.26·SE bars where theory applies;
+//! - `index.html`: the cells, the verdict table and the pictures.
+//!
+//! Every file is written atomically; the plots use an embedded DejaVu Sans, so they do
+//! not depend on the fonts of the machine.
+
+use crate::campaign::analyze::{Analysis, ChannelResult};
+use crate::error::{Error, Result};
+use crate::output::write_atomic;
+use crate::stats::ensemble::Z_ACCEPT;
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::sync::Once;
+
+const FONT: &str = "sans-serif";
+const GUSTS: [&str; 3] = ["ug_mps", "vg_mps", "wg_mps"];
+
+fn register_font() {
+    static ONCE: Once = Once::new();
+    ONCE.call_once(|| {
+        // The embedded font parses by construction; were it not to, the plots would only
+        // lose their text.
+        let _ = plotters::style::register_font(FONT, FontStyle::Normal, dejavu::sans::regular());
+    });
+}
+
+fn plot_err<E: std::fmt::Debug>(e: E) -> Error {
+    Error::Output(format!("plot: {e:?}"))
+}
+
+/// Render one picture with both backends into `dir/stem.svg` and `dir/stem.png`.
+macro_rules! render {
+    ($dir:expr, $stem:expr, $size:expr, |$area:ident| $body:expr) => {{
+        let (w, h): (u32, u32) = $size;
+        let mut svg = String::new();
+        {
+            let $area = SVGBackend::with_string(&mut svg, (w, h)).into_drawing_area();
+            $body?;
+            $area.present().map_err(plot_err)?;
+        }
+        let mut rgb = vec![0u8; (w * h * 3) as usize];
+        {
+            let $area = BitMapBackend::with_buffer(&mut rgb, (w, h)).into_drawing_area();
+            $body?;
+            $area.present().map_err(plot_err)?;
+        }
+        let svg_path = $dir.join(format!("{}.svg", $stem));
+        let png_path = $dir.join(format!("{}.png", $stem));
+        write_atomic(&svg_path, svg.as_bytes())?;
+        write_atomic(&png_path, &encode_png(&rgb, w, h)?)?;
+        vec![svg_path, png_path]
+    }};
+}
+
+fn encode_png(rgb: &[u8], w: u32, h: u32) -> Result<Vec<u8>> {
+    let mut out = Vec::new();
+    {
+        let mut enc = png::Encoder::new(&mut out, w, h);
+        enc.set_color(png::ColorType::Rgb);
+        enc.set_depth(png::BitDepth::Eight);
+        let mut wr = enc.write_header().map_err(plot_err)?;
+        wr.write_image_data(rgb).map_err(plot_err)?;
+    }
+    Ok(out)
+}
+
+/// Unit of a PSD of `channel`, from its name's unit suffix.
+fn psd_unit(channel: &str) -> &'static str {
+    if channel.ends_with("_mps") {
+        "(m/s)²/Hz"
+    } else if channel.ends_with("_radps") {
+        "(rad/s)²/Hz"
+    } else if channel.ends_with("_rad") {
+        "rad²/Hz"
+    } else if channel.ends_with("_g") {
+        "g²/Hz"
+    } else {
+        "unit²/Hz"
+    }
+}
+
+/// One log–log PSD panel.
+fn psd_panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    freqs: &[f64],
+    r: &ChannelResult,
+    legend: bool,
+    informative: bool,
+) -> Result<()> {
+    let Some(v) = &r.verdict else {
+        return Ok(());
+    };
+    // Bins 2 … N/2 − 1: DC, the bin the (undetrended) mean leaks into through the Hann
+    // window and the Nyquist bin (not doubled in a one-sided estimate) are left out.
+    let n = freqs.len().min(r.expected.len()).min(v.psd_mean.len()) - 1;
+    if n < 4 {
+        return Ok(());
+    }
+    let js: Vec<usize> = (2..n).collect();
+    let lo: Vec<f64> = js.iter().map(|&j| v.band_lo * r.expected[j]).collect();
+    let hi: Vec<f64> = js.iter().map(|&j| v.band_hi * r.expected[j]).collect();
+    let pos = |x: f64| x.is_finite() && x > 0.0;
+    let mut ys: Vec<f64> = js
+        .iter()
+        .flat_map(|&j| [v.psd_mean[j], r.expected[j]])
+        .chain(lo.iter().copied())
+        .chain(hi.iter().copied())
+        .filter(|&x| pos(x))
+        .collect();
+    ys.sort_by(f64::total_cmp);
+    let (Some(&y0), Some(&y1)) = (ys.first(), ys.last()) else {
+        return Ok(());
+    };
+    let (x0, x1) = (freqs[2], freqs[n - 1]);
+    let status = match (v.pass, informative) {
+        (true, _) => "PASS",
+        (false, false) => "FAIL",
+        (false, true) => "FAIL (informative)",
+    };
+    let colour = if v.pass { RGBColor(0, 110, 0) } else { RED };
+    let mut chart = ChartBuilder::on(area)
+        .caption(
+            format!("{} ({}, {} runs): {status}", r.channel, r.kind, r.n_runs),
+            (FONT, 15).into_font().color(&colour),
+        )
+        .margin(6)
+        .x_label_area_size(32)
+        .y_label_area_size(62)
+        .build_cartesian_2d((x0..x1).log_scale(), (y0 / 2.0..y1 * 2.0).log_scale())
+        .map_err(plot_err)?;
+    chart
+        .configure_mesh()
+        .x_desc("f [Hz]")
+        .y_desc(psd_unit(&r.channel))
+        .x_labels(5)
+        .max_light_lines(1)
+        .x_label_formatter(&|x| format!("{x:.2}"))
+        .label_style((FONT, 11))
+        .axis_desc_style((FONT, 12))
+        .y_label_formatter(&|y| format!("{y:.0e}"))
+        .draw()
+        .map_err(plot_err)?;
+    let band: Vec<(f64, f64)> = js
+        .iter()
+        .zip(&lo)
+        .map(|(&j, &y)| (freqs[j], y))
+        .chain(js.iter().zip(&hi).rev().map(|(&j, &y)| (freqs[j], y)))
+        .filter(|p| pos(p.1))
+        .collect();
+    chart
+        .draw_series(std::iter::once(Polygon::new(band, BLUE.mix(0.18))))
+        .map_err(plot_err)?
+        .label("99 % band")
+        .legend(|(x, y)| Rectangle::new([(x, y - 4), (x + 16, y + 4)], BLUE.mix(0.18).filled()));
+    let line = |f: &dyn Fn(usize) -> f64| -> Vec<(f64, f64)> {
+        js.iter()
+            .map(|&j| (freqs[j], f(j)))
+            .filter(|p| pos(p.1))
+            .collect()
+    };
+    if r.continuous.len() >= n {
+        chart
+            .draw_series(DashedLineSeries::new(
+                line(&|j| r.continuous[j]),
+                6,
+                4,
+                ShapeStyle::from(&RGBColor(120, 120, 120)).stroke_width(1),
+            ))
+            .map_err(plot_err)?
+            .label(if r.kind == "gust" {
+                "continuous Φ(f)"
+            } else {
+                "continuous |G|²Φ"
+            })
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], RGBColor(120, 120, 120)));
+    }
+    let mc = RGBColor(30, 100, 230);
+    chart
+        .draw_series(LineSeries::new(
+            line(&|j| v.psd_mean[j]),
+            mc.stroke_width(3),
+        ))
+        .map_err(plot_err)?
+        .label("Monte-Carlo mean")
+        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], mc.stroke_width(3)));
+    chart
+        .draw_series(LineSeries::new(
+            line(&|j| r.expected[j]),
+            BLACK.stroke_width(1),
+        ))
+        .map_err(plot_err)?
+        .label("expected Welch (theory)")
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], BLACK));
+    for &b in &v.band {
+        if b < n && b >= 2 {
+            let f = freqs[b];
+            chart
+                .draw_series(DashedLineSeries::new(
+                    vec![(f, y0 / 2.0), (f, y1 * 2.0)],
+                    2,
+                    3,
+                    ShapeStyle::from(&RGBColor(170, 170, 170)),
+                ))
+                .map_err(plot_err)?;
+        }
+    }
+    if legend {
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::LowerLeft)
+            .background_style(WHITE.mix(0.85))
+            .border_style(RGBColor(200, 200, 200))
+            .label_font((FONT, 11))
+            .draw()
+            .map_err(plot_err)?;
+    }
+    Ok(())
+}
+
+fn psd_grid<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    title: &str,
+    freqs: &[f64],
+    rs: &[&ChannelResult],
+    cols: usize,
+    gated: bool,
+) -> Result<()> {
+    root.fill(&WHITE).map_err(plot_err)?;
+    let (top, body) = root.split_vertically(30);
+    top.draw(&Text::new(
+        title.to_string(),
+        (10, 6),
+        (FONT, 17).into_font(),
+    ))
+    .map_err(plot_err)?;
+    let rows = rs.len().div_ceil(cols);
+    let areas = body.split_evenly((rows, cols));
+    for (i, (r, a)) in rs.iter().zip(areas.iter()).enumerate() {
+        psd_panel(a, freqs, r, i == 0, r.kind == "response" && !gated)?;
+    }
+    Ok(())
+}
+
+/// Settings that differ between cells: key → value per cell (as text).
+fn varying_factors(a: &Analysis) -> Vec<(String, Vec<serde_json::Value>)> {
+    let objs: Vec<serde_json::Map<String, serde_json::Value>> = a
+        .cells
+        .iter()
+        .filter_map(|c| serde_json::to_value(c).ok()?.as_object().cloned())
+        .collect();
+    let Some(first) = objs.first() else {
+        return vec![];
+    };
+    first
+        .keys()
+        .filter(|k| *k != "cell_index")
+        .filter(|k| objs.iter().any(|o| o.get(*k) != first.get(*k)))
+        .map(|k| {
+            (
+                k.clone(),
+                objs.iter()
+                    .map(|o| o.get(k).cloned().unwrap_or_default())
+                    .collect(),
+            )
+        })
+        .collect()
+}
+
+fn value_text(v: &serde_json::Value) -> String {
+    match v {
+        serde_json::Value::String(s) => s.clone(),
+        serde_json::Value::Number(n) => {
+            let x = n.as_f64().unwrap_or(f64::NAN);
+            format!("{x}")
+        }
+        serde_json::Value::Null => "n/a".into(),
+        other => other.to_string(),
+    }
+}
+
+/// Per cell and gust axis: (mean square / σ², its SE).
+fn variance_points(a: &Analysis) -> BTreeMap<(u64, usize), (f64, f64)> {
+    let mut m = BTreeMap::new();
+    for r in &a.results {
+        let Some(ax) = GUSTS.iter().position(|g| *g == r.channel) else {
+            continue;
+        };
+        let se = r
+            .verdict
+            .as_ref()
+            .and_then(|v| v.checks.iter().find(|c| c.name == "variance_ratio"))
+            .map_or(f64::NAN, |c| c.se);
+        m.insert((r.cell_index, ax), (r.variance_ratio_observed, se));
+    }
+    m
+}
+
+fn variance_chart<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    a: &Analysis,
+    factor: &str,
+    values: &[serde_json::Value],
+    others: &[(String, Vec<serde_json::Value>)],
+) -> Result<()> {
+    root.fill(&WHITE).map_err(plot_err)?;
+    // Categories of the factor, numbers in numeric order.
+    let mut cats: Vec<serde_json::Value> = vec![];
+    for v in values {
+        if !cats.contains(v) {
+            cats.push(v.clone());
+        }
+    }
+    if cats.iter().all(|v| v.is_number()) {
+        cats.sort_by(|x, y| {
+            x.as_f64()
+                .unwrap_or(f64::NAN)
+                .total_cmp(&y.as_f64().unwrap_or(f64::NAN))
+        });
+    }
+    let labels: Vec<String> = cats.iter().map(value_text).collect();
+    // Group cells by the other varying factors.
+    let mut groups: BTreeMap<String, Vec<usize>> = BTreeMap::new();
+    for i in 0..values.len() {
+        let key = others
+            .iter()
+            .map(|(k, vs)| format!("{k}={}", value_text(&vs[i])))
+            .collect::<Vec<_>>()
+            .join(", ");
+        groups.entry(key).or_default().push(i);
+    }
+    let pts = variance_points(a);
+    let mut ys: Vec<f64> = pts
+        .values()
+        .flat_map(|(r, se)| {
+            let e = if se.is_finite() { Z_ACCEPT * se } else { 0.0 };
+            [r - e, r + e]
+        })
+        .filter(|x| x.is_finite())
+        .chain([0.97, 1.03])
+        .collect();
+    ys.sort_by(f64::total_cmp);
+    let (y0, y1) = (ys[0], ys[ys.len() - 1]);
+    let pad = 0.08 * (y1 - y0).max(0.02);
+    let (top, body) = root.split_vertically(30);
+    top.draw(&Text::new(
+        format!("{}: gust mean square / σ² vs {factor}", a.name),
+        (10, 6),
+        (FONT, 17).into_font(),
+    ))
+    .map_err(plot_err)?;
+    let panels = body.split_evenly((1, 3));
+    let n_cat = cats.len() as f64;
+    for (ax, area) in panels.iter().enumerate() {
+        let mut chart = ChartBuilder::on(area)
+            .caption(GUSTS[ax], (FONT, 15))
+            .margin(8)
+            .x_label_area_size(40)
+            .y_label_area_size(52)
+            .build_cartesian_2d(-0.5..n_cat - 0.5, (y0 - pad)..(y1 + pad))
+            .map_err(plot_err)?;
+        let labels_ref = &labels;
+        chart
+            .configure_mesh()
+            .disable_x_mesh()
+            .x_labels(cats.len() + 1)
+            .x_label_formatter(&|x| {
+                let i = x.round();
+                if (x - i).abs() < 1e-6 && i >= 0.0 && (i as usize) < labels_ref.len() {
+                    labels_ref[i as usize].clone()
+                } else {
+                    String::new()
+                }
+            })
+            .x_desc(factor)
+            .y_desc("mean square / σ²")
+            .label_style((FONT, 11))
+            .axis_desc_style((FONT, 12))
+            .draw()
+            .map_err(plot_err)?;
+        chart
+            .draw_series(std::iter::once(Rectangle::new(
+                [(-0.5, 0.97), (n_cat - 0.5, 1.03)],
+                RGBColor(0, 150, 0).mix(0.12).filled(),
+            )))
+            .map_err(plot_err)?;
+        chart
+            .draw_series(LineSeries::new(
+                vec![(-0.5, 1.0), (n_cat - 0.5, 1.0)],
+                RGBColor(0, 120, 0),
+            ))
+            .map_err(plot_err)?;
+        for (gi, (gname, members)) in groups.iter().enumerate() {
+            let colour = Palette99::pick(gi).to_rgba();
+            let off = if groups.len() > 1 {
+                0.25 * (gi as f64 / (groups.len() - 1) as f64 - 0.5)
+            } else {
+                0.0
+            };
+            let mut line: Vec<(f64, f64, f64)> = members
+                .iter()
+                .filter_map(|&i| {
+                    let x = cats.iter().position(|c| *c == values[i])? as f64 + off;
+                    let (r, se) = *pts.get(&(a.cells[i].cell_index, ax))?;
+                    r.is_finite().then_some((x, r, se))
+                })
+                .collect();
+            line.sort_by(|p, q| p.0.total_cmp(&q.0));
+            let s = chart
+                .draw_series(LineSeries::new(
+                    line.iter().map(|p| (p.0, p.1)),
+                    colour.stroke_width(2),
+                ))
+                .map_err(plot_err)?;
+            if ax == 0 && !gname.is_empty() {
+                s.label(gname.clone()).legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 16, y)], colour.stroke_width(2))
+                });
+            }
+            chart
+                .draw_series(
+                    line.iter()
+                        .map(|p| Circle::new((p.0, p.1), 3, colour.filled())),
+                )
+                .map_err(plot_err)?;
+            chart
+                .draw_series(line.iter().filter(|p| p.2.is_finite()).map(|p| {
+                    ErrorBar::new_vertical(
+                        p.0,
+                        p.1 - Z_ACCEPT * p.2,
+                        p.1,
+                        p.1 + Z_ACCEPT * p.2,
+                        colour.stroke_width(1),
+                        6,
+                    )
+                }))
+                .map_err(plot_err)?;
+        }
+        if ax == 0 && groups.len() > 1 {
+            chart
+                .configure_series_labels()
+                .position(SeriesLabelPosition::LowerLeft)
+                .background_style(WHITE.mix(0.85))
+                .border_style(RGBColor(200, 200, 200))
+                .label_font((FONT, 11))
+                .draw()
+                .map_err(plot_err)?;
+        }
+    }
+    Ok(())
+}
+
+fn esc(s: &str) -> String {
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
+}
+
+fn fmt(x: f64) -> String {
+    if x.is_finite() {
+        format!("{x:+.4}")
+    } else {
+        "–".into()
+    }
+}
+
+/// Write the plots and `index.html` of analysis `a` into `out`; returns the files written.
+pub fn write_report(a: &Analysis, out: &Path) -> Result<Vec<PathBuf>> {
+    register_font();
+    let mut files = vec![];
+    let mut pictures: Vec<(String, String)> = vec![]; // (stem, caption)
+    let factors = varying_factors(a);
+    let label_of = |i: usize| -> String {
+        let l = factors
+            .iter()
+            .map(|(k, vs)| format!("{k}={}", value_text(&vs[i])))
+            .collect::<Vec<_>>()
+            .join(", ");
+        if l.is_empty() {
+            "all runs".into()
+        } else {
+            l
+        }
+    };
+    for (i, cell) in a.cells.iter().enumerate() {
+        let ci = cell.cell_index;
+        for (kind, cols, what) in [("gust", 3usize, "gusts"), ("response", 3, "response")] {
+            let rs: Vec<&ChannelResult> = a
+                .results
+                .iter()
+                .filter(|r| r.cell_index == ci && r.kind == kind && r.verdict.is_some())
+                .collect();
+            if rs.is_empty() {
+                continue;
+            }
+            let stem = format!("psd_cell{ci}_{what}");
+            let rows = rs.len().div_ceil(cols) as u32;
+            let title = format!(
+                "{} cell {ci} ({}): {} PSD vs {}",
+                a.name,
+                label_of(i),
+                what,
+                if kind == "gust" {
+                    "Dryden theory"
+                } else {
+                    "linear-model prediction"
+                }
+            );
+            files.extend(render!(
+                out,
+                stem,
+                (1350, 30 + 330 * rows),
+                |area| psd_grid(
+                    &area,
+                    &title,
+                    &a.frequencies_hz,
+                    &rs,
+                    cols,
+                    a.response_gated
+                )
+            ));
+            pictures.push((stem, title));
+        }
+    }
+    let any_turb = a
+        .results
+        .iter()
+        .any(|r| r.variance_ratio_observed.is_finite());
+    if any_turb {
+        if factors.is_empty() {
+            let vals = vec![serde_json::Value::String("all runs".into()); a.cells.len()];
+            files.extend(render!(
+                out,
+                "variance",
+                (1350, 420),
+                |area| variance_chart(&area, a, "cell", &vals, &[])
+            ));
+            pictures.push(("variance".into(), "gust mean square / σ²".into()));
+        }
+        for (k, vals) in &factors {
+            let others: Vec<(String, Vec<serde_json::Value>)> =
+                factors.iter().filter(|(o, _)| o != k).cloned().collect();
+            let stem = format!("variance_vs_{k}");
+            files.extend(render!(out, stem, (1350, 420), |area| variance_chart(
+                &area, a, k, vals, &others
+            )));
+            pictures.push((stem, format!("gust mean square / σ² vs {k}")));
+        }
+    }
+    // index.html
+    let mut h = String::new();
+    h.push_str("<!doctype html>\n<html><head><meta charset=\"utf-8\">\n");
+    h.push_str(&format!(
+        "<title>beaver-mc report: {}</title>\n",
+        esc(&a.name)
+    ));
+    h.push_str("<style>body{font-family:sans-serif;margin:1.5em;max-width:1400px}table{border-collapse:collapse;font-size:13px}td,th{border:1px solid #ccc;padding:2px 6px;text-align:right}th{background:#eee}td.l{text-align:left}.pass{background:#e3f4e3}.fail{background:#f8d7d7}img{max-width:100%;border:1px solid #ddd;margin:6px 0}</style>\n</head><body>\n");
+    h.push_str(&format!("<h1>beaver-mc report: {}</h1>\n", esc(&a.name)));
+    h.push_str(&format!(
+        "<p>Blocks committed: {}/{}. Runs by status: {}. Non-completed runs are excluded from every statistic and counted per cell.</p>\n",
+        a.blocks[0],
+        a.blocks[1],
+        esc(&a
+            .runs_by_status
+            .iter()
+            .map(|(k, v)| format!("{k}: {v}"))
+            .collect::<Vec<_>>()
+            .join(", "))
+    ));
+    h.push_str(&format!(
+        "<p><b>Overall (gust channels{}): {}</b>. Aircraft response vs linear model: {}{}.</p>\n",
+        if a.response_gated {
+            " and response"
+        } else {
+            ""
+        },
+        if a.pass { "PASS" } else { "FAIL" },
+        if a.pass_response { "PASS" } else { "FAIL" },
+        if a.response_gated {
+            ""
+        } else {
+            " (informative)"
+        }
+    ));
+    h.push_str("<h2>Cells</h2>\n<table><tr><th>cell</th>");
+    for (k, _) in &factors {
+        h.push_str(&format!("<th>{}</th>", esc(k)));
+    }
+    h.push_str("</tr>\n");
+    for (i, c) in a.cells.iter().enumerate() {
+        h.push_str(&format!("<tr><td>{}</td>", c.cell_index));
+        for (_, vs) in &factors {
+            h.push_str(&format!("<td class=l>{}</td>", esc(&value_text(&vs[i]))));
+        }
+        h.push_str("</tr>\n");
+    }
+    h.push_str("</table>\n<h2>Verdicts</h2>\n<p>Each statistic: value, standard error, limit max(3.26·SE, tolerance) (TURBULENCE.md §3.1); coverage: fraction of band bins inside the per-bin 99 % χ² band.</p>\n");
+    let names: Vec<String> = {
+        let mut v: Vec<String> = vec![];
+        for r in &a.results {
+            if let Some(vd) = &r.verdict {
+                for c in &vd.checks {
+                    if !v.contains(&c.name) {
+                        v.push(c.name.clone());
+                    }
+                }
+            }
+        }
+        v
+    };
+    h.push_str(
+        "<table><tr><th>cell</th><th>channel</th><th>kind</th><th>runs</th><th>excluded</th>",
+    );
+    for n in &names {
+        h.push_str(&format!("<th>{}</th>", esc(n)));
+    }
+    h.push_str("<th>verdict</th></tr>\n");
+    for r in &a.results {
+        h.push_str(&format!(
+            "<tr><td>{}</td><td class=l>{}</td><td class=l>{}</td><td>{}</td><td>{}</td>",
+            r.cell_index,
+            esc(&r.channel),
+            esc(&r.kind),
+            r.n_runs,
+            r.n_excluded
+        ));
+        match &r.verdict {
+            Some(v) => {
+                for n in &names {
+                    match v.checks.iter().find(|c| &c.name == n) {
+                        Some(c) => {
+                            let cls = if c.pass { "pass" } else { "fail" };
+                            let se = if c.se.is_finite() {
+                                format!(" ± {:.4}", c.se)
+                            } else {
+                                String::new()
+                            };
+                            h.push_str(&format!(
+                                "<td class={cls} title=\"limit {:.4}\">{}{se}</td>",
+                                c.limit,
+                                fmt(c.value)
+                            ));
+                        }
+                        None => h.push_str("<td></td>"),
+                    }
+                }
+                let cls = if v.pass { "pass" } else { "fail" };
+                h.push_str(&format!(
+                    "<td class={cls}>{}</td></tr>\n",
+                    if v.pass { "PASS" } else { "FAIL" }
+                ));
+            }
+            None => h.push_str(&format!(
+                "<td class=l colspan={}>n/a: {} (mean square / σ² = {})</td></tr>\n",
+                names.len() + 1,
+                esc(&r.note),
+                fmt(r.variance_ratio_observed)
+            )),
+        }
+    }
+    h.push_str("</table>\n<h2>Pictures</h2>\n");
+    for (stem, cap) in &pictures {
+        h.push_str(&format!(
+            "<h3>{}</h3>\n<a href=\"{stem}.png\"><img src=\"{stem}.svg\" alt=\"{}\"></a>\n",
+            esc(cap),
+            esc(cap)
+        ));
+    }
+    h.push_str("</body></html>\n");
+    let index = out.join("index.html");
+    write_atomic(&index, h.as_bytes())?;
+    files.push(index);
+    Ok(files)
+}
