@@ -479,6 +479,7 @@ pub fn analyze(dir: &Path, opts: &AnalyzeOptions) -> Result<Analysis> {
 pub fn write_stats(dir: &Path, a: &Analysis) -> Result<()> {
     use super::table::{Col, Table};
     let mut t = Table::default();
+    let mut kind = vec![];
     let (mut cell, mut ch, mut name, mut val, mut se, mut lim, mut pass, mut nr, mut ne) = (
         vec![],
         vec![],
@@ -505,6 +506,7 @@ pub fn write_stats(dir: &Path, a: &Analysis) -> Result<()> {
             {
                 cell.push(r.cell_index);
                 ch.push(r.channel.clone());
+                kind.push(r.kind.clone());
                 name.push(c.name.clone());
                 val.push(c.value);
                 se.push(c.se);
@@ -517,6 +519,7 @@ pub fn write_stats(dir: &Path, a: &Analysis) -> Result<()> {
     }
     t.push("cell_index", Col::U64(cell));
     t.push("channel", Col::Str(ch));
+    t.push("kind", Col::Str(kind));
     t.push("statistic", Col::Str(name));
     t.push("value", Col::F64(val));
     t.push("se", Col::F64(se));
@@ -530,11 +533,13 @@ pub fn write_stats(dir: &Path, a: &Analysis) -> Result<()> {
     let (mut cell, mut ch, mut f, mut pm, mut lo, mut hi, mut th) =
         (vec![], vec![], vec![], vec![], vec![], vec![], vec![]);
     let mut cont = vec![];
+    let mut kind = vec![];
     for r in &a.results {
         if let Some(v) = &r.verdict {
             for (j, fr) in a.frequencies_hz.iter().enumerate() {
                 cell.push(r.cell_index);
                 ch.push(r.channel.clone());
+                kind.push(r.kind.clone());
                 f.push(*fr);
                 pm.push(v.psd_mean[j]);
                 lo.push(v.band_lo * r.expected[j]);
@@ -546,6 +551,7 @@ pub fn write_stats(dir: &Path, a: &Analysis) -> Result<()> {
     }
     t.push("cell_index", Col::U64(cell));
     t.push("channel", Col::Str(ch));
+    t.push("kind", Col::Str(kind));
     t.push("frequency_hz", Col::F64(f));
     t.push("psd_mean", Col::F64(pm));
     t.push("band99_lo", Col::F64(lo));

@@ -110,7 +110,7 @@ pub fn run_analyze(a: &AnalyzeArgs) -> Result<u8> {
                         info
                     );
                 }
-                None => println!(
+                None if r.variance_ratio_observed.is_finite() => println!(
                     "{:>4} {:<9} {:>4} {:>4}  n/a: {} (mean square / sigma^2 = {:.4})",
                     r.cell_index,
                     r.channel,
@@ -118,6 +118,10 @@ pub fn run_analyze(a: &AnalyzeArgs) -> Result<u8> {
                     r.n_excluded,
                     r.note,
                     r.variance_ratio_observed
+                ),
+                None => println!(
+                    "{:>4} {:<9} {:>4} {:>4}  n/a: {}",
+                    r.cell_index, r.channel, r.n_runs, r.n_excluded, r.note
                 ),
             }
         }

@@ -34,6 +34,10 @@ pub struct RunArgs {
     /// No progress output.
     #[arg(long)]
     quiet: bool,
+    /// When the dataset is complete, also analyse it (DIR/stats/) and write the report
+    /// (DIR/report/index.html), as `beaver-mc report DIR` does.
+    #[arg(long)]
+    pub report: bool,
     /// Print the summary as JSON.
     #[arg(long)]
     json: bool,
@@ -177,6 +181,27 @@ pub fn run_run(a: &RunArgs) -> Result<u8> {
             println!(
                 "  {} runs did not complete (status and message in runs/)",
                 s.failed()
+            );
+        }
+    }
+    if a.report && !s.interrupted {
+        if s.dataset_blocks_committed == s.dataset_blocks_total {
+            let an = beaver_mc::campaign::analyze::analyze(&a.out, &Default::default())?;
+            beaver_mc::campaign::analyze::write_stats(&a.out, &an)?;
+            let files = beaver_mc::report::write_report(&an, &a.out.join("report"))?;
+            if !a.json {
+                println!(
+                    "  statistics: gusts {}, response vs linear model {} (informative); report: {} ({} files)",
+                    if an.pass { "PASS" } else { "FAIL" },
+                    if an.pass_response { "PASS" } else { "FAIL" },
+                    a.out.join("report/index.html").display(),
+                    files.len()
+                );
+            }
+        } else if !a.json {
+            println!(
+                "  report: not written, {}/{} blocks committed (the other shards are still to run)",
+                s.dataset_blocks_committed, s.dataset_blocks_total
             );
         }
     }

@@ -444,6 +444,8 @@ fn report_writes_pictures_and_index() {
         "psd_cell1_gusts",
         "psd_cell1_response",
         "variance_vs_integrator",
+        "variance_vs_noise",
+        "variance_vs_step_s",
     ] {
         let png = std::fs::read(rep.join(format!("{stem}.png"))).unwrap();
         assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n", "{stem}");
@@ -463,7 +465,7 @@ fn report_writes_pictures_and_index() {
     for ch in ["ug_mps", "vg_mps", "wg_mps", "V_mps", "alpha_rad", "nz_g"] {
         assert_eq!(
             html.matches(&format!("<td class=l>{ch}</td>")).count(),
-            2,
+            6,
             "{ch}: one row per cell"
         );
     }

@@ -70,7 +70,8 @@ fn campaign_is_deterministic_across_threads_and_shards() {
         execute(&c, &opts(&s, 1, Shard { index: i, count: 3 })).unwrap();
     }
     let ca = content(&a);
-    assert_eq!(ca.len(), 2 * c.n_blocks() as usize);
+    // runs/, psd/ and timeseries/ (quick.toml writes a decimated time series).
+    assert_eq!(ca.len(), 3 * c.n_blocks() as usize);
     assert_eq!(ca, content(&b), "1 vs 2 threads");
     assert_eq!(ca, content(&s), "1 process vs 3 shards");
     let m: serde_json::Value =
@@ -106,8 +107,9 @@ fn campaign_is_deterministic_across_threads_and_shards() {
 #[test]
 fn campaign_common_random_numbers() {
     let c = quick();
-    let (cell0, r0, s0) = c.run(2); // replicate 1, cell 0
-    let (cell1, r1, s1) = c.run(3); // replicate 1, cell 1
+    let n = c.n_cells(); // run index = replicate × cells + cell
+    let (cell0, r0, s0) = c.run(n); // replicate 1, cell 0
+    let (cell1, r1, s1) = c.run(n + 1); // replicate 1, cell 1
     assert_eq!((cell0.cell_index, cell1.cell_index, r0, r1), (0, 1, 1, 1));
     let o0 = beaver_mc::sim::simulate(&s0).unwrap();
     let o1 = beaver_mc::sim::simulate(&s1).unwrap();
@@ -123,8 +125,8 @@ fn campaign_common_random_numbers() {
         "x.toml",
     )
     .unwrap();
-    let (_, _, t0) = indep.run(2);
-    let (_, _, t1) = indep.run(3);
+    let (_, _, t0) = indep.run(n);
+    let (_, _, t1) = indep.run(n + 1);
     assert_ne!(t0.replicate, t1.replicate);
 }
 
@@ -176,7 +178,10 @@ fn campaign_killed_midway_resumes_to_the_same_dataset() {
     ]);
     assert_eq!(code, 0, "{err}");
     let v: serde_json::Value = serde_json::from_str(&out).unwrap();
-    assert_eq!(v["summary"]["blocks_run"], 2);
+    let n_blocks = beaver_mc::campaign::Campaign::load(std::path::Path::new(spec))
+        .unwrap()
+        .n_blocks();
+    assert_eq!(v["summary"]["blocks_run"], n_blocks - 2);
     assert_eq!(v["summary"]["blocks_skipped"], 2);
     assert_eq!(content(&full), content(&cut));
     // Running once more changes nothing.

@@ -4,8 +4,14 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-/// A venv under the cargo target dir with analysis/requirements.txt installed.
+/// A venv under the cargo target dir with analysis/requirements.txt installed (once per
+/// test process; the tests using it may run in parallel).
 fn venv() -> PathBuf {
+    static VENV: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
+    VENV.get_or_init(make_venv).clone()
+}
+
+fn make_venv() -> PathBuf {
     let root = Path::new(env!("CARGO_TARGET_TMPDIR")).join("pyenv");
     let py = root.join("bin/python");
     let req = Path::new(env!("CARGO_MANIFEST_DIR")).join("analysis/requirements.txt");
@@ -78,5 +84,44 @@ fn python_pyarrow_reads_the_dataset_as_it_stands() {
     assert!((v["f_max_hz"].as_f64().unwrap() - fs / 2.0).abs() < 1e-12);
     assert_eq!(v["n_bins"], nperseg / 2 + 1);
     assert_eq!(v["psd_finite_nonnegative"], true);
+    std::fs::remove_dir_all(out).unwrap();
+}
+
+/// The notebooks of analysis/ run top to bottom, headless, on the output of
+/// campaigns/quick.toml (`run --report`), as `pytest --nbmake` runs them; a cell that
+/// raises (their own assertions included) fails the test.
+#[test]
+fn python_notebooks_run_headless() {
+    let out = std::env::temp_dir().join(format!("beaver-it-nb-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let bin = env!("CARGO_BIN_EXE_beaver-mc");
+    let o = Command::new(bin)
+        .arg("run")
+        .arg(root.join("campaigns/quick.toml"))
+        .arg("--out")
+        .arg(&out)
+        .args(["--report", "--quiet"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let py = venv();
+    let o = Command::new(py)
+        .args(["-m", "pytest", "--nbmake", "-p", "no:cacheprovider", "-q"])
+        .arg(root.join("analysis"))
+        .current_dir(root)
+        .env("MPLBACKEND", "Agg")
+        .env("BEAVER_MC_DATASET", &out)
+        .env("BEAVER_MC_BIN", bin)
+        .output()
+        .unwrap();
+    let text = format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    println!("{text}");
+    assert!(o.status.success(), "notebooks failed:\n{text}");
+    assert!(text.contains("3 passed"), "{text}");
     std::fs::remove_dir_all(out).unwrap();
 }
