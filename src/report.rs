@@ -320,13 +320,14 @@ fn variance_chart<DB: DrawingBackend>(
             cats.push(v.clone());
         }
     }
-    if cats.iter().all(|v| v.is_number()) {
-        cats.sort_by(|x, y| {
-            x.as_f64()
-                .unwrap_or(f64::NAN)
-                .total_cmp(&y.as_f64().unwrap_or(f64::NAN))
-        });
-    }
+    // Numbers in numeric order, anything else (n/a, names) after them in order of
+    // appearance.
+    cats.sort_by(|x, y| match (x.as_f64(), y.as_f64()) {
+        (Some(a), Some(b)) => a.total_cmp(&b),
+        (Some(_), None) => std::cmp::Ordering::Less,
+        (None, Some(_)) => std::cmp::Ordering::Greater,
+        (None, None) => std::cmp::Ordering::Equal,
+    });
     let labels: Vec<String> = cats.iter().map(value_text).collect();
     // Group cells by the other varying factors.
     let mut groups: BTreeMap<String, Vec<usize>> = BTreeMap::new();
@@ -339,14 +340,25 @@ fn variance_chart<DB: DrawingBackend>(
         groups.entry(key).or_default().push(i);
     }
     let pts = variance_points(a);
+    // A log axis when the values span more than a decade (per-step noise next to held).
+    let vals: Vec<f64> = pts
+        .values()
+        .map(|p| p.0)
+        .filter(|x| x.is_finite() && *x > 0.0)
+        .collect();
+    let vmin = vals.iter().copied().fold(f64::INFINITY, f64::min);
+    let vmax = vals.iter().copied().fold(1.0, f64::max);
+    let log = vmin.is_finite() && vmin < 0.1 * vmax;
+    let floor = vmin / 3.0;
+    let tr = move |y: f64| if log { y.max(floor).log10() } else { y };
     let mut ys: Vec<f64> = pts
         .values()
         .flat_map(|(r, se)| {
             let e = if se.is_finite() { Z_ACCEPT * se } else { 0.0 };
-            [r - e, r + e]
+            [tr(r - e), tr(r + e)]
         })
         .filter(|x| x.is_finite())
-        .chain([0.97, 1.03])
+        .chain([tr(0.97), tr(1.03)])
         .collect();
     ys.sort_by(f64::total_cmp);
     let (y0, y1) = (ys[0], ys[ys.len() - 1]);
@@ -382,20 +394,31 @@ fn variance_chart<DB: DrawingBackend>(
                 }
             })
             .x_desc(factor)
-            .y_desc("mean square / σ²")
+            .y_desc(if log {
+                "mean square / σ² (log scale)"
+            } else {
+                "mean square / σ²"
+            })
+            .y_label_formatter(&|y| {
+                if log {
+                    format!("{:.3}", 10f64.powf(*y))
+                } else {
+                    format!("{y:.2}")
+                }
+            })
             .label_style((FONT, 11))
             .axis_desc_style((FONT, 12))
             .draw()
             .map_err(plot_err)?;
         chart
             .draw_series(std::iter::once(Rectangle::new(
-                [(-0.5, 0.97), (n_cat - 0.5, 1.03)],
+                [(-0.5, tr(0.97)), (n_cat - 0.5, tr(1.03))],
                 RGBColor(0, 150, 0).mix(0.12).filled(),
             )))
             .map_err(plot_err)?;
         chart
             .draw_series(LineSeries::new(
-                vec![(-0.5, 1.0), (n_cat - 0.5, 1.0)],
+                vec![(-0.5, tr(1.0)), (n_cat - 0.5, tr(1.0))],
                 RGBColor(0, 120, 0),
             ))
             .map_err(plot_err)?;
@@ -417,7 +440,7 @@ fn variance_chart<DB: DrawingBackend>(
             line.sort_by(|p, q| p.0.total_cmp(&q.0));
             let s = chart
                 .draw_series(LineSeries::new(
-                    line.iter().map(|p| (p.0, p.1)),
+                    line.iter().map(|p| (p.0, tr(p.1))),
                     colour.stroke_width(2),
                 ))
                 .map_err(plot_err)?;
@@ -429,16 +452,16 @@ fn variance_chart<DB: DrawingBackend>(
             chart
                 .draw_series(
                     line.iter()
-                        .map(|p| Circle::new((p.0, p.1), 3, colour.filled())),
+                        .map(|p| Circle::new((p.0, tr(p.1)), 3, colour.filled())),
                 )
                 .map_err(plot_err)?;
             chart
                 .draw_series(line.iter().filter(|p| p.2.is_finite()).map(|p| {
                     ErrorBar::new_vertical(
                         p.0,
-                        p.1 - Z_ACCEPT * p.2,
-                        p.1,
-                        p.1 + Z_ACCEPT * p.2,
+                        tr(p.1 - Z_ACCEPT * p.2),
+                        tr(p.1),
+                        tr(p.1 + Z_ACCEPT * p.2),
                         colour.stroke_width(1),
                         6,
                     )
@@ -448,7 +471,7 @@ fn variance_chart<DB: DrawingBackend>(
         if ax == 0 && groups.len() > 1 {
             chart
                 .configure_series_labels()
-                .position(SeriesLabelPosition::LowerLeft)
+                .position(SeriesLabelPosition::MiddleLeft)
                 .background_style(WHITE.mix(0.85))
                 .border_style(RGBColor(200, 200, 200))
                 .label_font((FONT, 11))
