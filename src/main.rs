@@ -36,6 +36,10 @@ enum Command {
     /// the 99 % band per channel and cell, response PSD vs the linear prediction,
     /// variance ratio vs every factor that varies between cells, the verdict table.
     Report(cli::report::ReportArgs),
+    /// A campaign as a Slurm job array: writes DIR/slurm/run.sbatch (task i of N runs
+    /// shard i/N into the shared dataset) and analyze.sbatch (dependent on the array);
+    /// `--submit` submits both and prints their job ids.
+    Slurm(cli::slurm::SlurmArgs),
 }
 
 fn main() -> ExitCode {
@@ -47,6 +51,7 @@ fn main() -> ExitCode {
         Command::Run(a) => cli::run::run_run(a),
         Command::Analyze(a) => cli::analyze::run_analyze(a),
         Command::Report(a) => cli::report::run_report(a),
+        Command::Slurm(a) => cli::slurm::run_slurm(a),
     };
     match result {
         Ok(code) => ExitCode::from(code),

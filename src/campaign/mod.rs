@@ -18,6 +18,7 @@
 
 pub mod analyze;
 pub mod expand;
+pub mod slurm;
 pub mod spec;
 pub mod table;
 
@@ -850,9 +851,20 @@ pub fn execute(c: &Campaign, opts: &ExecOptions) -> Result<Summary> {
     }
     let markers = results.into_inner().expect("lock");
     let interrupted = opts.stop.is_some_and(|s| s.load(Ordering::SeqCst));
-    let all = committed_blocks(out)?;
-    let complete = all.len() as u64 == c.n_blocks();
-    let manifest = write_manifest(c, out, &started, complete.then(utc_now).as_deref())?;
+    // Other processes (shards) may commit blocks while this one writes the manifest:
+    // write until the markers seen before and after the write agree, so the last writer
+    // never leaves a stale manifest behind.
+    let mut all = committed_blocks(out)?;
+    let mut manifest;
+    loop {
+        let complete = all.len() as u64 == c.n_blocks();
+        manifest = write_manifest(c, out, &started, complete.then(utc_now).as_deref())?;
+        let again = committed_blocks(out)?;
+        if again.len() == all.len() {
+            break;
+        }
+        all = again;
+    }
     let mut s = Summary {
         blocks_run: markers.len() as u64,
         blocks_skipped: (mine.len() - todo.len()) as u64,

@@ -5,4 +5,5 @@ pub mod oppoint;
 pub mod report;
 pub mod run;
 pub mod simulate;
+pub mod slurm;
 pub mod trim;

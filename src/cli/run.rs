@@ -1,6 +1,6 @@
 //! `beaver-mc run`: a campaign to a Parquet dataset.
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 use beaver_mc::campaign::{execute, Campaign, ExecOptions, Observer, Shard};
 use beaver_mc::sim::Status;
 use clap::Args;
@@ -84,13 +84,24 @@ pub fn run_run(a: &RunArgs) -> Result<u8> {
         print_dry_run(&c, a.json)?;
         return Ok(0);
     }
+    // Inside a Slurm job array the shard comes from the environment (task ids counted
+    // from SLURM_ARRAY_TASK_MIN, 0 for the scripts `beaver-mc slurm` writes).
     let shard = match (
         &a.shard,
         std::env::var("SLURM_ARRAY_TASK_ID"),
         std::env::var("SLURM_ARRAY_TASK_COUNT"),
     ) {
         (Some(s), _, _) => s.parse::<Shard>()?,
-        (None, Ok(i), Ok(n)) => format!("{i}/{n}").parse::<Shard>()?,
+        (None, Ok(i), Ok(n)) => {
+            let min: u64 = std::env::var("SLURM_ARRAY_TASK_MIN")
+                .ok()
+                .and_then(|m| m.parse().ok())
+                .unwrap_or(0);
+            let i: u64 = i
+                .parse()
+                .with_context(|| format!("SLURM_ARRAY_TASK_ID={i} is not a task id"))?;
+            format!("{}/{n}", i.saturating_sub(min)).parse::<Shard>()?
+        }
         _ => Shard::default(),
     };
     let threads = a.threads.or_else(|| {

@@ -62,9 +62,20 @@ pub fn writer_properties(schema: &Schema, metadata: &[(String, String)]) -> Writ
 /// The temporary sibling a file is written to before the rename. It starts with '.',
 /// so dataset readers (pyarrow, polars, DuckDB globs) never pick up a half-written part.
 pub fn temp_path(path: &Path) -> PathBuf {
+    use std::sync::atomic::{AtomicU64, Ordering};
+    static SEQ: AtomicU64 = AtomicU64::new(0);
+    // Host, process and a per-process sequence number: unique among processes on several
+    // nodes of a shared file system (Slurm array tasks) and among threads of one process.
+    let host = std::fs::read_to_string("/proc/sys/kernel/hostname")
+        .map(|h| h.trim().replace(|c: char| !c.is_ascii_alphanumeric(), "_"))
+        .unwrap_or_default();
     let mut name = std::ffi::OsString::from(".");
     name.push(path.file_name().unwrap_or_default());
-    name.push(format!(".tmp-{}", std::process::id()));
+    name.push(format!(
+        ".tmp-{host}-{}-{}",
+        std::process::id(),
+        SEQ.fetch_add(1, Ordering::Relaxed)
+    ));
     path.with_file_name(name)
 }
 

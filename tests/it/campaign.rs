@@ -31,7 +31,7 @@ fn opts(out: &Path, threads: usize, shard: Shard) -> ExecOptions<'static> {
 }
 
 /// Every part file of a dataset, by relative path, with the wall-time column removed.
-fn content(dir: &Path) -> Vec<(String, Vec<RecordBatch>)> {
+pub fn content(dir: &Path) -> Vec<(String, Vec<RecordBatch>)> {
     let mut out = vec![];
     for sub in ["runs", "psd", "timeseries"] {
         let Ok(rd) = std::fs::read_dir(dir.join(sub)) else {

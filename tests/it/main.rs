@@ -8,4 +8,5 @@ mod fdc_reference;
 mod integrators;
 mod model_props;
 mod python;
+mod slurm;
 mod turbulence;
