@@ -13,6 +13,24 @@ fn reference_run(c: &mut Criterion) {
     let tp = trim(&beaver_mc::model::Beaver::fdc(), &base.trim).unwrap();
     let mut welch = Welch::new(WelchConfig::half_overlap(1024)).unwrap();
     let mut psd = vec![0.0; 513];
+    // One RK4 step of aircraft + Dryden filters with held noise, amortised over the 6000
+    // steps of a 60 s run recorded at 1 Hz (61 output samples, no PSD).
+    let steps = RunSpec {
+        integrator: Settings::fixed(Method::Rk4, 0.01),
+        output_rate_hz: 1.0,
+        ..base.clone()
+    };
+    c.bench_function(
+        "run/6000 rk4 steps (aircraft + filters + held noise)",
+        |b| {
+            b.iter(|| {
+                let out = simulate_from(black_box(&steps), &tp).unwrap();
+                assert_eq!(out.status, Status::Completed);
+                assert_eq!(out.stats.steps, 6000);
+                out.channels[1][60]
+            })
+        },
+    );
     for (label, integrator) in [
         ("rk4 0.01 s", Settings::fixed(Method::Rk4, 0.01)),
         ("rk45 rtol 1e-7", Settings::default()),
@@ -41,17 +59,31 @@ fn reference_run(c: &mut Criterion) {
 }
 
 fn campaign(c: &mut Criterion) {
-    let text =
-        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/campaigns/quick.toml"))
-            .unwrap();
-    let text = text
-        .replace("replicates = 4", "replicates = 50")
-        .replace("block_size = 2", "block_size = 10");
-    let camp = Campaign::parse(&text, "bench.toml").unwrap();
+    // 1000 runs: OLOOP2 at CR4520, 20 s at 50 Hz, rk4 and rk45 cells on held noise, 500
+    // replicates each, default PSD channels, blocks of 50; trims, runs and Parquet.
+    let text = r#"
+[campaign]
+name = "bench-1000"
+seed = 7
+replicates = 500
+duration = 20.0
+output_rate = 50.0
+block_size = 50
+[campaign.psd]
+nperseg = 256
+[turbulence]
+preset = "oloop2"
+noise_dt = 0.01
+[integrator]
+method = ["rk4", "rk45"]
+step = 0.01
+"#;
+    let camp = Campaign::parse(text, "bench.toml").unwrap();
+    assert_eq!(camp.n_runs(), 1000);
     let mut g = c.benchmark_group("campaign");
     g.sample_size(10);
     for threads in [1usize, 2] {
-        g.bench_function(format!("100 runs x 20 s, {threads} thread(s)"), |b| {
+        g.bench_function(format!("1000 runs x 20 s, {threads} thread(s)"), |b| {
             b.iter(|| {
                 let out = std::env::temp_dir()
                     .join(format!("beaver-bench-{}-{threads}", std::process::id()));
@@ -65,7 +97,7 @@ fn campaign(c: &mut Criterion) {
                     observer: None,
                 };
                 let s = execute(&camp, &opts).unwrap();
-                assert_eq!(s.runs_by_status.get("completed"), Some(&100));
+                assert_eq!(s.runs_by_status.get("completed"), Some(&1000));
                 std::fs::remove_dir_all(out).unwrap();
             })
         });

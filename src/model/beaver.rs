@@ -222,15 +222,23 @@ impl Beaver {
 
         // Vabdot (MODEL.md §6.2).
         let inv_mv = INV_MASS * inv_v;
-        let inv_cb = 1.0 / cb;
+        // Three reciprocals from one division: 1/cosβ, 1/(1 − ρ S b CYβ̇ cosβ/(4m)) (the
+        // xdotcorr denominator, MODEL.md §6.3) and 1/cosθ.
+        let corr = 1.0 - rho * XDOTCORR_K * cb;
+        let cb_corr = cb * corr;
+        let inv_all = 1.0 / (cb_corr * ct);
+        let inv_ct = inv_all * cb_corr;
+        let inv_cb_corr = inv_all * ct;
+        let inv_cb = inv_cb_corr * corr;
+        let inv_corr = inv_cb_corr * cb;
         let mut vdot = (fx * ca * cb + fy * sb + fz * sa * cb) * INV_MASS;
         let alphadot = (-fx * sa + fz * ca) * inv_mv * inv_cb - sb * inv_cb * (p * ca + r * sa) + q;
         let betadot0 = (-fx * ca * sb + fy * cb - fz * sa * sb) * inv_mv + p * sa - r * ca;
         // xdotcorr (MODEL.md §6.3): β̇ = β̇0 / (1 − ρ S b CYβ̇ cosβ / (4m)).
         let (betadot, ya) = match self.betadot_mode {
-            BetaDotMode::Fdc => (betadot0 / (1.0 - rho * XDOTCORR_K * cb), ya),
+            BetaDotMode::Fdc => (betadot0 * inv_corr, ya),
             BetaDotMode::Exact => {
-                let bd = betadot0 / (1.0 - rho * XDOTCORR_K * cb);
+                let bd = betadot0 * inv_corr;
                 let dy = qs * CYBDOT * bd * B_M * 0.5 * inv_v;
                 vdot += dy * sb / MASS_KG;
                 (bd, ya + dy)
@@ -249,7 +257,7 @@ impl Beaver {
             * INV_GAMMA_I;
 
         // Eulerdot.
-        let psidot = (q * sphi + r * cphi) / ct; // one division: 1/cosθ
+        let psidot = (q * sphi + r * cphi) * inv_ct;
         let thetadot = q * cphi - r * sphi;
         let phidot = p + psidot * st;
 
@@ -301,23 +309,41 @@ impl Beaver {
         Vec12::from(self.core(x, u).xdot)
     }
 
+    /// Load factors and flight-path angle [nx, ny, nz (g), γ (rad)] from the shared
+    /// intermediate results.
+    #[inline(always)]
+    fn load_factors_gamma(c: &Core, v: f64) -> [f64; 4] {
+        const INV_MG0: f64 = 1.0 / (MASS_KG * G0_MPS2);
+        [
+            c.xa * INV_MG0,
+            c.ya * INV_MG0,
+            -c.za * INV_MG0,
+            (c.xdot[11] / v).clamp(-1.0, 1.0).asin(),
+        ]
+    }
+
+    /// [nx, ny, nz (g), γ (rad)] only: what a run records besides states and inputs
+    /// (cheaper than [`Beaver::evaluate`], which also computes the full atmosphere).
+    pub fn recorded_outputs(&self, x: &Vec12, u: &Vec12) -> [f64; 4] {
+        Self::load_factors_gamma(&self.core(x, u), x[0])
+    }
+
     /// Derivatives plus all output quantities (ground speed, γ, load factors, power …).
     pub fn evaluate(&self, x: &Vec12, u: &Vec12) -> Evaluation {
         let c = self.core(x, u);
         let atm = atmosphere(x[11]);
-        let mg0 = MASS_KG * G0_MPS2;
         let v = x[0];
-        let hdot = c.xdot[11];
+        let [nx_g, ny_g, nz_g, gamma_rad] = Self::load_factors_gamma(&c, v);
         Evaluation {
             xdot: c.xdot,
             ug_body_mps: c.ug,
             vg_body_mps: c.vg,
             wg_body_mps: c.wg,
             ground_speed_mps: (c.ug * c.ug + c.vg * c.vg + c.wg * c.wg).sqrt(),
-            gamma_rad: (hdot / v).clamp(-1.0, 1.0).asin(),
-            nx_g: c.xa / mg0,
-            ny_g: c.ya / mg0,
-            nz_g: -c.za / mg0,
+            gamma_rad,
+            nx_g,
+            ny_g,
+            nz_g,
             qdyn_pa: c.qdyn,
             power_kw: c.power_kw,
             dpt: c.dpt,

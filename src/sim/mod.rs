@@ -499,7 +499,7 @@ impl Turb {
     }
 
     /// Gust velocities and rates (body axes) and filter-state derivatives at (t, z).
-    #[inline]
+    #[inline(always)]
     fn eval(&self, t: f64, z: &Z, dz: &mut Z) -> ([f64; 3], [f64; 3]) {
         if let Some(d) = &self.disc {
             let dt = self.spec.noise_dt_s;
@@ -562,7 +562,7 @@ struct Aircraft<'a> {
 impl Aircraft<'_> {
     /// Full input vector and turbulence-only (g, ġ) at time t for state z; filter
     /// derivatives into dz. `t_sig` is where discontinuous signals are evaluated.
-    #[inline]
+    #[inline(always)]
     fn inputs_at(&self, t: f64, t_sig: f64, z: &Z, dz: &mut Z) -> (Vec12, [f64; 3], [f64; 3]) {
         let mut u = self.u0;
         for i in self.inputs {
@@ -587,7 +587,7 @@ impl Aircraft<'_> {
 }
 
 impl System<NZ> for Aircraft<'_> {
-    #[inline]
+    #[inline(always)]
     fn rhs(&mut self, t: f64, z: &Z) -> Z {
         let mut dz = Z::zeros();
         let (u, _, _) = self.inputs_at(t, self.t_mid, z, &mut dz);
@@ -774,7 +774,7 @@ fn record(sys: &Aircraft, t: f64, z: &Z, rec: &mut [Vec<f64>]) {
     // Right-continuous: the inputs in force from t on.
     let (u, g, gd) = sys.inputs_at(t, t, z, &mut dz);
     let x: Vec12 = z.fixed_rows::<12>(0).into_owned();
-    let e = sys.model.evaluate(&x, &u);
+    let outputs = sys.model.recorded_outputs(&x, &u);
     let w = sys.turb.as_ref().map_or([0.0; 3], |tb| tb.w);
     let mut i = 0;
     let mut push = |v: f64| {
@@ -797,10 +797,9 @@ fn record(sys: &Aircraft, t: f64, z: &Z, rec: &mut [Vec<f64>]) {
     for k in 0..3 {
         push(w[k]);
     }
-    push(e.nx_g);
-    push(e.ny_g);
-    push(e.nz_g);
-    push(e.gamma_rad);
+    for v in outputs {
+        push(v);
+    }
 }
 
 /// Write a run's time series to `path` (one row per output time, one column per
