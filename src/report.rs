@@ -215,16 +215,24 @@ fn psd_panel<DB: DrawingBackend>(
         }
     }
     if legend {
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::LowerLeft)
-            .background_style(WHITE.mix(0.85))
-            .border_style(RGBColor(200, 200, 200))
-            .label_font((FONT, 11))
-            .draw()
-            .map_err(plot_err)?;
+        draw_legend(&mut chart, SeriesLabelPosition::LowerLeft)?;
     }
     Ok(())
+}
+
+/// The legend box, in one style for every picture.
+fn draw_legend<'a, DB: DrawingBackend + 'a, CT: plotters::coord::CoordTranslate>(
+    chart: &mut ChartContext<'a, DB, CT>,
+    position: SeriesLabelPosition,
+) -> Result<()> {
+    chart
+        .configure_series_labels()
+        .position(position)
+        .background_style(WHITE.mix(0.85))
+        .border_style(RGBColor(200, 200, 200))
+        .label_font((FONT, 11))
+        .draw()
+        .map_err(plot_err)
 }
 
 fn psd_grid<DB: DrawingBackend>(
@@ -469,14 +477,7 @@ fn variance_chart<DB: DrawingBackend>(
                 .map_err(plot_err)?;
         }
         if ax == 0 && groups.len() > 1 {
-            chart
-                .configure_series_labels()
-                .position(SeriesLabelPosition::MiddleLeft)
-                .background_style(WHITE.mix(0.85))
-                .border_style(RGBColor(200, 200, 200))
-                .label_font((FONT, 11))
-                .draw()
-                .map_err(plot_err)?;
+            draw_legend(&mut chart, SeriesLabelPosition::MiddleLeft)?;
         }
     }
     Ok(())

@@ -361,8 +361,24 @@ pub fn analyze(dir: &Path, opts: &AnalyzeOptions) -> Result<Analysis> {
             }
             let t = turb.expect("theory implies turbulence");
             let params = opts.theory_override.unwrap_or(t.params);
-            let series_means: Vec<f64>;
-            let series_ms: Vec<f64>;
+            // Per-run mean and mean square (the gust variance and mean tests use them).
+            let (series_means, series_ms): (Vec<f64>, Vec<f64>) = if gust_axis.is_some() {
+                done.iter()
+                    .map(|k| {
+                        let (m, v) = runs[k].stats[*ch];
+                        (m, v + m * m)
+                    })
+                    .unzip()
+            } else {
+                (vec![], vec![])
+            };
+            let series = CellSeries {
+                means: &series_means,
+                mean_squares: &series_ms,
+                psds: &psds,
+                n_samples,
+                segments,
+            };
             let verdict = if let Some(a) = gust_axis {
                 let v = if t.filter == FilterVariant::Varying {
                     done.iter().map(|k| runs[k].stats["V_mps"].0).sum::<f64>() / done.len() as f64
@@ -380,11 +396,6 @@ pub fn analyze(dir: &Path, opts: &AnalyzeOptions) -> Result<Analysis> {
                 );
                 let r: Vec<f64> = r_fine.iter().step_by(mstep).copied().collect();
                 let expected = welch.expected(&r, fs)?;
-                series_means = done.iter().map(|k| runs[k].stats[*ch].0).collect();
-                series_ms = done
-                    .iter()
-                    .map(|k| runs[k].stats[*ch].1 + runs[k].stats[*ch].0.powi(2))
-                    .collect();
                 let startup_ms: Vec<f64> = done.iter().map(|k| runs[k].startup[a]).collect();
                 let n0 = super::startup_samples(&c, cell.cell_index).map_or(0, |n| n[a]);
                 let startup =
@@ -394,13 +405,6 @@ pub fn analyze(dir: &Path, opts: &AnalyzeOptions) -> Result<Analysis> {
                             expected: r[0],
                             n: n0,
                         });
-                let series = CellSeries {
-                    means: &series_means,
-                    mean_squares: &series_ms,
-                    psds: &psds,
-                    n_samples,
-                    segments,
-                };
                 let reference = Reference {
                     r: Some(&r),
                     expected: &expected,
@@ -423,15 +427,6 @@ pub fn analyze(dir: &Path, opts: &AnalyzeOptions) -> Result<Analysis> {
                     continue;
                 };
                 res.note = response_note.clone();
-                series_means = vec![];
-                series_ms = vec![];
-                let series = CellSeries {
-                    means: &series_means,
-                    mean_squares: &series_ms,
-                    psds: &psds,
-                    n_samples,
-                    segments,
-                };
                 let reference = Reference {
                     r: None,
                     expected,

@@ -184,23 +184,10 @@ fn d_window() -> String {
 }
 /// Default PSD channels: the gusts and the aircraft response.
 pub fn d_psd_channels() -> Vec<String> {
-    [
-        "ug_mps",
-        "vg_mps",
-        "wg_mps",
-        "V_mps",
-        "alpha_rad",
-        "beta_rad",
-        "p_radps",
-        "q_radps",
-        "r_radps",
-        "theta_rad",
-        "phi_rad",
-        "nz_g",
-    ]
-    .iter()
-    .map(|s| s.to_string())
-    .collect()
+    crate::stats::response::THEORY_CHANNELS
+        .iter()
+        .map(|c| c.to_string())
+        .collect()
 }
 
 impl Default for PsdSection {

@@ -1,8 +1,9 @@
 //! theory_val_analyze_*: `analyze` accepts correct generators and rejects wrong ones.
 
 use crate::cli::beaver;
+use crate::common::run_fresh;
 use beaver_mc::campaign::analyze::{analyze, AnalyzeOptions};
-use beaver_mc::campaign::{execute, Campaign, ExecOptions, Shard};
+use beaver_mc::campaign::Campaign;
 use beaver_mc::turbulence::DrydenParams;
 use std::path::PathBuf;
 
@@ -37,17 +38,7 @@ channels = ["ug_mps", "vg_mps", "wg_mps"]
     );
     let c = Campaign::parse(&text, &format!("{name}.toml")).unwrap();
     let out = std::env::temp_dir().join(format!("beaver-it-an-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&out);
-    let opts = ExecOptions {
-        out: out.clone(),
-        threads: Some(2),
-        shard: Shard::default(),
-        stop: None,
-        abort_after_blocks: None,
-        observer: None,
-    };
-    let s = execute(&c, &opts).unwrap();
-    assert_eq!(s.failed(), 0);
+    assert_eq!(run_fresh(&c, &out).failed(), 0);
     out
 }
 
@@ -304,16 +295,7 @@ step = 0.01
 "#;
     let c = Campaign::parse(text, "an-response.toml").unwrap();
     let out = std::env::temp_dir().join(format!("beaver-it-an-resp-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&out);
-    let opts = ExecOptions {
-        out: out.clone(),
-        threads: Some(2),
-        shard: Shard::default(),
-        stop: None,
-        abort_after_blocks: None,
-        observer: None,
-    };
-    assert_eq!(execute(&c, &opts).unwrap().failed(), 0);
+    assert_eq!(run_fresh(&c, &out).failed(), 0);
     let gated = AnalyzeOptions {
         gate_response: true,
         ..Default::default()

@@ -36,3 +36,20 @@ pub fn mat12(v: &Value) -> nalgebra::SMatrix<f64, 12, 12> {
     let rows = v.as_array().unwrap();
     nalgebra::SMatrix::<f64, 12, 12>::from_fn(|i, j| rows[i][j].as_f64().unwrap())
 }
+
+/// Run campaign `c` into `out` (removed first), one process, 2 threads.
+pub fn run_fresh(
+    c: &beaver_mc::campaign::Campaign,
+    out: &std::path::Path,
+) -> beaver_mc::campaign::Summary {
+    let _ = std::fs::remove_dir_all(out);
+    let opts = beaver_mc::campaign::ExecOptions {
+        out: out.to_path_buf(),
+        threads: Some(2),
+        shard: Default::default(),
+        stop: None,
+        abort_after_blocks: None,
+        observer: None,
+    };
+    beaver_mc::campaign::execute(c, &opts).unwrap()
+}

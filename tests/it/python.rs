@@ -55,16 +55,7 @@ fn python_pyarrow_reads_the_dataset_as_it_stands() {
     )))
     .unwrap();
     let out = std::env::temp_dir().join(format!("beaver-it-py-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&out);
-    let opts = beaver_mc::campaign::ExecOptions {
-        out: out.clone(),
-        threads: Some(2),
-        shard: Default::default(),
-        stop: None,
-        abort_after_blocks: None,
-        observer: None,
-    };
-    beaver_mc::campaign::execute(&c, &opts).unwrap();
+    crate::common::run_fresh(&c, &out);
     // A stray temporary file (as a crash leaves) must not disturb readers.
     std::fs::write(out.join("runs/.part-000009.parquet.tmp-1"), b"partial").unwrap();
     let py = venv();

@@ -2,7 +2,7 @@
 //! tests/slurm/single-node.sh; skipped, saying why, only where it cannot be installed).
 
 use crate::campaign::content;
-use beaver_mc::campaign::{execute, Campaign, ExecOptions, Shard};
+use beaver_mc::campaign::Campaign;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::{Duration, Instant};
@@ -106,16 +106,7 @@ impl Drop for SlurmNode {
 
 fn local_reference(out: &Path) {
     let c = Campaign::load(Path::new(QUICK)).unwrap();
-    let _ = std::fs::remove_dir_all(out);
-    let opts = ExecOptions {
-        out: out.to_path_buf(),
-        threads: Some(2),
-        shard: Shard::default(),
-        stop: None,
-        abort_after_blocks: None,
-        observer: None,
-    };
-    execute(&c, &opts).unwrap();
+    crate::common::run_fresh(&c, out);
 }
 
 fn analyze_log(dir: &Path, job: &str) -> String {
