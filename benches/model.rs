@@ -2,6 +2,7 @@
 //! Each bench checks its result, so a fast-but-wrong change fails.
 
 use beaver_mc::linearize::linearize;
+use beaver_mc::model::real::F64x4;
 use beaver_mc::model::{Beaver, Vec12};
 use beaver_mc::trim::{trim, TrimSpec};
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
@@ -19,6 +20,16 @@ fn bench_model(c: &mut Criterion) {
         b.iter(|| {
             let xd: Vec12 = model.derivatives(black_box(&x), black_box(&u));
             assert_eq!(xd[2], want[2]);
+            xd
+        })
+    });
+    // Four runs in SIMD lanes (lane i = the scalar f of run i, bit for bit).
+    let xl: [F64x4; 12] = std::array::from_fn(|i| F64x4([x[i]; 4]));
+    let ul: [F64x4; 12] = std::array::from_fn(|i| F64x4([u[i]; 4]));
+    c.bench_function("model/f(x,u) x4 lanes", |b| {
+        b.iter(|| {
+            let xd = model.derivatives_lanes(black_box(&xl), black_box(&ul));
+            assert_eq!(xd[2].0[3], want[2]);
             xd
         })
     });

@@ -42,8 +42,15 @@ pub fn gravity(h_m: f64) -> f64 {
 /// Density and gravity only — the part the equations of motion need.
 #[inline]
 pub fn density_gravity(h_m: f64) -> (f64, f64) {
-    let t = T0_K - LAPSE_K_PER_M * h_m;
-    let g = gravity(h_m);
+    density_gravity_t(h_m)
+}
+
+/// [`density_gravity`] for `f64` or lanes of it.
+#[inline(always)]
+pub fn density_gravity_t<T: super::real::Real>(h_m: T) -> (T, T) {
+    let t = T::splat(T0_K) - h_m * LAPSE_K_PER_M;
+    let k = T::splat(R_EARTH_M) / (h_m + R_EARTH_M);
+    let g = T::splat(G0_MPS2) * k * k;
     // FDC uses the local g(H) in the exponent (MODEL.md §3); the FDC data discriminate this.
     // ρ = ps/(R t) = ρ_ref·x^(e−1), x = t/T0, e = g/(λR), evaluated as exp((e−1)·ln x):
     // |(e−1)·ln x| < 0.2 in the troposphere below 4 km, so the result is within a few
@@ -52,7 +59,7 @@ pub fn density_gravity(h_m: f64) -> (f64, f64) {
     const RHO_REF: f64 = P0_PA / (R_AIR * T0_K);
     const INV_LAMBDA_R: f64 = 1.0 / LAMBDA_R;
     const INV_T0: f64 = 1.0 / T0_K;
-    let rho = RHO_REF * ((g * INV_LAMBDA_R - 1.0) * (t * INV_T0).ln()).exp();
+    let rho = T::splat(RHO_REF) * ((g * INV_LAMBDA_R - 1.0) * (t * INV_T0).ln()).exp();
     (rho, g)
 }
 

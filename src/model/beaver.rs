@@ -4,10 +4,10 @@
 //! each block is cited where it is implemented. `derivatives` allocates nothing and
 //! is the hot path of every simulation.
 
-use super::atmosphere::{atmosphere, density_gravity, G0_MPS2};
+use super::atmosphere::{atmosphere, density_gravity_t, G0_MPS2};
 use super::params::{aero::*, prop::*, *};
+use super::real::{F64x4, Real};
 use super::state::Vec12;
-use super::trig::sin_cos;
 
 /// How the β̇-dependent side force CYβ̇·β̇·b/(2V) is treated (MODEL.md §6.3).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
@@ -92,20 +92,42 @@ pub struct Beaver {
     pub betadot_mode: BetaDotMode,
 }
 
-/// Intermediate results shared by `derivatives` and `evaluate`.
-struct Core {
-    xdot: [f64; 12],
-    xa: f64,
-    ya: f64,
-    za: f64,
-    rho: f64,
-    qdyn: f64,
-    power_kw: f64,
-    dpt: f64,
-    ug: f64,
-    vg: f64,
-    wg: f64,
-    c: Coefficients,
+/// Intermediate results shared by `derivatives` and `evaluate`, for `f64` or lanes.
+struct CoreT<T> {
+    xdot: [T; 12],
+    xa: T,
+    ya: T,
+    za: T,
+    rho: T,
+    qdyn: T,
+    power_kw: T,
+    dpt: T,
+    ug: T,
+    vg: T,
+    wg: T,
+    /// cx_a, cy_a, cz_a, cl_a, cm_a, cn_a, cx_p, cz_p, cl_p, cm_p, cn_p.
+    c: [T; 11],
+}
+
+type Core = CoreT<f64>;
+
+impl Core {
+    fn coefficients(&self) -> Coefficients {
+        let c = self.c;
+        Coefficients {
+            cx_a: c[0],
+            cy_a: c[1],
+            cz_a: c[2],
+            cl_a: c[3],
+            cm_a: c[4],
+            cn_a: c[5],
+            cx_p: c[6],
+            cz_p: c[7],
+            cl_p: c[8],
+            cm_p: c[9],
+            cn_p: c[10],
+        }
+    }
 }
 
 const GAMMA_I: f64 = IX_KGM2 * IZ_KGM2 - JXZ_KGM2 * JXZ_KGM2;
@@ -127,14 +149,30 @@ impl Beaver {
     /// Shaft power P [kW] of the engine (FDC `Power` block, MODEL.md §5).
     #[inline(always)]
     pub fn power_kw(n_rpm: f64, pz_inhg: f64, rho_kgm3: f64) -> f64 {
-        KW_PER_HP
-            * (-326.5
-                + 0.00412 * (pz_inhg + 7.4) * (n_rpm + 2010.0)
-                + (408.0 - 0.0965 * n_rpm) * (1.0 - rho_kgm3 / RHO0_KGM3))
+        Self::power_kw_t(n_rpm, pz_inhg, rho_kgm3)
+    }
+
+    #[inline(always)]
+    fn power_kw_t<T: Real>(n_rpm: T, pz_inhg: T, rho_kgm3: T) -> T {
+        (T::splat(-326.5)
+            + (pz_inhg + 7.4) * 0.00412 * (n_rpm + 2010.0)
+            + (T::splat(408.0) - n_rpm * 0.0965) * (T::splat(1.0) - rho_kgm3 / RHO0_KGM3))
+            * KW_PER_HP
     }
 
     #[inline(always)]
     fn core(&self, x: &Vec12, u: &Vec12) -> Core {
+        let x: &[f64; 12] = x.as_slice().try_into().expect("12 states");
+        let u: &[f64; 12] = u.as_slice().try_into().expect("12 inputs");
+        self.core_t(x, u)
+    }
+
+    /// The model's equations for `f64` or lanes of it. Operands are ordered so that the
+    /// IEEE operations are those of the formulas as written in MODEL.md, in the same
+    /// order, for either type.
+    #[inline(always)]
+    fn core_t<T: Real>(&self, x: &[T; 12], u: &[T; 12]) -> CoreT<T> {
+        let s = T::splat;
         let (v, alpha, beta) = (x[0], x[1], x[2]);
         let (p, q, r) = (x[3], x[4], x[5]);
         let (psi, theta, phi) = (x[6], x[7], x[8]);
@@ -145,11 +183,11 @@ impl Beaver {
         let (uwd, vwd, wwd) = (u[9], u[10], u[11]);
 
         // Atmosph block (MODEL.md §3).
-        let (rho, g) = density_gravity(h);
-        let qdyn = 0.5 * rho * v * v;
+        let (rho, g) = density_gravity_t(h);
+        let qdyn = rho * 0.5 * v * v;
 
         // Dimless block: p̂ = pb/2V, q̂ = q c̄/V (full chord), r̂ = rb/2V (MODEL.md §4).
-        let inv_v = 1.0 / v;
+        let inv_v = s(1.0) / v;
         let ph = p * B_M * 0.5 * inv_v;
         let qh = q * CBAR_M * inv_v;
         let rh = r * B_M * 0.5 * inv_v;
@@ -159,40 +197,52 @@ impl Beaver {
         let a3 = a2 * alpha;
         let b2 = beta * beta;
         let b3 = b2 * beta;
-        let cx_a = CX0
-            + CXA * alpha
-            + CXA2 * a2
-            + CXA3 * a3
-            + CXQ * qh
-            + CXDR * dr
-            + CXDF * df
-            + CXADF * alpha * df;
+        let cx_a = s(CX0)
+            + alpha * CXA
+            + a2 * CXA2
+            + a3 * CXA3
+            + qh * CXQ
+            + dr * CXDR
+            + df * CXDF
+            + alpha * CXADF * df;
         let cy_a =
-            CY0 + CYB * beta + CYP * ph + CYR * rh + CYDA * da + CYDR * dr + CYDRA * alpha * dr;
-        let cz_a = CZ0
-            + CZA * alpha
-            + CZA3 * a3
-            + CZQ * qh
-            + CZDE * de
-            + CZDEB2 * de * b2
-            + CZDF * df
-            + CZADF * alpha * df;
+            s(CY0) + beta * CYB + ph * CYP + rh * CYR + da * CYDA + dr * CYDR + alpha * CYDRA * dr;
+        let cz_a = s(CZ0)
+            + alpha * CZA
+            + a3 * CZA3
+            + qh * CZQ
+            + de * CZDE
+            + de * CZDEB2 * b2
+            + df * CZDF
+            + alpha * CZADF * df;
         let cl_a =
-            CL0 + CLB * beta + CLP * ph + CLR * rh + CLDA * da + CLDR * dr + CLDAA * alpha * da;
-        let cm_a =
-            CM0 + CMA * alpha + CMA2 * a2 + CMQ * qh + CMDE * de + CMB2 * b2 + CMR * rh + CMDF * df;
-        let cn_a =
-            CN0 + CNB * beta + CNB3 * b3 + CNP * ph + CNR * rh + CNDA * da + CNDR * dr + CNQ * qh;
+            s(CL0) + beta * CLB + ph * CLP + rh * CLR + da * CLDA + dr * CLDR + alpha * CLDAA * da;
+        let cm_a = s(CM0)
+            + alpha * CMA
+            + a2 * CMA2
+            + qh * CMQ
+            + de * CMDE
+            + b2 * CMB2
+            + rh * CMR
+            + df * CMDF;
+        let cn_a = s(CN0)
+            + beta * CNB
+            + b3 * CNB3
+            + ph * CNP
+            + rh * CNR
+            + da * CNDA
+            + dr * CNDR
+            + qh * CNQ;
 
         // Power + Engmod blocks (MODEL.md §5): dpt = C1 + C2 P/(½ρV³).
-        let power_kw = Self::power_kw(n, pz, rho);
-        let dpt = C1 + C2 * power_kw * inv_v / qdyn;
+        let power_kw = Self::power_kw_t(n, pz, rho);
+        let dpt = s(C1) + power_kw * C2 * inv_v / qdyn;
         let dpt2 = dpt * dpt;
-        let cx_p = CXDPT * dpt + CXADPT2 * alpha * dpt2;
-        let cz_p = CZDPT * dpt;
-        let cl_p = CLA2DPT * a2 * dpt;
-        let cm_p = CMDPT * dpt;
-        let cn_p = CNDPT3 * dpt2 * dpt;
+        let cx_p = dpt * CXDPT + alpha * CXADPT2 * dpt2;
+        let cz_p = dpt * CZDPT;
+        let cl_p = a2 * CLA2DPT * dpt;
+        let cm_p = dpt * CMDPT;
+        let cn_p = dpt2 * CNDPT3 * dpt;
 
         let qs = qdyn * S_M2;
         let xa = qs * (cx_a + cx_p);
@@ -202,31 +252,31 @@ impl Beaver {
         let m_ = qs * CBAR_M * (cm_a + cm_p);
         let nn = qs * B_M * (cn_a + cn_p);
 
-        let (sa, ca) = sin_cos(alpha);
-        let (sb, cb) = sin_cos(beta);
-        let (st, ct) = sin_cos(theta);
-        let (sphi, cphi) = sin_cos(phi);
-        let (spsi, cpsi) = sin_cos(psi);
+        let (sa, ca) = alpha.sin_cos();
+        let (sb, cb) = beta.sin_cos();
+        let (st, ct) = theta.sin_cos();
+        let (sphi, cphi) = phi.sin_cos();
+        let (spsi, cpsi) = psi.sin_cos();
 
         // Gravity and Fwind (MODEL.md §6.1).
-        let mg = MASS_KG * g;
+        let mg = g * MASS_KG;
         let xgr = -mg * st;
         let ygr = mg * ct * sphi;
         let zgr = mg * ct * cphi;
-        let xw = -MASS_KG * (uwd + q * ww - r * vw);
-        let yw = -MASS_KG * (vwd - p * ww + r * uw);
-        let zw = -MASS_KG * (wwd + p * vw - q * uw);
+        let xw = (uwd + q * ww - r * vw) * -MASS_KG;
+        let yw = (vwd - p * ww + r * uw) * -MASS_KG;
+        let zw = (wwd + p * vw - q * uw) * -MASS_KG;
         let fx = xa + xgr + xw;
         let fy = ya + ygr + yw;
         let fz = za + zgr + zw;
 
         // Vabdot (MODEL.md §6.2).
-        let inv_mv = INV_MASS * inv_v;
+        let inv_mv = inv_v * INV_MASS;
         // Three reciprocals from one division: 1/cosβ, 1/(1 − ρ S b CYβ̇ cosβ/(4m)) (the
         // xdotcorr denominator, MODEL.md §6.3) and 1/cosθ.
-        let corr = 1.0 - rho * XDOTCORR_K * cb;
+        let corr = s(1.0) - rho * XDOTCORR_K * cb;
         let cb_corr = cb * corr;
-        let inv_all = 1.0 / (cb_corr * ct);
+        let inv_all = s(1.0) / (cb_corr * ct);
         let inv_ct = inv_all * cb_corr;
         let inv_cb_corr = inv_all * ct;
         let inv_cb = inv_cb_corr * corr;
@@ -240,7 +290,7 @@ impl Beaver {
             BetaDotMode::Exact => {
                 let bd = betadot0 * inv_corr;
                 let dy = qs * CYBDOT * bd * B_M * 0.5 * inv_v;
-                vdot += dy * sb / MASS_KG;
+                vdot = vdot + dy * sb / MASS_KG;
                 (bd, ya + dy)
             }
             BetaDotMode::None => (betadot0, ya),
@@ -248,12 +298,12 @@ impl Beaver {
 
         // pqrdot (MODEL.md §6.2).
         let jxz = JXZ_KGM2;
-        let pdot = (IZ_KGM2 * l + jxz * nn + jxz * (IX_KGM2 - IY_KGM2 + IZ_KGM2) * p * q
-            - (IZ_KGM2 * (IZ_KGM2 - IY_KGM2) + jxz * jxz) * q * r)
+        let pdot = (l * IZ_KGM2 + nn * jxz + s(jxz * (IX_KGM2 - IY_KGM2 + IZ_KGM2)) * p * q
+            - s(IZ_KGM2 * (IZ_KGM2 - IY_KGM2) + jxz * jxz) * q * r)
             * INV_GAMMA_I;
-        let qdot = (m_ + (IZ_KGM2 - IX_KGM2) * p * r - jxz * (p * p - r * r)) * INV_IY;
-        let rdot = (jxz * l + IX_KGM2 * nn - jxz * (IX_KGM2 - IY_KGM2 + IZ_KGM2) * q * r
-            + (IX_KGM2 * (IX_KGM2 - IY_KGM2) + jxz * jxz) * p * q)
+        let qdot = (m_ + s(IZ_KGM2 - IX_KGM2) * p * r - (p * p - r * r) * jxz) * INV_IY;
+        let rdot = (l * jxz + nn * IX_KGM2 - s(jxz * (IX_KGM2 - IY_KGM2 + IZ_KGM2)) * q * r
+            + s(IX_KGM2 * (IX_KGM2 - IY_KGM2) + jxz * jxz) * p * q)
             * INV_GAMMA_I;
 
         // Eulerdot.
@@ -272,7 +322,7 @@ impl Beaver {
         let yedot = t1 * spsi + t2 * cpsi;
         let hdot = ug * st - vs_wc * ct;
 
-        Core {
+        CoreT {
             xdot: [
                 vdot, alphadot, betadot, pdot, qdot, rdot, psidot, thetadot, phidot, xedot, yedot,
                 hdot,
@@ -287,20 +337,17 @@ impl Beaver {
             ug,
             vg,
             wg,
-            c: Coefficients {
-                cx_a,
-                cy_a,
-                cz_a,
-                cl_a,
-                cm_a,
-                cn_a,
-                cx_p,
-                cz_p,
-                cl_p,
-                cm_p,
-                cn_p,
-            },
+            c: [
+                cx_a, cy_a, cz_a, cl_a, cm_a, cn_a, cx_p, cz_p, cl_p, cm_p, cn_p,
+            ],
         }
+    }
+
+    /// dx/dt of four runs at once (one per lane): lane i equals
+    /// [`Beaver::derivatives`] of run i bit for bit.
+    #[inline(always)]
+    pub fn derivatives_lanes(&self, x: &[F64x4; 12], u: &[F64x4; 12]) -> [F64x4; 12] {
+        self.core_t(x, u).xdot
     }
 
     /// State derivative dx/dt = f(x, u). Allocation-free; the simulation hot path.
@@ -349,7 +396,82 @@ impl Beaver {
             dpt: c.dpt,
             mach: v / atm.a_mps,
             rho_kgm3: c.rho,
-            coefficients: c.c,
+            coefficients: c.coefficients(),
+        }
+    }
+}
+
+#[cfg(test)]
+mod lane_tests {
+    use super::*;
+    use crate::model::real::LANES;
+
+    /// Four runs in SIMD lanes give exactly the scalar derivatives of each run, also when
+    /// some lane's angle is outside the polynomial kernels' domain.
+    #[test]
+    fn lanes_equal_scalar_bit_for_bit() {
+        let m = Beaver::fdc();
+        let mut seed = 12345u64;
+        let mut rnd = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        for trial in 0..200 {
+            let mut xs = [Vec12::zeros(); LANES];
+            let mut us = [Vec12::zeros(); LANES];
+            for l in 0..LANES {
+                let big = if trial % 3 == 0 && l == 2 { 4.0 } else { 0.6 };
+                xs[l] = Vec12::from([
+                    45.0 + 10.0 * rnd(),
+                    0.3 * rnd(),
+                    0.3 * rnd(),
+                    rnd(),
+                    rnd(),
+                    rnd(),
+                    big * 2.0 * rnd(),
+                    0.6 * rnd(),
+                    big * rnd(),
+                    100.0 * rnd(),
+                    100.0 * rnd(),
+                    1000.0 + 500.0 * rnd(),
+                ]);
+                us[l] = Vec12::from([
+                    0.1 * rnd(),
+                    0.1 * rnd(),
+                    0.1 * rnd(),
+                    0.1 * (rnd() + 0.5),
+                    1800.0 + 200.0 * rnd(),
+                    25.0 + 5.0 * rnd(),
+                    rnd(),
+                    rnd(),
+                    rnd(),
+                    rnd(),
+                    rnd(),
+                    rnd(),
+                ]);
+            }
+            let lane = |v: &[Vec12; LANES], i: usize| F64x4([v[0][i], v[1][i], v[2][i], v[3][i]]);
+            let xl: [F64x4; 12] = std::array::from_fn(|i| lane(&xs, i));
+            let ul: [F64x4; 12] = std::array::from_fn(|i| lane(&us, i));
+            for mode in [BetaDotMode::Fdc, BetaDotMode::Exact, BetaDotMode::None] {
+                let m = Beaver {
+                    betadot_mode: mode,
+                    ..m
+                };
+                let d = m.derivatives_lanes(&xl, &ul);
+                for l in 0..LANES {
+                    let s = m.derivatives(&xs[l], &us[l]);
+                    for i in 0..12 {
+                        assert_eq!(
+                            d[i].0[l].to_bits(),
+                            s[i].to_bits(),
+                            "trial {trial} lane {l} row {i}"
+                        );
+                    }
+                }
+            }
         }
     }
 }

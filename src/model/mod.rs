@@ -4,6 +4,7 @@
 pub mod atmosphere;
 pub mod beaver;
 pub mod params;
+pub mod real;
 pub mod state;
 pub mod trig;
 

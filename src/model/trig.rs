@@ -9,6 +9,8 @@
 // Coefficients are written exactly as published in fdlibm (k_sin.c, k_cos.c).
 #![allow(clippy::excessive_precision)]
 
+use super::real::Real;
+
 const S1: f64 = -1.666_666_666_666_663_243_48e-1;
 const S2: f64 = 8.333_333_333_322_489_461_24e-3;
 const S3: f64 = -1.984_126_982_985_794_931_34e-4;
@@ -27,20 +29,28 @@ const C6: f64 = -1.135_964_755_778_819_482_65e-11;
 #[inline(always)]
 pub fn sin_cos(x: f64) -> (f64, f64) {
     if x.abs() <= std::f64::consts::FRAC_PI_4 {
-        let z = x * x;
-        let w = z * z;
-        // musl __sin(x, 0, 0)
-        let r = S2 + z * (S3 + z * S4) + z * w * (S5 + z * S6);
-        let s = x + z * x * (S1 + z * r);
-        // musl __cos(x, 0)
-        let r = z * (C1 + z * (C2 + z * C3)) + w * w * (C4 + z * (C5 + z * C6));
-        let hz = 0.5 * z;
-        let w1 = 1.0 - hz;
-        let c = w1 + (((1.0 - w1) - hz) + z * r);
-        (s, c)
+        kernels(x)
     } else {
         x.sin_cos()
     }
+}
+
+/// The fdlibm kernels (sin x, cos x) for |x| ≤ π/4, for `f64` or lanes of it (the same
+/// IEEE operations in the same order either way).
+#[inline(always)]
+pub fn kernels<T: Real>(x: T) -> (T, T) {
+    let z = x * x;
+    let w = z * z;
+    // musl __sin(x, 0, 0)
+    let r = T::splat(S2) + z * (T::splat(S3) + z * S4) + z * w * (T::splat(S5) + z * S6);
+    let s = x + z * x * (T::splat(S1) + z * r);
+    // musl __cos(x, 0)
+    let r = z * (T::splat(C1) + z * (T::splat(C2) + z * C3))
+        + w * w * (T::splat(C4) + z * (T::splat(C5) + z * C6));
+    let hz = z * 0.5;
+    let w1 = T::splat(1.0) - hz;
+    let c = w1 + (((T::splat(1.0) - w1) - hz) + z * r);
+    (s, c)
 }
 
 #[cfg(test)]

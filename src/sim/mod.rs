@@ -634,13 +634,6 @@ pub fn simulate_from(spec: &RunSpec, trim_point: &TrimPoint) -> Result<RunOutput
     if let Some(tb) = turb.as_mut() {
         tb.init(&mut z, spec.seed, spec.replicate);
     }
-    let per_step = turb
-        .as_ref()
-        .is_some_and(|t| t.spec.noise != NoiseMode::Held);
-    let noise_dt = turb
-        .as_ref()
-        .filter(|t| t.spec.noise == NoiseMode::Held)
-        .map(|t| t.spec.noise_dt_s);
     let mut sys = Aircraft {
         model,
         u0,
@@ -649,7 +642,86 @@ pub fn simulate_from(spec: &RunSpec, trim_point: &TrimPoint) -> Result<RunOutput
         turb,
         t_mid: 0.0,
     };
-    let mut solver = Solver::<NZ>::new(spec.integrator)?;
+    let mut run = integrate(spec, &mut sys, &mut z)?;
+    Ok(RunOutput {
+        status: run.status,
+        message: run.message,
+        t_end_s: run.t_end_s,
+        stats: run.stats,
+        trim: Some(trim_point.clone()),
+        channels: run.records.swap_remove(0),
+    })
+}
+
+/// What the integration loop drives: one run, or several in SIMD lanes ([`batch`]).
+trait Plant<const N: usize>: System<N> {
+    /// Runs driven (records kept).
+    fn lanes(&self) -> usize;
+    /// The turbulence's noise mode and sample time, if any.
+    fn noise(&self) -> Option<(NoiseMode, f64)>;
+    /// Held noise / discrete filter: the sample of the segment starting at sample k.
+    fn held(&mut self, k: u64, t: f64);
+    /// Per-step noise: a fresh sample (for a step of h).
+    fn per_step(&mut self, h: Option<f64>);
+    /// Where discontinuous inputs are evaluated on the current segment.
+    fn set_t_mid(&mut self, t_mid: f64);
+    /// Append the output of every lane at (t, z) to its record.
+    fn record(&self, t: f64, z: &SVector<f64, N>, records: &mut [Vec<Vec<f64>>]);
+    /// Why (some lane of) z is outside the envelope, if it is.
+    fn check(&self, z: &SVector<f64, N>, e: &Envelope) -> Option<String>;
+}
+
+impl Plant<NZ> for Aircraft<'_> {
+    fn lanes(&self) -> usize {
+        1
+    }
+    fn noise(&self) -> Option<(NoiseMode, f64)> {
+        self.turb
+            .as_ref()
+            .map(|t| (t.spec.noise, t.spec.noise_dt_s))
+    }
+    fn held(&mut self, k: u64, t: f64) {
+        if let Some(tb) = self.turb.as_mut() {
+            tb.held(k, t);
+        }
+    }
+    fn per_step(&mut self, h: Option<f64>) {
+        if let Some(tb) = self.turb.as_mut() {
+            tb.per_step(h);
+        }
+    }
+    fn set_t_mid(&mut self, t_mid: f64) {
+        self.t_mid = t_mid;
+    }
+    fn record(&self, t: f64, z: &Z, records: &mut [Vec<Vec<f64>>]) {
+        record(self, t, z, &mut records[0]);
+    }
+    fn check(&self, z: &Z, e: &Envelope) -> Option<String> {
+        check_envelope(z, e)
+    }
+}
+
+/// How an integration ended, with the records of every lane.
+struct Integrated {
+    status: Status,
+    message: String,
+    t_end_s: f64,
+    stats: Stats,
+    records: Vec<Vec<Vec<f64>>>,
+}
+
+/// Integrate `sys` from z over the run's duration: stops at every output time, noise
+/// sample boundary and input edge (never crossed; a restart at each), records at the
+/// output times, checks the envelope after every step.
+fn integrate<const N: usize, P: Plant<N>>(
+    spec: &RunSpec,
+    sys: &mut P,
+    z: &mut SVector<f64, N>,
+) -> Result<Integrated>
+where
+    nalgebra::Const<N>: nalgebra::DimMin<nalgebra::Const<N>, Output = nalgebra::Const<N>>,
+{
+    let mut solver = Solver::<N>::new(spec.integrator)?;
 
     // Event times: input edges inside (0, T), sorted.
     let t_end = spec.duration_s;
@@ -664,20 +736,29 @@ pub fn simulate_from(spec: &RunSpec, trim_point: &TrimPoint) -> Result<RunOutput
     events.dedup();
     let out_dt = 1.0 / spec.output_rate_hz;
     let n_out = (t_end * spec.output_rate_hz + 1e-9).floor() as usize + 1;
-    let mut rec: Vec<Vec<f64>> = (0..CHANNELS.len())
-        .map(|_| Vec::with_capacity(n_out))
+    let mut records: Vec<Vec<Vec<f64>>> = (0..sys.lanes())
+        .map(|_| {
+            (0..CHANNELS.len())
+                .map(|_| Vec::with_capacity(n_out))
+                .collect()
+        })
         .collect();
+    let noise = sys.noise();
+    let per_step = noise.is_some_and(|(m, _)| m != NoiseMode::Held);
+    let noise_dt = noise
+        .filter(|(m, _)| *m == NoiseMode::Held)
+        .map(|(_, dt)| dt);
 
     // First noise sample / per-step sample.
-    if let Some(tb) = sys.turb.as_mut() {
+    if noise.is_some() {
         if per_step {
-            tb.per_step(solver.proposed_step());
+            sys.per_step(solver.proposed_step());
         } else {
-            tb.held(0, 0.0);
+            sys.held(0, 0.0);
         }
     }
     let mut t = 0.0f64;
-    record(&sys, t, &z, &mut rec);
+    sys.record(t, z, &mut records);
     let (mut k_out, mut k_noise, mut k_ev) = (1usize, 1u64, 0usize);
     let same = |a: f64, b: f64| a.is_finite() && (a - b).abs() <= 1e-9 * a.abs().max(1.0);
     let mut status = Status::Completed;
@@ -687,9 +768,9 @@ pub fn simulate_from(spec: &RunSpec, trim_point: &TrimPoint) -> Result<RunOutput
         let t_noise = noise_dt.map_or(f64::INFINITY, |dt| k_noise as f64 * dt);
         let t_ev = events.get(k_ev).copied().unwrap_or(f64::INFINITY);
         let t_stop = t_out.min(t_noise).min(t_ev).min(t_end);
-        sys.t_mid = 0.5 * (t + t_stop);
+        sys.set_t_mid(0.5 * (t + t_stop));
         while t < t_stop {
-            if let Err(e) = solver.step(&mut sys, &mut t, &mut z, t_stop) {
+            if let Err(e) = solver.step(sys, &mut t, z, t_stop) {
                 status = match e {
                     StepError::StepSizeTooSmall { .. } => Status::StepSizeTooSmall,
                     StepError::NonFinite { .. } => Status::Diverged,
@@ -698,7 +779,7 @@ pub fn simulate_from(spec: &RunSpec, trim_point: &TrimPoint) -> Result<RunOutput
                 message = e.to_string();
                 break 'outer;
             }
-            if let Some(why) = check_envelope(&z, &spec.envelope) {
+            if let Some(why) = sys.check(z, &spec.envelope) {
                 status = if why.contains("non-finite") {
                     Status::Diverged
                 } else {
@@ -709,17 +790,13 @@ pub fn simulate_from(spec: &RunSpec, trim_point: &TrimPoint) -> Result<RunOutput
             }
             if per_step {
                 let h = solver.proposed_step();
-                if let Some(tb) = sys.turb.as_mut() {
-                    tb.per_step(h);
-                }
+                sys.per_step(h);
                 solver.discontinuity();
             }
         }
         let mut restart = false;
         if same(t_noise, t_stop) {
-            if let Some(tb) = sys.turb.as_mut() {
-                tb.held(k_noise, t);
-            }
+            sys.held(k_noise, t);
             k_noise += 1;
             restart = true;
         }
@@ -731,17 +808,16 @@ pub fn simulate_from(spec: &RunSpec, trim_point: &TrimPoint) -> Result<RunOutput
             solver.discontinuity();
         }
         if same(t_out, t_stop) {
-            record(&sys, t, &z, &mut rec);
+            sys.record(t, z, &mut records);
             k_out += 1;
         }
     }
-    Ok(RunOutput {
+    Ok(Integrated {
         status,
         message,
         t_end_s: t,
         stats: *solver.stats(),
-        trim: Some(trim_point.clone()),
-        channels: rec,
+        records,
     })
 }
 
