@@ -410,7 +410,6 @@ mod lane_tests {
     /// some lane's angle is outside the polynomial kernels' domain.
     #[test]
     fn lanes_equal_scalar_bit_for_bit() {
-        let m = Beaver::fdc();
         let mut seed = 12345u64;
         let mut rnd = || {
             seed = seed
@@ -456,10 +455,7 @@ mod lane_tests {
             let xl: [F64x4; 12] = std::array::from_fn(|i| lane(&xs, i));
             let ul: [F64x4; 12] = std::array::from_fn(|i| lane(&us, i));
             for mode in [BetaDotMode::Fdc, BetaDotMode::Exact, BetaDotMode::None] {
-                let m = Beaver {
-                    betadot_mode: mode,
-                    ..m
-                };
+                let m = Beaver { betadot_mode: mode };
                 let d = m.derivatives_lanes(&xl, &ul);
                 for l in 0..LANES {
                     let s = m.derivatives(&xs[l], &us[l]);
