@@ -58,6 +58,44 @@ fn reference_run(c: &mut Criterion) {
     }
 }
 
+/// The reference run, four replicates in SIMD lanes (each equal to its scalar run bit
+/// for bit): time for the four, PSD of all channels of each included.
+fn reference_run_lanes(c: &mut Criterion) {
+    let base = RunSpec {
+        integrator: Settings::fixed(Method::Rk4, 0.01),
+        ..RunSpec::default()
+    };
+    let tp = trim(&beaver_mc::model::Beaver::fdc(), &base.trim).unwrap();
+    let specs: Vec<RunSpec> = (0..4)
+        .map(|r| RunSpec {
+            replicate: r,
+            ..base.clone()
+        })
+        .collect();
+    let mut welch = Welch::new(WelchConfig::half_overlap(1024)).unwrap();
+    let mut psd = vec![0.0; 513];
+    c.bench_function(
+        "run/OLOOP2 60 s rk4 0.01 s + PSD of all channels, 4 runs in lanes",
+        |b| {
+            b.iter(|| {
+                let (outs, in_lanes) =
+                    beaver_mc::sim::batch::simulate_many_counted(black_box(&specs), &tp).unwrap();
+                assert_eq!(in_lanes, 4);
+                for out in &outs {
+                    assert_eq!(out.status, Status::Completed);
+                    let w = out.channel("wg_mps").unwrap();
+                    let ms = w.iter().map(|x| x * x).sum::<f64>() / w.len() as f64;
+                    assert!(ms > 0.2 && ms < 5.0, "wg mean square {ms}");
+                    for ch in 1..CHANNELS.len() {
+                        welch.psd_into(&out.channels[ch], 50.0, &mut psd);
+                    }
+                }
+                psd[3]
+            })
+        },
+    );
+}
+
 fn campaign(c: &mut Criterion) {
     // 1000 runs: OLOOP2 at CR4520, 20 s at 50 Hz, rk4 and rk45 cells on held noise, 500
     // replicates each, default PSD channels, blocks of 50; trims, runs and Parquet.
@@ -105,5 +143,5 @@ step = 0.01
     g.finish();
 }
 
-criterion_group!(benches, reference_run, campaign);
+criterion_group!(benches, reference_run, reference_run_lanes, campaign);
 criterion_main!(benches);

@@ -476,6 +476,43 @@ fn run_one(
     ))
 }
 
+/// Runs `run_indices` (one cell): in SIMD lanes when there are four and the cell is
+/// [`crate::sim::batch::batchable`], else one by one.
+fn run_chunk(
+    c: &Campaign,
+    trims: &[std::result::Result<TrimPoint, String>],
+    welch: &mut Welch,
+    run_indices: &[u64],
+) -> Result<Vec<RunRow>> {
+    let runs: Vec<_> = run_indices.iter().map(|&ri| c.run(ri)).collect();
+    let cell = runs[0].0.cell_index;
+    let lanes = crate::model::real::LANES;
+    let tp = match &trims[cell as usize] {
+        Ok(tp)
+            if run_indices.len() == lanes
+                && runs.iter().all(|r| r.0.cell_index == cell)
+                && crate::sim::batch::batchable(&runs[0].2) =>
+        {
+            tp
+        }
+        _ => {
+            return run_indices
+                .iter()
+                .map(|&ri| run_one(c, trims, welch, ri))
+                .collect()
+        }
+    };
+    let specs: Vec<RunSpec> = runs.iter().map(|r| r.2.clone()).collect();
+    let t0 = std::time::Instant::now();
+    let outs = crate::sim::batch::simulate_many(&specs, tp)?;
+    let wall = t0.elapsed().as_secs_f64() / lanes as f64;
+    Ok(outs
+        .into_iter()
+        .zip(runs.iter().zip(run_indices))
+        .map(|(out, ((cl, rep, _), &ri))| summarise(c, welch, ri, cl.cell_index, *rep, out, wall))
+        .collect())
+}
+
 fn provenance(c: &Campaign, b: u64) -> Vec<(String, String)> {
     let r = c.block_runs(b);
     vec![
@@ -806,23 +843,34 @@ pub fn execute(c: &Campaign, opts: &ExecOptions) -> Result<Summary> {
                 }
             };
             let mut rows = Vec::with_capacity(c.block_size() as usize);
+            // Runs of one cell go four at a time through SIMD lanes where the cell allows
+            // (each equal to its single run bit for bit); rows are kept in run order.
+            let mut by_cell: BTreeMap<u64, Vec<u64>> = BTreeMap::new();
             for ri in c.block_runs(b) {
-                if stopped() {
-                    return; // abandon the block: it stays uncommitted
-                }
-                match run_one(c, &trims, &mut welch, ri) {
-                    Ok(r) => {
-                        if let Some(o) = opts.observer {
-                            o.run_done(r.status);
-                        }
-                        rows.push(r);
+                by_cell.entry(c.run(ri).0.cell_index).or_default().push(ri);
+            }
+            for group in by_cell.values() {
+                for chunk in group.chunks(crate::model::real::LANES) {
+                    if stopped() {
+                        return; // abandon the block: it stays uncommitted
                     }
-                    Err(e) => {
-                        *failure.lock().expect("lock") = Some(e);
-                        return;
+                    match run_chunk(c, &trims, &mut welch, chunk) {
+                        Ok(rs) => {
+                            for r in rs {
+                                if let Some(o) = opts.observer {
+                                    o.run_done(r.status);
+                                }
+                                rows.push(r);
+                            }
+                        }
+                        Err(e) => {
+                            *failure.lock().expect("lock") = Some(e);
+                            return;
+                        }
                     }
                 }
             }
+            rows.sort_by_key(|r| r.run_index);
             match write_block(c, out, b, &rows) {
                 Ok(m) => {
                     results.lock().expect("lock").push(m);

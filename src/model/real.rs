@@ -58,30 +58,108 @@ pub const LANES: usize = 4;
 #[repr(C, align(32))]
 pub struct F64x4(pub [f64; LANES]);
 
+// x86-64: two SSE2 registers per F64x4 (SSE2 is part of the x86-64 baseline, so no
+// run-time detection is needed); elsewhere plain per-lane arithmetic.
+#[cfg(target_arch = "x86_64")]
+mod simd {
+    use super::F64x4;
+    use std::arch::x86_64::{
+        __m128d, _mm_add_pd, _mm_div_pd, _mm_loadu_pd, _mm_mul_pd, _mm_set1_pd, _mm_storeu_pd,
+        _mm_sub_pd,
+    };
+
+    #[inline(always)]
+    pub fn split(a: &F64x4) -> (__m128d, __m128d) {
+        // SAFETY: the pointers address 2 + 2 initialised f64 of the array.
+        unsafe {
+            (
+                _mm_loadu_pd(a.0.as_ptr()),
+                _mm_loadu_pd(a.0.as_ptr().add(2)),
+            )
+        }
+    }
+
+    #[inline(always)]
+    pub fn join(lo: __m128d, hi: __m128d) -> F64x4 {
+        let mut out = [0.0; 4];
+        // SAFETY: the pointers address 2 + 2 f64 of `out`.
+        unsafe {
+            _mm_storeu_pd(out.as_mut_ptr(), lo);
+            _mm_storeu_pd(out.as_mut_ptr().add(2), hi);
+        }
+        F64x4(out)
+    }
+
+    macro_rules! op {
+        ($name:ident, $name_s:ident, $intr:ident) => {
+            #[inline(always)]
+            pub fn $name(a: F64x4, b: F64x4) -> F64x4 {
+                let ((a0, a1), (b0, b1)) = (split(&a), split(&b));
+                // SAFETY: SSE2 is part of the x86-64 baseline target.
+                unsafe { join($intr(a0, b0), $intr(a1, b1)) }
+            }
+            #[inline(always)]
+            pub fn $name_s(a: F64x4, b: f64) -> F64x4 {
+                let (a0, a1) = split(&a);
+                // SAFETY: SSE2 is part of the x86-64 baseline target.
+                unsafe {
+                    let b = _mm_set1_pd(b);
+                    join($intr(a0, b), $intr(a1, b))
+                }
+            }
+        };
+    }
+    op!(add, add_s, _mm_add_pd);
+    op!(sub, sub_s, _mm_sub_pd);
+    op!(mul, mul_s, _mm_mul_pd);
+    op!(div, div_s, _mm_div_pd);
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+mod simd {
+    use super::F64x4;
+    macro_rules! op {
+        ($name:ident, $name_s:ident, $op:tt) => {
+            #[inline(always)]
+            pub fn $name(a: F64x4, b: F64x4) -> F64x4 {
+                let (a, b) = (a.0, b.0);
+                F64x4([a[0] $op b[0], a[1] $op b[1], a[2] $op b[2], a[3] $op b[3]])
+            }
+            #[inline(always)]
+            pub fn $name_s(a: F64x4, b: f64) -> F64x4 {
+                let a = a.0;
+                F64x4([a[0] $op b, a[1] $op b, a[2] $op b, a[3] $op b])
+            }
+        };
+    }
+    op!(add, add_s, +);
+    op!(sub, sub_s, -);
+    op!(mul, mul_s, *);
+    op!(div, div_s, /);
+}
+
 macro_rules! lanewise {
-    ($tr:ident, $f:ident, $op:tt) => {
+    ($tr:ident, $f:ident, $f_s:ident) => {
         impl $tr for F64x4 {
             type Output = F64x4;
             #[inline(always)]
             fn $f(self, o: F64x4) -> F64x4 {
-                let (a, b) = (self.0, o.0);
-                F64x4([a[0] $op b[0], a[1] $op b[1], a[2] $op b[2], a[3] $op b[3]])
+                simd::$f(self, o)
             }
         }
         impl $tr<f64> for F64x4 {
             type Output = F64x4;
             #[inline(always)]
             fn $f(self, o: f64) -> F64x4 {
-                let a = self.0;
-                F64x4([a[0] $op o, a[1] $op o, a[2] $op o, a[3] $op o])
+                simd::$f_s(self, o)
             }
         }
     };
 }
-lanewise!(Add, add, +);
-lanewise!(Sub, sub, -);
-lanewise!(Mul, mul, *);
-lanewise!(Div, div, /);
+lanewise!(Add, add, add_s);
+lanewise!(Sub, sub, sub_s);
+lanewise!(Mul, mul, mul_s);
+lanewise!(Div, div, div_s);
 
 impl Neg for F64x4 {
     type Output = F64x4;

@@ -15,6 +15,7 @@
 //! After a per-step draw the solver is restarted too (FSAL dropped, multistep methods at
 //! order 1): every step is then its own smooth segment.
 
+pub mod batch;
 pub mod signals;
 
 use crate::error::{Error, Result};

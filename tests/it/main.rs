@@ -1,6 +1,7 @@
 //! Integration tests: one binary, one module per area (ripgrep style).
 
 mod analyze;
+mod batch;
 mod campaign;
 mod cli;
 mod common;

@@ -1,0 +1,33 @@
+//! The reference OLOOP2 run, four replicates in SIMD lanes, in a loop, for profilers:
+//! `cargo run --release --example ref_lanes -- 5`.
+use beaver_mc::integrate::{Method, Settings};
+use beaver_mc::sim::batch::simulate_many_counted;
+use beaver_mc::sim::RunSpec;
+fn main() {
+    let n: usize = std::env::args()
+        .nth(1)
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(5);
+    let base = RunSpec {
+        integrator: Settings::fixed(Method::Rk4, 0.01),
+        ..RunSpec::default()
+    };
+    let tp = beaver_mc::trim::trim(&beaver_mc::model::Beaver::fdc(), &base.trim).unwrap();
+    let t0 = std::time::Instant::now();
+    let mut acc = 0.0;
+    for k in 0..n {
+        let specs: Vec<RunSpec> = (0..4)
+            .map(|r| RunSpec {
+                replicate: (4 * k + r) as u64,
+                ..base.clone()
+            })
+            .collect();
+        let (outs, lanes) = simulate_many_counted(&specs, &tp).unwrap();
+        assert_eq!(lanes, 4);
+        acc += outs[3].channels[1][100];
+    }
+    println!(
+        "{:.2} ms per run ({acc})",
+        t0.elapsed().as_secs_f64() * 1e3 / (4 * n) as f64
+    );
+}

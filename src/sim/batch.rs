@@ -1,0 +1,247 @@
+//! Four runs of one cell in SIMD lanes.
+//!
+//! Fixed-step explicit methods (euler, rk4) with held noise (or no turbulence) take the
+//! same steps at the same times in every run of a cell: only the noise differs. Four
+//! such runs are integrated as one system of 4 × 17 states laid out state-major
+//! (`z[4·i + lane]`), so that the derivative of all four is one evaluation of the model
+//! on [`F64x4`] lanes. Every lane performs the IEEE operations of the scalar run in the
+//! same order — the model's equations are generic over the number type, the integrator
+//! works element by element, the step sequence does not depend on the state — so each
+//! lane's record and solver statistics equal those of [`super::simulate_from`] bit for
+//! bit (tested). When a lane leaves the envelope or diverges, the batch is abandoned and
+//! its runs are made one by one, so statuses and messages are the scalar ones too.
+
+use super::{
+    check_envelope, integrate, record, Aircraft, Envelope, FilterVariant, NoiseMode, Plant,
+    RunOutput, RunSpec, Turb, NZ, Z,
+};
+use crate::error::Result;
+use crate::integrate::{Method, System};
+use crate::model::real::{F64x4, LANES};
+use crate::model::state::ix;
+use crate::model::{Beaver, Vec12};
+use crate::trim::TrimPoint;
+use nalgebra::SVector;
+
+/// States of a batch.
+pub const NB: usize = NZ * LANES;
+type ZB = SVector<f64, NB>;
+
+/// Can runs of `spec` be made in lanes? Fixed-step euler or rk4; no turbulence, or held
+/// noise through constant-coefficient filters.
+pub fn batchable(spec: &RunSpec) -> bool {
+    let fixed = matches!(spec.integrator.method, Method::Euler | Method::Rk4)
+        && spec.integrator.step.is_some();
+    let turb_ok = match &spec.turbulence {
+        None => true,
+        Some(t) => t.noise == NoiseMode::Held && t.filter == FilterVariant::Constant,
+    };
+    fixed && turb_ok
+}
+
+struct Batch<'a> {
+    lanes: Vec<Aircraft<'a>>,
+}
+
+#[inline(always)]
+fn lane_of(z: &ZB, l: usize) -> Z {
+    Z::from_fn(|i, _| z[LANES * i + l])
+}
+
+impl System<NB> for Batch<'_> {
+    #[inline(always)]
+    fn rhs(&mut self, t: f64, z: &ZB) -> ZB {
+        let a0 = &self.lanes[0];
+        let get = |i: usize| F64x4([z[4 * i], z[4 * i + 1], z[4 * i + 2], z[4 * i + 3]]);
+        let mut dz = ZB::zeros();
+        let mut put = |i: usize, v: F64x4| {
+            for l in 0..LANES {
+                dz[LANES * i + l] = v.0[l];
+            }
+        };
+        // Inputs in force (the same for every lane), then turbulence per lane, in the
+        // order of Aircraft::inputs_at.
+        let mut us = a0.u0;
+        for i in a0.inputs {
+            let ts = if i.shape == super::Shape::Block {
+                a0.t_mid
+            } else {
+                t
+            };
+            us[i.control.index()] += i.value(ts);
+        }
+        let mut u: [F64x4; 12] = std::array::from_fn(|k| F64x4([us[k]; LANES]));
+        if let Some(tb) = &a0.turb {
+            let w = |a: usize| {
+                F64x4(std::array::from_fn(|l| {
+                    self.lanes[l].turb.as_ref().expect("same spec").w[a]
+                }))
+            };
+            let cu = tb.c0[0];
+            let x = get(12);
+            let xd = w(0) - x * cu.a0;
+            put(12, xd);
+            let mut g = [x * cu.b0, F64x4([0.0; 4]), F64x4([0.0; 4])];
+            let mut gd = [xd * cu.b0, F64x4([0.0; 4]), F64x4([0.0; 4])];
+            for (a, i) in [(1usize, 13usize), (2, 15)] {
+                let c = tb.c0[a];
+                let (x1, x2) = (get(i), get(i + 1));
+                let x2d = w(a) - x1 * c.a0 - x2 * c.a1;
+                put(i, x2);
+                put(i + 1, x2d);
+                g[a] = x1 * c.b0 + x2 * c.b1;
+                gd[a] = x2 * c.b0 + x2d * c.b1;
+            }
+            for a in 0..3 {
+                u[6 + a] = u[6 + a] + g[a];
+                u[9 + a] = u[9 + a] + gd[a];
+            }
+        }
+        for gu in a0.gusts {
+            let (w, wd) = gu.value(t);
+            u[6 + gu.axis.index()] = u[6 + gu.axis.index()] + w;
+            u[9 + gu.axis.index()] = u[9 + gu.axis.index()] + wd;
+        }
+        let x: [F64x4; 12] = std::array::from_fn(get);
+        let xd = a0.model.derivatives_lanes(&x, &u);
+        for (i, v) in xd.into_iter().enumerate() {
+            put(i, v);
+        }
+        dz
+    }
+}
+
+impl Plant<NB> for Batch<'_> {
+    fn lanes(&self) -> usize {
+        LANES
+    }
+    fn noise(&self) -> Option<(NoiseMode, f64)> {
+        self.lanes[0].noise()
+    }
+    fn held(&mut self, k: u64, t: f64) {
+        for a in &mut self.lanes {
+            a.held(k, t);
+        }
+    }
+    fn per_step(&mut self, h: Option<f64>) {
+        for a in &mut self.lanes {
+            a.per_step(h);
+        }
+    }
+    fn set_t_mid(&mut self, t_mid: f64) {
+        for a in &mut self.lanes {
+            a.t_mid = t_mid;
+        }
+    }
+    fn record(&self, t: f64, z: &ZB, records: &mut [Vec<Vec<f64>>]) {
+        for (l, (a, rec)) in self.lanes.iter().zip(records.iter_mut()).enumerate() {
+            record(a, t, &lane_of(z, l), rec);
+        }
+    }
+    fn check(&self, z: &ZB, e: &Envelope) -> Option<String> {
+        (0..LANES).find_map(|l| check_envelope(&lane_of(z, l), e))
+    }
+}
+
+/// Make the runs `specs` (any number; all [`batchable`] runs of one cell, differing only
+/// in their replicate) from `trim_point`, four at a time in lanes, the rest one by one.
+/// Each output equals [`super::simulate_from`] of its spec.
+pub fn simulate_many(specs: &[RunSpec], trim_point: &TrimPoint) -> Result<Vec<RunOutput>> {
+    Ok(simulate_many_counted(specs, trim_point)?.0)
+}
+
+/// [`simulate_many`], also returning how many of the runs were made in lanes.
+pub fn simulate_many_counted(
+    specs: &[RunSpec],
+    trim_point: &TrimPoint,
+) -> Result<(Vec<RunOutput>, usize)> {
+    let mut out = Vec::with_capacity(specs.len());
+    let mut in_lanes = 0;
+    let mut chunks = specs.chunks_exact(LANES);
+    for chunk in &mut chunks {
+        let (o, lanes) = simulate_lanes(chunk, trim_point)?;
+        out.extend(o);
+        in_lanes += if lanes { LANES } else { 0 };
+    }
+    for s in chunks.remainder() {
+        out.push(super::simulate_from(s, trim_point)?);
+    }
+    Ok((out, in_lanes))
+}
+
+fn one_by_one(specs: &[RunSpec], trim_point: &TrimPoint) -> Result<(Vec<RunOutput>, bool)> {
+    let o = specs
+        .iter()
+        .map(|s| super::simulate_from(s, trim_point))
+        .collect::<Result<_>>()?;
+    Ok((o, false))
+}
+
+fn simulate_lanes(specs: &[RunSpec], trim_point: &TrimPoint) -> Result<(Vec<RunOutput>, bool)> {
+    debug_assert_eq!(specs.len(), LANES);
+    let first = &specs[0];
+    let same_cell = specs.iter().all(|s| {
+        batchable(s)
+            && s.integrator == first.integrator
+            && s.duration_s == first.duration_s
+            && s.output_rate_hz == first.output_rate_hz
+            && s.turbulence == first.turbulence
+            && s.inputs == first.inputs
+            && s.gusts == first.gusts
+            && s.betadot_mode == first.betadot_mode
+            && s.envelope == first.envelope
+    });
+    if !same_cell {
+        return one_by_one(specs, trim_point);
+    }
+    for s in specs {
+        s.validate()?;
+    }
+    let model = Beaver {
+        betadot_mode: first.betadot_mode,
+    };
+    let (x0, u0): (Vec12, Vec12) = (trim_point.x.to_vector(), trim_point.u.to_vector());
+    let mut z = ZB::zeros();
+    let mut lanes = Vec::with_capacity(LANES);
+    for (l, s) in specs.iter().enumerate() {
+        let mut zl = Z::zeros();
+        zl.fixed_rows_mut::<12>(0).copy_from(&x0);
+        let mut turb = s
+            .turbulence
+            .as_ref()
+            .map(|t| Turb::new(t, x0[ix::V], s.seed, s.replicate));
+        if let Some(tb) = turb.as_mut() {
+            tb.init(&mut zl, s.seed, s.replicate);
+        }
+        for i in 0..NZ {
+            z[LANES * i + l] = zl[i];
+        }
+        lanes.push(Aircraft {
+            model,
+            u0,
+            inputs: &s.inputs,
+            gusts: &s.gusts,
+            turb,
+            t_mid: 0.0,
+        });
+    }
+    let mut sys = Batch { lanes };
+    let run = integrate(first, &mut sys, &mut z)?;
+    if run.status != super::Status::Completed {
+        // A lane failed: make the four one by one (scalar statuses and messages).
+        return one_by_one(specs, trim_point);
+    }
+    let outputs = run
+        .records
+        .into_iter()
+        .map(|channels| RunOutput {
+            status: run.status,
+            message: run.message.clone(),
+            t_end_s: run.t_end_s,
+            stats: run.stats,
+            trim: Some(trim_point.clone()),
+            channels,
+        })
+        .collect();
+    Ok((outputs, true))
+}
