@@ -385,3 +385,19 @@ fn campaign_dry_run_lists_cells() {
     assert_eq!(v["cells"][1]["min_step_s"], 0.01);
     assert_eq!(v["cells"][5]["noise"], "held");
 }
+
+/// Every campaign file shipped in campaigns/ parses, expands and validates.
+#[test]
+fn campaign_files_shipped_are_valid() {
+    let dir = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/campaigns"));
+    let mut n = 0;
+    for e in std::fs::read_dir(dir).unwrap().flatten() {
+        let p = e.path();
+        if p.extension().is_some_and(|x| x == "toml") {
+            let c = Campaign::load(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+            assert!(c.n_runs() > 0, "{}", p.display());
+            n += 1;
+        }
+    }
+    assert!(n >= 7, "{n} campaign files");
+}
