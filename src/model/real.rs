@@ -58,9 +58,53 @@ pub const LANES: usize = 4;
 #[repr(C, align(32))]
 pub struct F64x4(pub [f64; LANES]);
 
-// x86-64: two SSE2 registers per F64x4 (SSE2 is part of the x86-64 baseline, so no
-// run-time detection is needed); elsewhere plain per-lane arithmetic.
-#[cfg(target_arch = "x86_64")]
+// x86-64 built with AVX (e.g. RUSTFLAGS="-C target-cpu=native"): one 256-bit register
+// per F64x4. Plain x86-64: two SSE2 registers (SSE2 is part of the baseline, so no
+// run-time detection is needed). Elsewhere: per-lane arithmetic. The same IEEE
+// operations in every case (no FMA: Rust never contracts a*b + c on its own).
+#[cfg(all(target_arch = "x86_64", target_feature = "avx"))]
+mod simd {
+    use super::F64x4;
+    use std::arch::x86_64::{
+        __m256d, _mm256_add_pd, _mm256_div_pd, _mm256_loadu_pd, _mm256_mul_pd, _mm256_set1_pd,
+        _mm256_storeu_pd, _mm256_sub_pd,
+    };
+
+    #[inline(always)]
+    fn load(a: &F64x4) -> __m256d {
+        // SAFETY: the pointer addresses the 4 initialised f64 of the array.
+        unsafe { _mm256_loadu_pd(a.0.as_ptr()) }
+    }
+
+    #[inline(always)]
+    fn store(v: __m256d) -> F64x4 {
+        let mut out = [0.0; 4];
+        // SAFETY: the pointer addresses the 4 f64 of `out`.
+        unsafe { _mm256_storeu_pd(out.as_mut_ptr(), v) };
+        F64x4(out)
+    }
+
+    macro_rules! op {
+        ($name:ident, $name_s:ident, $intr:ident) => {
+            #[inline(always)]
+            pub fn $name(a: F64x4, b: F64x4) -> F64x4 {
+                // SAFETY: AVX is enabled for this build (cfg above).
+                store(unsafe { $intr(load(&a), load(&b)) })
+            }
+            #[inline(always)]
+            pub fn $name_s(a: F64x4, b: f64) -> F64x4 {
+                // SAFETY: AVX is enabled for this build (cfg above).
+                store(unsafe { $intr(load(&a), _mm256_set1_pd(b)) })
+            }
+        };
+    }
+    op!(add, add_s, _mm256_add_pd);
+    op!(sub, sub_s, _mm256_sub_pd);
+    op!(mul, mul_s, _mm256_mul_pd);
+    op!(div, div_s, _mm256_div_pd);
+}
+
+#[cfg(all(target_arch = "x86_64", not(target_feature = "avx")))]
 mod simd {
     use super::F64x4;
     use std::arch::x86_64::{
