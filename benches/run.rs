@@ -3,10 +3,23 @@
 
 use beaver_mc::campaign::{execute, Campaign, ExecOptions, Shard};
 use beaver_mc::integrate::{Method, Settings};
-use beaver_mc::sim::{simulate_from, RunSpec, Status, CHANNELS};
+use beaver_mc::sim::{simulate_from, RunOutput, RunSpec, Status, CHANNELS};
 use beaver_mc::stats::{Welch, WelchConfig};
 use beaver_mc::trim::trim;
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
+
+/// The run completed with a plausible gust intensity (fast-but-wrong fails); then the
+/// Welch PSD of every channel, as a campaign computes it.
+fn check_and_psd(out: &RunOutput, welch: &mut Welch, psd: &mut [f64]) -> f64 {
+    assert_eq!(out.status, Status::Completed);
+    let w = out.channel("wg_mps").unwrap();
+    let ms = w.iter().map(|x| x * x).sum::<f64>() / w.len() as f64;
+    assert!(ms > 0.2 && ms < 5.0, "wg mean square {ms}");
+    for ch in 1..CHANNELS.len() {
+        welch.psd_into(&out.channels[ch], 50.0, psd);
+    }
+    psd[3]
+}
 
 fn reference_run(c: &mut Criterion) {
     let base = RunSpec::default(); // CR4520, 60 s, OLOOP2 turbulence, held 0.01 s, 50 Hz
@@ -44,14 +57,7 @@ fn reference_run(c: &mut Criterion) {
             |b| {
                 b.iter(|| {
                     let out = simulate_from(black_box(&spec), &tp).unwrap();
-                    assert_eq!(out.status, Status::Completed);
-                    let w = out.channel("wg_mps").unwrap();
-                    let ms = w.iter().map(|x| x * x).sum::<f64>() / w.len() as f64;
-                    assert!(ms > 0.2 && ms < 5.0, "wg mean square {ms}");
-                    for ch in 1..CHANNELS.len() {
-                        welch.psd_into(&out.channels[ch], 50.0, &mut psd);
-                    }
-                    psd[3]
+                    check_and_psd(&out, &mut welch, &mut psd)
                 })
             },
         );
@@ -81,16 +87,9 @@ fn reference_run_lanes(c: &mut Criterion) {
                 let (outs, in_lanes) =
                     beaver_mc::sim::batch::simulate_many_counted(black_box(&specs), &tp).unwrap();
                 assert_eq!(in_lanes, 4);
-                for out in &outs {
-                    assert_eq!(out.status, Status::Completed);
-                    let w = out.channel("wg_mps").unwrap();
-                    let ms = w.iter().map(|x| x * x).sum::<f64>() / w.len() as f64;
-                    assert!(ms > 0.2 && ms < 5.0, "wg mean square {ms}");
-                    for ch in 1..CHANNELS.len() {
-                        welch.psd_into(&out.channels[ch], 50.0, &mut psd);
-                    }
-                }
-                psd[3]
+                outs.iter()
+                    .map(|out| check_and_psd(out, &mut welch, &mut psd))
+                    .sum::<f64>()
             })
         },
     );

@@ -13,13 +13,11 @@
 
 use super::{
     check_envelope, integrate, record, Aircraft, Envelope, FilterVariant, NoiseMode, Plant,
-    RunOutput, RunSpec, Turb, NZ, Z,
+    RunOutput, RunSpec, NZ, Z,
 };
 use crate::error::Result;
 use crate::integrate::{Method, System};
 use crate::model::real::{F64x4, LANES};
-use crate::model::state::ix;
-use crate::model::{Beaver, Vec12};
 use crate::trim::TrimPoint;
 use nalgebra::SVector;
 
@@ -197,33 +195,14 @@ fn simulate_lanes(specs: &[RunSpec], trim_point: &TrimPoint) -> Result<(Vec<RunO
     for s in specs {
         s.validate()?;
     }
-    let model = Beaver {
-        betadot_mode: first.betadot_mode,
-    };
-    let (x0, u0): (Vec12, Vec12) = (trim_point.x.to_vector(), trim_point.u.to_vector());
     let mut z = ZB::zeros();
     let mut lanes = Vec::with_capacity(LANES);
     for (l, s) in specs.iter().enumerate() {
-        let mut zl = Z::zeros();
-        zl.fixed_rows_mut::<12>(0).copy_from(&x0);
-        let mut turb = s
-            .turbulence
-            .as_ref()
-            .map(|t| Turb::new(t, x0[ix::V], s.seed, s.replicate));
-        if let Some(tb) = turb.as_mut() {
-            tb.init(&mut zl, s.seed, s.replicate);
-        }
+        let (a, zl) = Aircraft::at_start(s, trim_point);
         for i in 0..NZ {
             z[LANES * i + l] = zl[i];
         }
-        lanes.push(Aircraft {
-            model,
-            u0,
-            inputs: &s.inputs,
-            gusts: &s.gusts,
-            turb,
-            t_mid: 0.0,
-        });
+        lanes.push(a);
     }
     let mut sys = Batch { lanes };
     let run = integrate(first, &mut sys, &mut z)?;

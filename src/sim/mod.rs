@@ -560,7 +560,34 @@ struct Aircraft<'a> {
     t_mid: f64,
 }
 
-impl Aircraft<'_> {
+impl<'a> Aircraft<'a> {
+    /// The aircraft of run `spec` at its start: trimmed, filters initialised as the spec
+    /// says (from the run's own initial-state streams).
+    fn at_start(spec: &'a RunSpec, trim_point: &TrimPoint) -> (Self, Z) {
+        let model = Beaver {
+            betadot_mode: spec.betadot_mode,
+        };
+        let (x0, u0) = (trim_point.x.to_vector(), trim_point.u.to_vector());
+        let mut z = Z::zeros();
+        z.fixed_rows_mut::<12>(0).copy_from(&x0);
+        let mut turb = spec
+            .turbulence
+            .as_ref()
+            .map(|t| Turb::new(t, x0[ix::V], spec.seed, spec.replicate));
+        if let Some(tb) = turb.as_mut() {
+            tb.init(&mut z, spec.seed, spec.replicate);
+        }
+        let sys = Aircraft {
+            model,
+            u0,
+            inputs: &spec.inputs,
+            gusts: &spec.gusts,
+            turb,
+            t_mid: 0.0,
+        };
+        (sys, z)
+    }
+
     /// Full input vector and turbulence-only (g, ġ) at time t for state z; filter
     /// derivatives into dz. `t_sig` is where discontinuous signals are evaluated.
     #[inline(always)]
@@ -622,27 +649,7 @@ pub fn simulate(spec: &RunSpec) -> Result<RunOutput> {
 /// Run from an already computed trim point (campaigns trim once per operating point).
 pub fn simulate_from(spec: &RunSpec, trim_point: &TrimPoint) -> Result<RunOutput> {
     spec.validate()?;
-    let model = Beaver {
-        betadot_mode: spec.betadot_mode,
-    };
-    let (x0, u0) = (trim_point.x.to_vector(), trim_point.u.to_vector());
-    let mut z = Z::zeros();
-    z.fixed_rows_mut::<12>(0).copy_from(&x0);
-    let mut turb = spec
-        .turbulence
-        .as_ref()
-        .map(|t| Turb::new(t, x0[ix::V], spec.seed, spec.replicate));
-    if let Some(tb) = turb.as_mut() {
-        tb.init(&mut z, spec.seed, spec.replicate);
-    }
-    let mut sys = Aircraft {
-        model,
-        u0,
-        inputs: &spec.inputs,
-        gusts: &spec.gusts,
-        turb,
-        t_mid: 0.0,
-    };
+    let (mut sys, mut z) = Aircraft::at_start(spec, trim_point);
     let mut run = integrate(spec, &mut sys, &mut z)?;
     Ok(RunOutput {
         status: run.status,
