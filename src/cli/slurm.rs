@@ -82,8 +82,6 @@ pub fn run_slurm(a: &SlurmArgs) -> Result<u8> {
         }
     }
     let dir = out.join("slurm");
-    std::fs::create_dir_all(dir.join("logs"))
-        .with_context(|| format!("creating {}", dir.join("logs").display()))?;
     // A frozen copy of the spec: re-submitted tasks read exactly what the first ones did.
     let spec_copy = dir.join(
         a.spec
@@ -91,7 +89,6 @@ pub fn run_slurm(a: &SlurmArgs) -> Result<u8> {
             .map(|n| n.to_os_string())
             .unwrap_or_else(|| "campaign.toml".into()),
     );
-    beaver_mc::output::write_atomic(&spec_copy, c.raw.as_bytes())?;
     let binary = match &a.binary {
         Some(b) => absolute(b)?,
         None => std::env::current_exe()?.canonicalize()?,
@@ -108,6 +105,10 @@ pub fn run_slurm(a: &SlurmArgs) -> Result<u8> {
             binary,
         },
     )?;
+    // Everything validated: now write (nothing is written for a bad request).
+    std::fs::create_dir_all(dir.join("logs"))
+        .with_context(|| format!("creating {}", dir.join("logs").display()))?;
+    beaver_mc::output::write_atomic(&spec_copy, c.raw.as_bytes())?;
     let (run_path, an_path) = (dir.join("run.sbatch"), dir.join("analyze.sbatch"));
     beaver_mc::output::write_atomic(&run_path, s.run.as_bytes())?;
     beaver_mc::output::write_atomic(&an_path, s.analyze.as_bytes())?;

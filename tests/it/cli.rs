@@ -173,3 +173,64 @@ fn cli_simulate_bad_flags_are_clear_errors() {
         );
     }
 }
+
+/// `slurm` writes the two scripts (array 0..N−1, shard count pinned, dependent analyze)
+/// and refuses bad requests with exit status 2 without writing anything.
+#[test]
+fn cli_slurm_writes_scripts_and_refuses_bad_requests() {
+    let spec = concat!(env!("CARGO_MANIFEST_DIR"), "/campaigns/quick.toml");
+    let out = std::env::temp_dir().join(format!("beaver-it-slurm-cli-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let o = out.to_str().unwrap();
+    for (args, why) in [
+        (vec!["--tasks", "100"], "at most 24 tasks"),
+        (vec!["--tasks", "0"], "at least 1"),
+        (
+            vec!["--tasks", "2", "--time", "1h"],
+            "not a Slurm time limit",
+        ),
+        (
+            vec!["--tasks", "2", "--partition", "a;b"],
+            "not a partition name",
+        ),
+    ] {
+        let mut a = vec!["slurm", spec, "--out", o];
+        a.extend(args);
+        let (code, _, err) = beaver(&a);
+        assert_eq!(code, 2, "{err}");
+        assert!(err.contains(why), "{err}");
+        assert!(!out.exists(), "nothing written for a bad request");
+    }
+    let (code, so, err) = beaver(&[
+        "slurm",
+        spec,
+        "--out",
+        o,
+        "--tasks",
+        "3",
+        "--cpus-per-task",
+        "2",
+        "--time",
+        "00:30:00",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(so.contains("sbatch --dependency=afterany"), "{so}");
+    let run = std::fs::read_to_string(out.join("slurm/run.sbatch")).unwrap();
+    for want in [
+        "#!/bin/bash",
+        "#SBATCH --array=0-2",
+        "#SBATCH --cpus-per-task=2",
+        "#SBATCH --time=00:30:00",
+        "--resume --quiet --shard \"$SLURM_ARRAY_TASK_ID/3\"",
+    ] {
+        assert!(run.contains(want), "run.sbatch lacks {want}:\n{run}");
+    }
+    let an = std::fs::read_to_string(out.join("slurm/analyze.sbatch")).unwrap();
+    assert!(an.contains(" analyze ") && an.contains(" report "), "{an}");
+    assert_eq!(
+        std::fs::read_to_string(out.join("slurm/quick.toml")).unwrap(),
+        std::fs::read_to_string(spec).unwrap(),
+        "the frozen spec copy"
+    );
+    std::fs::remove_dir_all(out).unwrap();
+}
