@@ -206,7 +206,14 @@ pub fn analyze(dir: &Path, opts: &AnalyzeOptions) -> Result<Analysis> {
     let n_samples = (cs.duration * cs.output_rate + 1e-9).floor() as usize + 1 - skip;
     let segments = cfg.segments(n_samples);
     let fs = cs.output_rate;
-    let trims = super::trims(&c);
+    // Response theory needs the trims and the linear model; only when the dataset has a
+    // response channel's PSD.
+    let has_response = theory.iter().any(|c| is_response_channel(c));
+    let trims = if has_response {
+        super::trims(&c)
+    } else {
+        vec![]
+    };
     let mut results = vec![];
     for cell in &c.cells {
         let done: Vec<u64> = runs
@@ -258,7 +265,7 @@ pub fn analyze(dir: &Path, opts: &AnalyzeOptions) -> Result<Analysis> {
         // The linear response model (aircraft channels), when it applies.
         let mut response: Option<ResponseModel> = None;
         let mut response_note = String::new();
-        if let (None, Some(t)) = (&why_not, turb) {
+        if let (None, Some(t), true) = (&why_not, turb, has_response) {
             if t.filter == FilterVariant::Discrete {
                 response_note =
                     "the discrete filter's interpolated gust has no linear-response theory here"
@@ -344,24 +351,8 @@ pub fn analyze(dir: &Path, opts: &AnalyzeOptions) -> Result<Analysis> {
                     psds.len()
                 )));
             }
-            if let (Some(a), Some(t)) = (gust_axis, turb) {
-                if !done.is_empty() {
-                    let s2 = t.params.sigma()[a].powi(2);
-                    res.variance_ratio_observed = done
-                        .iter()
-                        .map(|k| runs[k].stats[*ch].1 + runs[k].stats[*ch].0.powi(2))
-                        .sum::<f64>()
-                        / done.len() as f64
-                        / s2;
-                }
-            }
-            if why_not.is_some() {
-                results.push(res);
-                continue;
-            }
-            let t = turb.expect("theory implies turbulence");
-            let params = opts.theory_override.unwrap_or(t.params);
-            // Per-run mean and mean square (the gust variance and mean tests use them).
+            // Per-run mean and mean square of a gust (its variance and mean tests, and the
+            // observed variance ratio of every turbulent cell).
             let (series_means, series_ms): (Vec<f64>, Vec<f64>) = if gust_axis.is_some() {
                 done.iter()
                     .map(|k| {
@@ -372,6 +363,19 @@ pub fn analyze(dir: &Path, opts: &AnalyzeOptions) -> Result<Analysis> {
             } else {
                 (vec![], vec![])
             };
+            if let (Some(a), Some(t)) = (gust_axis, turb) {
+                if !done.is_empty() {
+                    let s2 = t.params.sigma()[a].powi(2);
+                    res.variance_ratio_observed =
+                        series_ms.iter().sum::<f64>() / done.len() as f64 / s2;
+                }
+            }
+            if why_not.is_some() {
+                results.push(res);
+                continue;
+            }
+            let t = turb.expect("theory implies turbulence");
+            let params = opts.theory_override.unwrap_or(t.params);
             let series = CellSeries {
                 means: &series_means,
                 mean_squares: &series_ms,

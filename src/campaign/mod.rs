@@ -576,34 +576,22 @@ fn write_block(c: &Campaign, out: &Path, b: u64, rows: &[RunRow]) -> Result<Bloc
         ($($name:literal => $f:ident),*) => {$( t.push($name, Col::U64(rows.iter().map(|r| r.stats.$f).collect())); )*};
     }
     ucol!("steps" => steps, "rejected_steps" => rejected, "rhs_evals" => rhs_evals, "jac_evals" => jac_evals, "lu_decomps" => lu_decomps, "newton_failures" => newton_failures, "clamped_min_step" => clamped_min_step, "restarts" => restarts);
-    t.push(
-        "h_min_s",
+    // Step extremes are undefined (NaN) for runs that took no step.
+    let step_col = |f: fn(&crate::integrate::Stats) -> f64| {
         Col::F64(
             rows.iter()
                 .map(|r| {
                     if r.stats.steps > 0 {
-                        r.stats.h_min
+                        f(&r.stats)
                     } else {
                         f64::NAN
                     }
                 })
                 .collect(),
-        ),
-    );
-    t.push(
-        "h_max_s",
-        Col::F64(
-            rows.iter()
-                .map(|r| {
-                    if r.stats.steps > 0 {
-                        r.stats.h_max
-                    } else {
-                        f64::NAN
-                    }
-                })
-                .collect(),
-        ),
-    );
+        )
+    };
+    t.push("h_min_s", step_col(|s| s.h_min));
+    t.push("h_max_s", step_col(|s| s.h_max));
     t.push(
         "trim_residual",
         Col::F64(rows.iter().map(|r| r.trim_residual).collect()),
@@ -766,6 +754,12 @@ pub fn write_manifest(
     let text = serde_json::to_string_pretty(&manifest).expect("serialisable");
     crate::output::write_atomic(&out.join("manifest.json"), text.as_bytes())?;
     Ok(manifest)
+}
+
+/// Check that `out` is absent, empty or holds this very campaign (its manifest and every
+/// block marker carry this spec's hash), as [`execute`] does before it writes.
+pub fn check_out(c: &Campaign, out: &Path) -> Result<()> {
+    prepare(c, out).map(|_| ())
 }
 
 /// Check that `out` is empty or holds this very campaign; returns the start time to keep.

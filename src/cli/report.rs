@@ -1,9 +1,9 @@
 //! `beaver-mc report`: plots and an index.html of a dataset's statistics.
 
 use anyhow::Result;
-use beaver_mc::campaign::analyze::{analyze, write_stats, AnalyzeOptions};
+use beaver_mc::campaign::analyze::{analyze, write_stats, Analysis, AnalyzeOptions};
 use clap::Args;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// Arguments of `report`.
 #[derive(Debug, Args)]
@@ -18,19 +18,29 @@ pub struct ReportArgs {
     allow_partial: bool,
 }
 
-/// Run `report`: analyse (also refreshing DIR/stats/), then write the pictures and
-/// index.html. Exit code 0 (a report is written whatever the verdicts).
-pub fn run_report(a: &ReportArgs) -> Result<u8> {
+/// Analyse `dir` (writing `dir/stats/`) and write the report into `out`.
+pub fn analyze_and_report(
+    dir: &Path,
+    allow_partial: bool,
+    out: &Path,
+) -> Result<(Analysis, Vec<PathBuf>)> {
     let an = analyze(
-        &a.dir,
+        dir,
         &AnalyzeOptions {
-            allow_partial: a.allow_partial,
+            allow_partial,
             ..Default::default()
         },
     )?;
-    write_stats(&a.dir, &an)?;
+    write_stats(dir, &an)?;
+    let files = beaver_mc::report::write_report(&an, out)?;
+    Ok((an, files))
+}
+
+/// Run `report`: analyse (also refreshing DIR/stats/), then write the pictures and
+/// index.html. Exit code 0 (a report is written whatever the verdicts).
+pub fn run_report(a: &ReportArgs) -> Result<u8> {
     let out = a.out.clone().unwrap_or_else(|| a.dir.join("report"));
-    let files = beaver_mc::report::write_report(&an, &out)?;
+    let (_, files) = analyze_and_report(&a.dir, a.allow_partial, &out)?;
     println!(
         "wrote {} files; open {}",
         files.len(),

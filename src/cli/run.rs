@@ -197,9 +197,8 @@ pub fn run_run(a: &RunArgs) -> Result<u8> {
     }
     if a.report && !s.interrupted {
         if s.dataset_blocks_committed == s.dataset_blocks_total {
-            let an = beaver_mc::campaign::analyze::analyze(&a.out, &Default::default())?;
-            beaver_mc::campaign::analyze::write_stats(&a.out, &an)?;
-            let files = beaver_mc::report::write_report(&an, &a.out.join("report"))?;
+            let (an, files) =
+                super::report::analyze_and_report(&a.out, false, &a.out.join("report"))?;
             if !a.json {
                 println!(
                     "  statistics: gusts {}, response vs linear model {} (informative); report: {} ({} files)",

@@ -71,16 +71,7 @@ pub fn run_slurm(a: &SlurmArgs) -> Result<u8> {
     let c = Campaign::load(&a.spec)?;
     let out = absolute(&a.out)?;
     // A folder of another campaign is refused now, not by every task later.
-    if let Ok(text) = std::fs::read_to_string(out.join("manifest.json")) {
-        let m: serde_json::Value = serde_json::from_str(&text)?;
-        if m["spec_sha256"].as_str() != Some(c.sha256.as_str()) {
-            bail!(
-                "{}: holds campaign '{}' with a different spec; choose another --out",
-                out.display(),
-                m["name"].as_str().unwrap_or("?")
-            );
-        }
-    }
+    beaver_mc::campaign::check_out(&c, &out)?;
     let dir = out.join("slurm");
     // A frozen copy of the spec: re-submitted tasks read exactly what the first ones did.
     let spec_copy = dir.join(

@@ -79,15 +79,21 @@ pub fn temp_path(path: &Path) -> PathBuf {
     path.with_file_name(name)
 }
 
-/// Write `bytes` to `path` atomically (temporary sibling, fsync, rename).
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    use std::io::Write;
+/// Create the folder `path` is to be written in, if it has one.
+fn create_parent(path: &Path) -> Result<()> {
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).map_err(|e| Error::Io {
             path: dir.display().to_string(),
             source: e,
         })?;
     }
+    Ok(())
+}
+
+/// Write `bytes` to `path` atomically (temporary sibling, fsync, rename).
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    use std::io::Write;
+    create_parent(path)?;
     let tmp = temp_path(path);
     let io = |e| Error::Io {
         path: tmp.display().to_string(),
@@ -109,12 +115,7 @@ pub fn write_batches(
     batches: &[RecordBatch],
     metadata: &[(String, String)],
 ) -> Result<()> {
-    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).map_err(|e| Error::Io {
-            path: dir.display().to_string(),
-            source: e,
-        })?;
-    }
+    create_parent(path)?;
     let tmp = temp_path(path);
     let result = (|| -> Result<()> {
         let file = std::fs::File::create(&tmp).map_err(|e| Error::Io {

@@ -12,8 +12,8 @@
 //! its runs are made one by one, so statuses and messages are the scalar ones too.
 
 use super::{
-    check_envelope, integrate, record, Aircraft, Envelope, FilterVariant, NoiseMode, Plant,
-    RunOutput, RunSpec, NZ, Z,
+    check_envelope, continuous_filters, integrate, record, Aircraft, Envelope, FilterVariant,
+    NoiseMode, Plant, RunOutput, RunSpec, NZ, Z,
 };
 use crate::error::Result;
 use crate::integrate::{Method, System};
@@ -70,25 +70,14 @@ impl System<NB> for Batch<'_> {
         }
         let mut u: [F64x4; 12] = std::array::from_fn(|k| F64x4([us[k]; LANES]));
         if let Some(tb) = &a0.turb {
-            let w = |a: usize| {
+            let w = std::array::from_fn(|a| {
                 F64x4(std::array::from_fn(|l| {
                     self.lanes[l].turb.as_ref().expect("same spec").w[a]
                 }))
-            };
-            let cu = tb.c0[0];
-            let x = get(12);
-            let xd = w(0) - x * cu.a0;
-            put(12, xd);
-            let mut g = [x * cu.b0, F64x4([0.0; 4]), F64x4([0.0; 4])];
-            let mut gd = [xd * cu.b0, F64x4([0.0; 4]), F64x4([0.0; 4])];
-            for (a, i) in [(1usize, 13usize), (2, 15)] {
-                let c = tb.c0[a];
-                let (x1, x2) = (get(i), get(i + 1));
-                let x2d = w(a) - x1 * c.a0 - x2 * c.a1;
-                put(i, x2);
-                put(i + 1, x2d);
-                g[a] = x1 * c.b0 + x2 * c.b1;
-                gd[a] = x2 * c.b0 + x2d * c.b1;
+            });
+            let (dx, g, gd) = continuous_filters(&tb.c0, w, std::array::from_fn(|k| get(12 + k)));
+            for (k, d) in dx.into_iter().enumerate() {
+                put(12 + k, d);
             }
             for a in 0..3 {
                 u[6 + a] = u[6 + a] + g[a];
@@ -178,17 +167,15 @@ fn one_by_one(specs: &[RunSpec], trim_point: &TrimPoint) -> Result<(Vec<RunOutpu
 fn simulate_lanes(specs: &[RunSpec], trim_point: &TrimPoint) -> Result<(Vec<RunOutput>, bool)> {
     debug_assert_eq!(specs.len(), LANES);
     let first = &specs[0];
-    let same_cell = specs.iter().all(|s| {
-        batchable(s)
-            && s.integrator == first.integrator
-            && s.duration_s == first.duration_s
-            && s.output_rate_hz == first.output_rate_hz
-            && s.turbulence == first.turbulence
-            && s.inputs == first.inputs
-            && s.gusts == first.gusts
-            && s.betadot_mode == first.betadot_mode
-            && s.envelope == first.envelope
-    });
+    // One cell: the specs may differ only in the seed and replicate (the noise streams).
+    let same_cell = batchable(first)
+        && specs.iter().all(|s| {
+            RunSpec {
+                seed: first.seed,
+                replicate: first.replicate,
+                ..s.clone()
+            } == *first
+        });
     if !same_cell {
         return one_by_one(specs, trim_point);
     }

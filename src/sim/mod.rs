@@ -514,39 +514,50 @@ impl Turb {
             }
             return (g, gd);
         }
-        let varying = self.spec.filter == FilterVariant::Varying;
         let p = &self.spec.params;
-        let v = z[ix::V];
-        let cu = if varying {
-            coeffs_u(p.sigma_u_mps, p.l_u_m, v)
+        let c = if self.spec.filter == FilterVariant::Varying {
+            let v = z[ix::V];
+            [
+                coeffs_u(p.sigma_u_mps, p.l_u_m, v),
+                coeffs_vw(p.sigma_v_mps, p.l_v_m, v),
+                coeffs_vw(p.sigma_w_mps, p.l_w_m, v),
+            ]
         } else {
-            self.c0[0]
+            self.c0
         };
-        let xd = self.w[0] - cu.a0 * z[12];
-        dz[12] = xd;
-        let mut g = [cu.b0 * z[12], 0.0, 0.0];
-        let mut gd = [cu.b0 * xd, 0.0, 0.0];
-        for (a, (i, sl)) in [
-            (13usize, (p.sigma_v_mps, p.l_v_m)),
-            (15, (p.sigma_w_mps, p.l_w_m)),
-        ]
-        .into_iter()
-        .enumerate()
-        {
-            let c = if varying {
-                coeffs_vw(sl.0, sl.1, v)
-            } else {
-                self.c0[a + 1]
-            };
-            let (x1, x2) = (z[i], z[i + 1]);
-            let x2d = self.w[a + 1] - c.a0 * x1 - c.a1 * x2;
-            dz[i] = x2;
-            dz[i + 1] = x2d;
-            g[a + 1] = c.b0 * x1 + c.b1 * x2;
-            gd[a + 1] = c.b0 * x2 + c.b1 * x2d;
+        let x = [z[12], z[13], z[14], z[15], z[16]];
+        let (dx, g, gd) = continuous_filters(&c, self.w, x);
+        for (k, d) in dx.into_iter().enumerate() {
+            dz[12 + k] = d;
         }
         (g, gd)
     }
+}
+
+/// The continuous Dryden filters with coefficients `c` (u, v, w), white noise `w` in
+/// force and states `x` = z[12..17] (u: x; v, w: x1, x2): state derivatives, gust
+/// velocities and gust rates — for one run (`f64`) or runs in lanes.
+#[inline(always)]
+fn continuous_filters<T: crate::model::real::Real>(
+    c: &[Coeffs; 3],
+    w: [T; 3],
+    x: [T; 5],
+) -> ([T; 5], [T; 3], [T; 3]) {
+    // u: ẋ = w − a x, g = b0 x.
+    let xd = w[0] - x[0] * c[0].a0;
+    let mut dx = [xd; 5];
+    let mut g = [x[0] * c[0].b0; 3];
+    let mut gd = [xd * c[0].b0; 3];
+    // v, w: ẋ1 = x2, ẋ2 = w − a0 x1 − a1 x2, g = b0 x1 + b1 x2.
+    for (a, i) in [(1usize, 1usize), (2, 3)] {
+        let (x1, x2) = (x[i], x[i + 1]);
+        let x2d = w[a] - x1 * c[a].a0 - x2 * c[a].a1;
+        dx[i] = x2;
+        dx[i + 1] = x2d;
+        g[a] = x1 * c[a].b0 + x2 * c[a].b1;
+        gd[a] = x2 * c[a].b0 + x2d * c[a].b1;
+    }
+    (dx, g, gd)
 }
 
 /// The aircraft + filters as one ODE system.

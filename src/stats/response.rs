@@ -191,8 +191,7 @@ impl ResponseModel {
     /// `mstep × noise_dt_s` (the output interval), noise held over `noise_dt_s`, the
     /// first `skip` samples dropped, `n_samples` samples analysed with `welch`
     /// (segment layout of its configuration). Filters start stationary when
-    /// `stationary_start`, else at zero; the aircraft starts at trim. Also returns, per
-    /// channel, the expected mean square over the first `n_startup` analysed samples.
+    /// `stationary_start`, else at zero; the aircraft starts at trim.
     #[allow(clippy::too_many_arguments)]
     pub fn expected_welch(
         &self,
@@ -295,37 +294,6 @@ impl ResponseModel {
         let gam: SMatrix<f64, NA, 3> = e.fixed_view::<NA, 3>(0, NA).into_owned();
         (phi, gam * gam.transpose() / h)
     }
-
-    /// Expected mean square of `channel` over the first `n` samples after `skip` at
-    /// the output interval `mstep × noise_dt_s` (the start-up statistic's reference).
-    pub fn startup_mean_square(
-        &self,
-        channel: &str,
-        noise_dt_s: f64,
-        mstep: usize,
-        skip: usize,
-        n: usize,
-        stationary_start: bool,
-    ) -> Option<f64> {
-        let row = Self::row(channel)?;
-        let h: SMatrix<f64, 1, NA> = self.h.row(row).into();
-        let (phi, q) = self.zoh(noise_dt_s);
-        let mut p = if stationary_start {
-            self.p_filter
-        } else {
-            MatA::zeros()
-        };
-        let mut acc = 0.0;
-        for i in 0..skip + n {
-            if i >= skip {
-                acc += (h * p * h.transpose())[(0, 0)];
-            }
-            for _ in 0..mstep {
-                p = phi * p * phi.transpose() + q;
-            }
-        }
-        Some(acc / n.max(1) as f64)
-    }
 }
 
 #[cfg(test)]
@@ -388,6 +356,16 @@ mod tests {
                 assert!((g / wv - 1.0).abs() < 1e-4, "{a:?} bin {j}: {g} vs {wv}");
             }
         }
+    }
+
+    /// The response channel names are the model's state names of RESPONSE_STATES (the
+    /// rows of H follow that order), then nz.
+    #[test]
+    fn channel_names_follow_the_kept_states() {
+        for (k, &xi) in RESPONSE_STATES.iter().enumerate() {
+            assert_eq!(THEORY_CHANNELS[3 + k], crate::model::STATE_NAMES[xi]);
+        }
+        assert_eq!(THEORY_CHANNELS[11], "nz_g");
     }
 
     /// The 8-state reduction keeps the aircraft's stable modes; the filters add their

@@ -33,6 +33,16 @@ fn ensemble(spec: &RunSpec, m: u64) -> Vec<RunOutput> {
         .collect()
 }
 
+/// Per-run mean square of channel `name` after the first `skip` samples.
+fn mean_squares(runs: &[RunOutput], name: &str, skip: usize) -> Vec<f64> {
+    runs.iter()
+        .map(|o| {
+            let x = &o.channel(name).unwrap()[skip..];
+            x.iter().map(|v| v * v).sum::<f64>() / x.len() as f64
+        })
+        .collect()
+}
+
 fn mean_sd(v: &[f64]) -> (f64, f64) {
     let n = v.len() as f64;
     let m = v.iter().sum::<f64>() / n;
@@ -82,16 +92,7 @@ fn check_against_theory(
         let n = runs[0].channel(name).unwrap().len() - skip;
         let r = sampled_autocovariance(p, ax, v_mean, ts, model, nperseg.max(n));
         // 1. Variance: ensemble mean of the per-run mean square vs R[0].
-        let ms: Vec<f64> = runs
-            .iter()
-            .map(|o| {
-                o.channel(name).unwrap()[skip..]
-                    .iter()
-                    .map(|x| x * x)
-                    .sum::<f64>()
-                    / n as f64
-            })
-            .collect();
+        let ms = mean_squares(runs, name, skip);
         let (ms_mean, ms_sd) = mean_sd(&ms);
         let se = (mean_square_variance(&r, n) / m as f64)
             .sqrt()
@@ -300,16 +301,7 @@ fn theory_val_per_step_noise_has_historical_intensity() {
             .iter()
             .map(|x| x * h)
             .collect();
-        let ms: Vec<f64> = runs
-            .iter()
-            .map(|o| {
-                o.channel(name).unwrap()[skip..]
-                    .iter()
-                    .map(|x| x * x)
-                    .sum::<f64>()
-                    / n as f64
-            })
-            .collect();
+        let ms = mean_squares(&runs, name, skip);
         let (mean, sd) = mean_sd(&ms);
         let se = (mean_square_variance(&r, n) / runs.len() as f64)
             .sqrt()
