@@ -230,6 +230,20 @@ pub struct BlockMarker {
     pub parts: Vec<String>,
     /// SHA-256 of the campaign spec.
     pub spec_sha256: String,
+    /// [`NUMERICS_VERSION`] of the build that made the block (1 when absent: markers
+    /// written before the field existed).
+    #[serde(default = "numerics_v1")]
+    pub numerics: u32,
+}
+
+/// Version of the numbers a run produces for a given spec. Bumped whenever a change
+/// alters any run's results (even in the last bit), so that a resumed or sharded
+/// campaign never mixes blocks of two versions: 1 — up to issue 6; 2 — own ln/exp in the
+/// density and own ln, sin/cos in the noise transform (issue 7).
+pub const NUMERICS_VERSION: u32 = 2;
+
+fn numerics_v1() -> u32 {
+    1
 }
 
 fn part_name(b: u64) -> String {
@@ -687,6 +701,7 @@ fn write_block(c: &Campaign, out: &Path, b: u64, rows: &[RunRow]) -> Result<Bloc
         runs_by_status: by,
         parts,
         spec_sha256: c.sha256.clone(),
+        numerics: NUMERICS_VERSION,
     };
     let text = serde_json::to_string_pretty(&marker).expect("serialisable");
     crate::output::write_atomic(&marker_path(out, b), text.as_bytes())?;
@@ -743,6 +758,7 @@ pub fn write_manifest(
         "crate_version": env!("CARGO_PKG_VERSION"),
         "git_commit": env!("BEAVER_MC_GIT_COMMIT"),
         "schema_version": crate::output::SCHEMA_VERSION,
+        "numerics_version": NUMERICS_VERSION,
         "started_at": started_at,
         "finished_at": finished_at,
         "runs_by_status": by,
@@ -765,6 +781,18 @@ pub fn check_out(c: &Campaign, out: &Path) -> Result<()> {
 /// Check that `out` is empty or holds this very campaign; returns the start time to keep.
 fn prepare(c: &Campaign, out: &Path) -> Result<String> {
     let mpath = out.join("manifest.json");
+    for m in committed_blocks(out)?.values() {
+        if m.spec_sha256 == c.sha256 && m.numerics != NUMERICS_VERSION {
+            return Err(Error::Spec(format!(
+                "{}: block {} was made by a build of numerics version {} and this build makes \
+                 version {NUMERICS_VERSION} (its runs' numbers differ); finish the campaign \
+                 with the build that started it, or choose another --out",
+                out.display(),
+                m.block,
+                m.numerics
+            )));
+        }
+    }
     if let Ok(text) = std::fs::read_to_string(&mpath) {
         let m: serde_json::Value = serde_json::from_str(&text)
             .map_err(|e| Error::Output(format!("{}: {e}", mpath.display())))?;

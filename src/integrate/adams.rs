@@ -167,7 +167,7 @@ where
             let p = self.adams_predict(x, &tau, h, k);
             let fp = self.eval(sys, t_new, &p);
             let c = self.adams_correct(x, &tau, h, k, &fp);
-            let finite = c.iter().all(|v| v.is_finite()) && fp.iter().all(|v| v.is_finite());
+            let finite = super::all_finite(&c) && super::all_finite(&fp);
             let err = if finite {
                 self.err_norm(&(c - p), x, &c)
             } else {

@@ -100,7 +100,7 @@ where
         self.erk.f_valid = false; // fixed-step methods here are not FSAL
         self.ensure_f0(sys, *t, x);
         let (x_new, _) = self.erk_stages(tab, sys, *t, t_new, x, h);
-        if !x_new.iter().all(|v| v.is_finite()) {
+        if !super::all_finite(&x_new) {
             return Err(StepError::NonFinite { t_s: *t });
         }
         self.erk.f_valid = false;
@@ -131,7 +131,7 @@ where
             let (h, reaches) = Self::fit(h_prop, *t, t_stop);
             let t_new = if reaches { t_stop } else { *t + h };
             let (x_new, e) = self.erk_stages(tab, sys, *t, t_new, x, h);
-            let finite = x_new.iter().all(|v| v.is_finite());
+            let finite = super::all_finite(&x_new);
             let err = if finite {
                 self.err_norm(&e, x, &x_new)
             } else {

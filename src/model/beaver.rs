@@ -6,7 +6,7 @@
 
 use super::atmosphere::{atmosphere, density_gravity_t, G0_MPS2};
 use super::params::{aero::*, prop::*, *};
-use super::real::{F64x4, Real};
+use super::real::{F64x4, Real, LANES};
 use super::state::Vec12;
 
 /// How the β̇-dependent side force CYβ̇·β̇·b/(2V) is treated (MODEL.md §6.3).
@@ -345,9 +345,52 @@ impl Beaver {
 
     /// dx/dt of four runs at once (one per lane): lane i equals
     /// [`Beaver::derivatives`] of run i bit for bit.
+    ///
+    /// On x86-64 builds without AVX in the target (the default), the evaluation runs in
+    /// an AVX-compiled copy when the CPU has AVX (detected at run time), else on SSE2.
     #[inline(always)]
     pub fn derivatives_lanes(&self, x: &[F64x4; 12], u: &[F64x4; 12]) -> [F64x4; 12] {
+        #[cfg(all(target_arch = "x86_64", not(target_feature = "avx")))]
+        if super::real::avx_available() {
+            // SAFETY: the CPU has AVX.
+            return unsafe { self.derivatives_lanes_avx(x, u) };
+        }
         self.core_t(x, u).xdot
+    }
+
+    /// [`Beaver::derivatives_lanes`] compiled with AVX (the model's equations inlined).
+    #[cfg(all(target_arch = "x86_64", not(target_feature = "avx")))]
+    #[target_feature(enable = "avx")]
+    fn derivatives_lanes_avx(&self, x: &[F64x4; 12], u: &[F64x4; 12]) -> [F64x4; 12] {
+        use super::real::F64x4Avx;
+        let x = x.map(|v| F64x4Avx(v.0));
+        let u = u.map(|v| F64x4Avx(v.0));
+        self.core_t(&x, &u).xdot.map(|v| F64x4(v.0))
+    }
+
+    /// [nx, ny, nz (g), γ (rad)] of four runs (one per lane): entry i equals
+    /// [`Beaver::recorded_outputs`] of run i bit for bit.
+    pub fn recorded_outputs_lanes(&self, x: &[F64x4; 12], u: &[F64x4; 12]) -> [[f64; 4]; LANES] {
+        #[cfg(all(target_arch = "x86_64", not(target_feature = "avx")))]
+        if super::real::avx_available() {
+            // SAFETY: the CPU has AVX.
+            return unsafe { self.recorded_outputs_lanes_avx(x, u) };
+        }
+        let c = self.core_t(x, u);
+        let (xa, ya, za, hd) = (c.xa.0, c.ya.0, c.za.0, c.xdot[11].0);
+        std::array::from_fn(|l| Self::load_factors_gamma_of(xa[l], ya[l], za[l], hd[l], x[0].0[l]))
+    }
+
+    /// [`Beaver::recorded_outputs_lanes`] compiled with AVX.
+    #[cfg(all(target_arch = "x86_64", not(target_feature = "avx")))]
+    #[target_feature(enable = "avx")]
+    fn recorded_outputs_lanes_avx(&self, x: &[F64x4; 12], u: &[F64x4; 12]) -> [[f64; 4]; LANES] {
+        use super::real::F64x4Avx;
+        let xv = x.map(|v| F64x4Avx(v.0));
+        let uv = u.map(|v| F64x4Avx(v.0));
+        let c = self.core_t(&xv, &uv);
+        let (xa, ya, za, hd) = (c.xa.0, c.ya.0, c.za.0, c.xdot[11].0);
+        std::array::from_fn(|l| Self::load_factors_gamma_of(xa[l], ya[l], za[l], hd[l], x[0].0[l]))
     }
 
     /// State derivative dx/dt = f(x, u). Allocation-free; the simulation hot path.
@@ -360,12 +403,18 @@ impl Beaver {
     /// intermediate results.
     #[inline(always)]
     fn load_factors_gamma(c: &Core, v: f64) -> [f64; 4] {
+        Self::load_factors_gamma_of(c.xa, c.ya, c.za, c.xdot[11], v)
+    }
+
+    /// [nx, ny, nz (g), γ (rad)] from the body forces, ḣ and V.
+    #[inline(always)]
+    fn load_factors_gamma_of(xa: f64, ya: f64, za: f64, hdot: f64, v: f64) -> [f64; 4] {
         const INV_MG0: f64 = 1.0 / (MASS_KG * G0_MPS2);
         [
-            c.xa * INV_MG0,
-            c.ya * INV_MG0,
-            -c.za * INV_MG0,
-            (c.xdot[11] / v).clamp(-1.0, 1.0).asin(),
+            xa * INV_MG0,
+            ya * INV_MG0,
+            -za * INV_MG0,
+            (hdot / v).clamp(-1.0, 1.0).asin(),
         ]
     }
 
@@ -404,7 +453,6 @@ impl Beaver {
 #[cfg(test)]
 mod lane_tests {
     use super::*;
-    use crate::model::real::LANES;
 
     /// Four runs in SIMD lanes give exactly the scalar derivatives of each run, also when
     /// some lane's angle is outside the polynomial kernels' domain.
@@ -456,7 +504,10 @@ mod lane_tests {
             let ul: [F64x4; 12] = std::array::from_fn(|i| lane(&us, i));
             for mode in [BetaDotMode::Fdc, BetaDotMode::Exact, BetaDotMode::None] {
                 let m = Beaver { betadot_mode: mode };
+                // The dispatched evaluation (AVX where the CPU has it) and the portable one.
                 let d = m.derivatives_lanes(&xl, &ul);
+                let d_portable = m.core_t(&xl, &ul).xdot;
+                let o = m.recorded_outputs_lanes(&xl, &ul);
                 for l in 0..LANES {
                     let s = m.derivatives(&xs[l], &us[l]);
                     for i in 0..12 {
@@ -465,6 +516,11 @@ mod lane_tests {
                             s[i].to_bits(),
                             "trial {trial} lane {l} row {i}"
                         );
+                        assert_eq!(d_portable[i].0[l].to_bits(), s[i].to_bits());
+                    }
+                    let so = m.recorded_outputs(&xs[l], &us[l]);
+                    for i in 0..4 {
+                        assert_eq!(o[l][i].to_bits(), so[i].to_bits(), "output {i}");
                     }
                 }
             }

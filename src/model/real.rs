@@ -25,9 +25,9 @@ pub trait Real:
     fn splat(c: f64) -> Self;
     /// (sin x, cos x) as [`super::trig::sin_cos`].
     fn sin_cos(self) -> (Self, Self);
-    /// Natural logarithm (the standard library's, per lane).
+    /// Natural logarithm as [`super::trig::ln`].
     fn ln(self) -> Self;
-    /// Exponential (the standard library's, per lane).
+    /// Exponential as [`super::trig::exp`].
     fn exp(self) -> Self;
 }
 
@@ -42,11 +42,11 @@ impl Real for f64 {
     }
     #[inline(always)]
     fn ln(self) -> Self {
-        f64::ln(self)
+        super::trig::ln(self)
     }
     #[inline(always)]
     fn exp(self) -> Self {
-        f64::exp(self)
+        super::trig::exp(self)
     }
 }
 
@@ -223,6 +223,155 @@ impl F64x4 {
     }
 }
 
+/// Four `f64` lanes whose operations are single AVX (256-bit) instructions, for the
+/// model's hot path on CPUs that have AVX when the build does not assume it.
+///
+/// Only code compiled with AVX enabled may use this type: a
+/// `#[target_feature(enable = "avx")]` function, entered after run-time detection
+/// ([`avx_available`]), into which the generic model code is inlined. The results are
+/// those of [`F64x4`] bit for bit (the same IEEE operations, wider registers).
+#[cfg(all(target_arch = "x86_64", not(target_feature = "avx")))]
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[repr(C, align(32))]
+pub(crate) struct F64x4Avx(pub(crate) [f64; LANES]);
+
+/// Does this CPU have AVX (so that [`F64x4Avx`] code may run)? Cached by the standard
+/// library after the first call.
+#[cfg(all(target_arch = "x86_64", not(target_feature = "avx")))]
+#[inline(always)]
+pub(crate) fn avx_available() -> bool {
+    std::arch::is_x86_feature_detected!("avx")
+}
+
+#[cfg(all(target_arch = "x86_64", not(target_feature = "avx")))]
+mod avx_ops {
+    use super::{F64x4Avx, Real, LANES};
+    use std::arch::x86_64::{
+        __m256d, _mm256_add_pd, _mm256_div_pd, _mm256_loadu_pd, _mm256_mul_pd, _mm256_set1_pd,
+        _mm256_storeu_pd, _mm256_sub_pd,
+    };
+    use std::ops::{Add, Div, Mul, Neg, Sub};
+
+    #[target_feature(enable = "avx")]
+    #[inline]
+    fn load(a: &F64x4Avx) -> __m256d {
+        // SAFETY: the pointer addresses the 4 initialised f64 of the array.
+        unsafe { _mm256_loadu_pd(a.0.as_ptr()) }
+    }
+
+    #[target_feature(enable = "avx")]
+    #[inline]
+    fn store(v: __m256d) -> F64x4Avx {
+        let mut out = [0.0; LANES];
+        // SAFETY: the pointer addresses the 4 f64 of `out`.
+        unsafe { _mm256_storeu_pd(out.as_mut_ptr(), v) };
+        F64x4Avx(out)
+    }
+
+    macro_rules! op {
+        ($tr:ident, $f:ident, $vv:ident, $vs:ident, $intr:ident) => {
+            #[target_feature(enable = "avx")]
+            #[inline]
+            fn $vv(a: F64x4Avx, b: F64x4Avx) -> F64x4Avx {
+                store($intr(load(&a), load(&b)))
+            }
+            #[target_feature(enable = "avx")]
+            #[inline]
+            fn $vs(a: F64x4Avx, b: f64) -> F64x4Avx {
+                store($intr(load(&a), _mm256_set1_pd(b)))
+            }
+            impl $tr for F64x4Avx {
+                type Output = F64x4Avx;
+                #[inline(always)]
+                fn $f(self, o: F64x4Avx) -> F64x4Avx {
+                    // SAFETY: values of this type exist only in code entered after
+                    // AVX was detected (see the type's documentation).
+                    unsafe { $vv(self, o) }
+                }
+            }
+            impl $tr<f64> for F64x4Avx {
+                type Output = F64x4Avx;
+                #[inline(always)]
+                fn $f(self, o: f64) -> F64x4Avx {
+                    // SAFETY: as above.
+                    unsafe { $vs(self, o) }
+                }
+            }
+        };
+    }
+    op!(Add, add, add_vv, add_vs, _mm256_add_pd);
+    op!(Sub, sub, sub_vv, sub_vs, _mm256_sub_pd);
+    op!(Mul, mul, mul_vv, mul_vs, _mm256_mul_pd);
+    op!(Div, div, div_vv, div_vs, _mm256_div_pd);
+
+    impl Neg for F64x4Avx {
+        type Output = F64x4Avx;
+        #[inline(always)]
+        fn neg(self) -> F64x4Avx {
+            let a = self.0;
+            F64x4Avx([-a[0], -a[1], -a[2], -a[3]])
+        }
+    }
+
+    impl Real for F64x4Avx {
+        #[inline(always)]
+        fn splat(c: f64) -> Self {
+            F64x4Avx([c; LANES])
+        }
+        #[inline(always)]
+        fn sin_cos(self) -> (Self, Self) {
+            super::lanes_sin_cos(self, self.0, F64x4Avx)
+        }
+        #[inline(always)]
+        fn ln(self) -> Self {
+            super::lanes_ln(self, self.0, F64x4Avx)
+        }
+        #[inline(always)]
+        fn exp(self) -> Self {
+            super::lanes_exp(self, self.0, F64x4Avx)
+        }
+    }
+}
+
+/// sin/cos of lanes `x` (values `a`): the polynomial kernels on all lanes at once when
+/// every lane is in their domain, else lane by lane (the scalar function, reduction
+/// included) — lane i equals [`super::trig::sin_cos`] of `a[i]` either way.
+#[inline(always)]
+fn lanes_sin_cos<T: Real>(x: T, a: [f64; LANES], wrap: fn([f64; LANES]) -> T) -> (T, T) {
+    if a.iter().all(|x| x.abs() <= std::f64::consts::FRAC_PI_4) {
+        super::trig::kernels(x)
+    } else {
+        let mut s = [0.0; LANES];
+        let mut c = [0.0; LANES];
+        for i in 0..LANES {
+            (s[i], c[i]) = super::trig::sin_cos(a[i]);
+        }
+        (wrap(s), wrap(c))
+    }
+}
+
+/// ln of lanes `x` (values `a`): the kernel on all lanes at once when every lane is in
+/// its domain, else lane by lane — lane i equals [`super::trig::ln`] of `a[i]`.
+#[inline(always)]
+fn lanes_ln<T: Real>(x: T, a: [f64; LANES], wrap: fn([f64; LANES]) -> T) -> T {
+    let (lo, hi) = super::trig::LN_KERNEL_DOMAIN;
+    if a.iter().all(|&v| v >= lo && v <= hi) {
+        super::trig::ln_kernel(x)
+    } else {
+        wrap(a.map(super::trig::ln))
+    }
+}
+
+/// exp of lanes, as [`lanes_ln`] for [`super::trig::exp`].
+#[inline(always)]
+fn lanes_exp<T: Real>(x: T, a: [f64; LANES], wrap: fn([f64; LANES]) -> T) -> T {
+    if a.iter().all(|v| v.abs() <= super::trig::EXP_KERNEL_MAX) {
+        super::trig::exp_kernel(x)
+    } else {
+        wrap(a.map(super::trig::exp))
+    }
+}
+
 impl Real for F64x4 {
     #[inline(always)]
     fn splat(c: f64) -> Self {
@@ -230,29 +379,14 @@ impl Real for F64x4 {
     }
     #[inline(always)]
     fn sin_cos(self) -> (Self, Self) {
-        // The kernels are polynomials: evaluated on all lanes at once when every lane is
-        // in their domain, else lane by lane (the scalar function, reduction included).
-        if self
-            .0
-            .iter()
-            .all(|x| x.abs() <= std::f64::consts::FRAC_PI_4)
-        {
-            super::trig::kernels(self)
-        } else {
-            let mut s = [0.0; LANES];
-            let mut c = [0.0; LANES];
-            for i in 0..LANES {
-                (s[i], c[i]) = super::trig::sin_cos(self.0[i]);
-            }
-            (F64x4(s), F64x4(c))
-        }
+        lanes_sin_cos(self, self.0, F64x4)
     }
     #[inline(always)]
     fn ln(self) -> Self {
-        self.map(f64::ln)
+        lanes_ln(self, self.0, F64x4)
     }
     #[inline(always)]
     fn exp(self) -> Self {
-        self.map(f64::exp)
+        lanes_exp(self, self.0, F64x4)
     }
 }

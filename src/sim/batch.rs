@@ -12,11 +12,11 @@
 //! its runs are made one by one, so statuses and messages are the scalar ones too.
 
 use super::{
-    check_envelope, continuous_filters, integrate, record, Aircraft, Envelope, FilterVariant,
-    NoiseMode, Plant, RunOutput, RunSpec, NZ, Z,
+    check_envelope, continuous_filters, inside_envelope, integrate, ix, push_record, Aircraft,
+    Envelope, FilterVariant, NoiseMode, Plant, RunOutput, RunSpec, NZ, Z,
 };
 use crate::error::Result;
-use crate::integrate::{Method, System};
+use crate::integrate::{all_finite, Method, System};
 use crate::model::real::{F64x4, LANES};
 use crate::trim::TrimPoint;
 use nalgebra::SVector;
@@ -46,39 +46,51 @@ fn lane_of(z: &ZB, l: usize) -> Z {
     Z::from_fn(|i, _| z[LANES * i + l])
 }
 
-impl System<NB> for Batch<'_> {
+/// Lanes of a batch state: state i of the four runs.
+#[inline(always)]
+fn lanes_at(z: &ZB, i: usize) -> F64x4 {
+    F64x4([z[4 * i], z[4 * i + 1], z[4 * i + 2], z[4 * i + 3]])
+}
+
+/// Lane-wise quantities at (t, z), in the order of [`Aircraft::inputs_at`].
+struct LaneInputs {
+    /// Full input vector.
+    u: [F64x4; 12],
+    /// Turbulence-only gust velocities and rates.
+    g: [F64x4; 3],
+    gd: [F64x4; 3],
+    /// Filter-state derivatives (when there is turbulence).
+    dx_filters: Option<[F64x4; 5]>,
+}
+
+impl Batch<'_> {
+    /// Inputs in force at t (discontinuous signals evaluated at `t_sig`; the same for
+    /// every lane), then turbulence per lane.
     #[inline(always)]
-    fn rhs(&mut self, t: f64, z: &ZB) -> ZB {
+    fn inputs(&self, t: f64, t_sig: f64, z: &ZB) -> LaneInputs {
         let a0 = &self.lanes[0];
-        let get = |i: usize| F64x4([z[4 * i], z[4 * i + 1], z[4 * i + 2], z[4 * i + 3]]);
-        let mut dz = ZB::zeros();
-        let mut put = |i: usize, v: F64x4| {
-            for l in 0..LANES {
-                dz[LANES * i + l] = v.0[l];
-            }
-        };
-        // Inputs in force (the same for every lane), then turbulence per lane, in the
-        // order of Aircraft::inputs_at.
         let mut us = a0.u0;
         for i in a0.inputs {
             let ts = if i.shape == super::Shape::Block {
-                a0.t_mid
+                t_sig
             } else {
                 t
             };
             us[i.control.index()] += i.value(ts);
         }
         let mut u: [F64x4; 12] = std::array::from_fn(|k| F64x4([us[k]; LANES]));
+        let zero = F64x4([0.0; LANES]);
+        let (mut g, mut gd, mut dx_filters) = ([zero; 3], [zero; 3], None);
         if let Some(tb) = &a0.turb {
             let w = std::array::from_fn(|a| {
                 F64x4(std::array::from_fn(|l| {
                     self.lanes[l].turb.as_ref().expect("same spec").w[a]
                 }))
             });
-            let (dx, g, gd) = continuous_filters(&tb.c0, w, std::array::from_fn(|k| get(12 + k)));
-            for (k, d) in dx.into_iter().enumerate() {
-                put(12 + k, d);
-            }
+            let dx;
+            (dx, g, gd) =
+                continuous_filters(&tb.c0, w, std::array::from_fn(|k| lanes_at(z, 12 + k)));
+            dx_filters = Some(dx);
             for a in 0..3 {
                 u[6 + a] = u[6 + a] + g[a];
                 u[9 + a] = u[9 + a] + gd[a];
@@ -89,8 +101,32 @@ impl System<NB> for Batch<'_> {
             u[6 + gu.axis.index()] = u[6 + gu.axis.index()] + w;
             u[9 + gu.axis.index()] = u[9 + gu.axis.index()] + wd;
         }
-        let x: [F64x4; 12] = std::array::from_fn(get);
-        let xd = a0.model.derivatives_lanes(&x, &u);
+        LaneInputs {
+            u,
+            g,
+            gd,
+            dx_filters,
+        }
+    }
+}
+
+impl System<NB> for Batch<'_> {
+    #[inline(always)]
+    fn rhs(&mut self, t: f64, z: &ZB) -> ZB {
+        let mut dz = ZB::zeros();
+        let mut put = |i: usize, v: F64x4| {
+            for l in 0..LANES {
+                dz[LANES * i + l] = v.0[l];
+            }
+        };
+        let inp = self.inputs(t, self.lanes[0].t_mid, z);
+        if let Some(dx) = inp.dx_filters {
+            for (k, d) in dx.into_iter().enumerate() {
+                put(12 + k, d);
+            }
+        }
+        let x: [F64x4; 12] = std::array::from_fn(|i| lanes_at(z, i));
+        let xd = self.lanes[0].model.derivatives_lanes(&x, &inp.u);
         for (i, v) in xd.into_iter().enumerate() {
             put(i, v);
         }
@@ -121,11 +157,34 @@ impl Plant<NB> for Batch<'_> {
         }
     }
     fn record(&self, t: f64, z: &ZB, records: &mut [Vec<Vec<f64>>]) {
+        // Right-continuous, as the single run's record: the inputs in force from t on.
+        let inp = self.inputs(t, t, z);
+        let x: [F64x4; 12] = std::array::from_fn(|i| lanes_at(z, i));
+        let outputs = self.lanes[0].model.recorded_outputs_lanes(&x, &inp.u);
         for (l, (a, rec)) in self.lanes.iter().zip(records.iter_mut()).enumerate() {
-            record(a, t, &lane_of(z, l), rec);
+            let w = a.turb.as_ref().map_or([0.0; 3], |tb| tb.w);
+            let lane = |v: &[F64x4]| -> [f64; 12] { std::array::from_fn(|i| v[i].0[l]) };
+            let lane3 = |v: &[F64x4; 3]| -> [f64; 3] { std::array::from_fn(|i| v[i].0[l]) };
+            push_record(
+                rec,
+                t,
+                &lane(&x),
+                &lane(&inp.u),
+                lane3(&inp.g),
+                lane3(&inp.gd),
+                w,
+                outputs[l],
+            );
         }
     }
     fn check(&self, z: &ZB, e: &Envelope) -> Option<String> {
+        let inside = (0..LANES).all(|l| {
+            let at = |i: usize| z[LANES * i + l];
+            inside_envelope(at(ix::V), at(ix::ALPHA), at(ix::BETA), e)
+        });
+        if inside && all_finite(z) {
+            return None;
+        }
         (0..LANES).find_map(|l| check_envelope(&lane_of(z, l), e))
     }
 }

@@ -19,7 +19,7 @@ pub mod batch;
 pub mod signals;
 
 use crate::error::{Error, Result};
-use crate::integrate::{Settings, Solver, Stats, StepError, System};
+use crate::integrate::{all_finite, Settings, Solver, Stats, StepError, System};
 use crate::model::state::ix;
 use crate::model::{Beaver, BetaDotMode, Vec12};
 use crate::trim::{trim, TrimPoint, TrimSpec};
@@ -840,11 +840,21 @@ where
     })
 }
 
+/// Is (V, α, β) inside the envelope (no message; NaN compares as inside)?
+#[inline(always)]
+fn inside_envelope(v: f64, a: f64, b: f64, e: &Envelope) -> bool {
+    !(v < e.v_min_mps || v > e.v_max_mps || a.abs() > e.alpha_max_rad || b.abs() > e.beta_max_rad)
+}
+
 fn check_envelope(z: &Z, e: &Envelope) -> Option<String> {
-    if !z.iter().all(|v| v.is_finite()) {
+    let (v, a, b) = (z[ix::V], z[ix::ALPHA], z[ix::BETA]);
+    let finite = all_finite(z);
+    if finite && inside_envelope(v, a, b, e) {
+        return None;
+    }
+    if !finite {
         return Some("non-finite state".into());
     }
-    let (v, a, b) = (z[ix::V], z[ix::ALPHA], z[ix::BETA]);
     if v < e.v_min_mps || v > e.v_max_mps {
         return Some(format!(
             "airspeed {v:.3} m/s outside [{}, {}]",
@@ -871,29 +881,32 @@ fn record(sys: &Aircraft, t: f64, z: &Z, rec: &mut [Vec<f64>]) {
     let x: Vec12 = z.fixed_rows::<12>(0).into_owned();
     let outputs = sys.model.recorded_outputs(&x, &u);
     let w = sys.turb.as_ref().map_or([0.0; 3], |tb| tb.w);
-    let mut i = 0;
-    let mut push = |v: f64| {
-        rec[i].push(v);
-        i += 1;
-    };
-    push(t);
-    for k in 0..12 {
-        push(x[k]);
-    }
-    for k in 0..12 {
-        push(u[k]);
-    }
-    for k in 0..3 {
-        push(g[k]);
-    }
-    for k in 0..3 {
-        push(gd[k]);
-    }
-    for k in 0..3 {
-        push(w[k]);
-    }
-    for v in outputs {
-        push(v);
+    push_record(rec, t, &x.into(), &u.into(), g, gd, w, outputs);
+}
+
+/// Append one output row (in the order of [`CHANNELS`]) to a run's record.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn push_record(
+    rec: &mut [Vec<f64>],
+    t: f64,
+    x: &[f64; 12],
+    u: &[f64; 12],
+    g: [f64; 3],
+    gd: [f64; 3],
+    w: [f64; 3],
+    outputs: [f64; 4],
+) {
+    let mut row = [0.0; CHANNELS.len()];
+    row[0] = t;
+    row[1..13].copy_from_slice(x);
+    row[13..25].copy_from_slice(u);
+    row[25..28].copy_from_slice(&g);
+    row[28..31].copy_from_slice(&gd);
+    row[31..34].copy_from_slice(&w);
+    row[34..38].copy_from_slice(&outputs);
+    for (col, v) in rec.iter_mut().zip(row) {
+        col.push(v);
     }
 }
 

@@ -9,7 +9,12 @@
 //! 4m…4m+3 (two u64), z_{2m} = r cos θ, z_{2m+1} = r sin θ with
 //! r = √(−2 ln u₁), u₁ ∈ (0, 1], θ = 2π u₂, u₂ ∈ [0, 1). A run's noise therefore never
 //! depends on thread, integrator, step size or run order — only on its address.
+//! ln and (sin θ, cos θ) are our own plain-IEEE functions ([`trig::ln_normal`],
+//! [`trig::sin_cos_turns`]; fdlibm kernels, ≤ 2 ulp), not the C library's, whose
+//! results may differ in the last bit between CPUs (glibc picks FMA variants at run
+//! time) and versions: the same address gives the same bits on every machine.
 
+use crate::model::trig;
 use rand_chacha::ChaCha8Rng;
 use rand_core::{RngCore, SeedableRng};
 
@@ -102,8 +107,8 @@ impl NoiseStream {
         // 53-bit uniforms: u1 in (0, 1] (never 0, so ln is finite), u2 in [0, 1).
         let u1 = ((a >> 11) + 1) as f64 * (1.0 / (1u64 << 53) as f64);
         let u2 = (b >> 11) as f64 * (1.0 / (1u64 << 53) as f64);
-        let r = (-2.0 * u1.ln()).sqrt();
-        let (s, c) = (std::f64::consts::TAU * u2).sin_cos();
+        let r = (-2.0 * trig::ln_normal(u1)).sqrt();
+        let (s, c) = trig::sin_cos_turns(u2);
         self.spare = Some(r * s);
         r * c
     }
@@ -183,21 +188,24 @@ mod golden {
         assert_eq!(got_w, GOLDEN_W);
     }
 
-    // Pinned 2026-12-13 (issue 4), rand_chacha 0.9.0 ChaCha8, own Box–Muller.
+    // Pinned 2026-12-13 (issue 4), rand_chacha 0.9.0 ChaCha8, own Box–Muller; re-pinned
+    // 2026-12-14 (issue 7) when ln and sin/cos became our own plain-IEEE functions
+    // instead of glibc's: the values moved in the last bits only (e.g. draw 0 was
+    // -0.32306321556171397 with glibc's ln and sincos).
     const GOLDEN_U: [f64; 8] = [
-        -0.32306321556171397,
+        -0.323063215561714,
         1.4160769148196728,
-        -0.8020521990853564,
-        0.877091048309736,
+        -0.8020521990853563,
+        0.8770910483097362,
         0.5644819662670518,
         0.25389075835135,
-        -0.12376581575175778,
+        -0.12376581575175782,
         1.188021752240584,
     ];
     const GOLDEN_W: [f64; 4] = [
         -1.6593901439559944,
-        -0.4586923375459523,
-        -0.943005584529146,
-        -0.5432569839464518,
+        -0.45869233754595207,
+        -0.9430055845291458,
+        -0.543256983946452,
     ];
 }

@@ -203,6 +203,31 @@ fn campaign_killed_midway_resumes_to_the_same_dataset() {
     }
 }
 
+/// A folder holding blocks made by a build whose runs give other numbers (an older
+/// numerics version; its markers lack the field) is refused on resume instead of being
+/// completed into a dataset that mixes two versions.
+#[test]
+fn campaign_resume_refuses_blocks_of_another_numerics_version() {
+    let spec = concat!(env!("CARGO_MANIFEST_DIR"), "/campaigns/quick.toml");
+    let out = tmp("numerics");
+    let dir = out.to_str().unwrap();
+    let (code, _, err) = beaver(&["run", spec, "--out", dir, "--shard", "0/4", "--quiet"]);
+    assert_eq!(code, 0, "{err}");
+    let markers = beaver_mc::campaign::committed_blocks(&out).unwrap();
+    let (&b, m) = markers.iter().next().unwrap();
+    assert_eq!(m.numerics, beaver_mc::campaign::NUMERICS_VERSION);
+    let path = out.join("_blocks").join(format!("block-{b:06}.json"));
+    let mut v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    v.as_object_mut().unwrap().remove("numerics");
+    std::fs::write(&path, v.to_string()).unwrap();
+    let (code, _, err) = beaver(&["run", spec, "--out", dir, "--resume", "--quiet"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("numerics version 1"), "{err}");
+    assert!(err.contains(&format!("block {b}")), "{err}");
+    std::fs::remove_dir_all(&out).unwrap();
+}
+
 #[test]
 fn campaign_isolates_failed_runs() {
     let text = r#"
