@@ -781,7 +781,8 @@ pub fn check_out(c: &Campaign, out: &Path) -> Result<()> {
 /// Check that `out` is empty or holds this very campaign; returns the start time to keep.
 fn prepare(c: &Campaign, out: &Path) -> Result<String> {
     let mpath = out.join("manifest.json");
-    for m in committed_blocks(out)?.values() {
+    let markers = committed_blocks(out)?;
+    for m in markers.values() {
         if m.spec_sha256 == c.sha256 && m.numerics != NUMERICS_VERSION {
             return Err(Error::Spec(format!(
                 "{}: block {} was made by a build of numerics version {} and this build makes \
@@ -810,7 +811,7 @@ fn prepare(c: &Campaign, out: &Path) -> Result<String> {
             .map(str::to_string)
             .unwrap_or_else(utc_now));
     }
-    for m in committed_blocks(out)?.values() {
+    for m in markers.values() {
         if m.spec_sha256 != c.sha256 {
             return Err(Error::Spec(format!(
                 "{}: holds blocks of another campaign; choose another --out",

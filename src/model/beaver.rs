@@ -138,6 +138,13 @@ const INV_MASS: f64 = 1.0 / MASS_KG;
 /// ρ·S·b·CYβ̇/(4m), the xdotcorr coefficient without ρ and cos β.
 const XDOTCORR_K: f64 = S_M2 * B_M * CYBDOT / (4.0 * MASS_KG);
 
+/// The lanes of `v` as [`super::real::F64x4Avx`] (for the AVX-compiled evaluations).
+#[cfg(all(target_arch = "x86_64", not(target_feature = "avx")))]
+#[inline(always)]
+fn to_avx(v: &[F64x4; 12]) -> [super::real::F64x4Avx; 12] {
+    v.map(|l| super::real::F64x4Avx(l.0))
+}
+
 impl Beaver {
     /// The model as FDC defines it (β̇ correction in FDC form).
     pub const fn fdc() -> Self {
@@ -362,9 +369,7 @@ impl Beaver {
     #[cfg(all(target_arch = "x86_64", not(target_feature = "avx")))]
     #[target_feature(enable = "avx")]
     fn derivatives_lanes_avx(&self, x: &[F64x4; 12], u: &[F64x4; 12]) -> [F64x4; 12] {
-        use super::real::F64x4Avx;
-        let x = x.map(|v| F64x4Avx(v.0));
-        let u = u.map(|v| F64x4Avx(v.0));
+        let (x, u) = (to_avx(x), to_avx(u));
         self.core_t(&x, &u).xdot.map(|v| F64x4(v.0))
     }
 
@@ -376,20 +381,24 @@ impl Beaver {
             // SAFETY: the CPU has AVX.
             return unsafe { self.recorded_outputs_lanes_avx(x, u) };
         }
-        let c = self.core_t(x, u);
-        let (xa, ya, za, hd) = (c.xa.0, c.ya.0, c.za.0, c.xdot[11].0);
-        std::array::from_fn(|l| Self::load_factors_gamma_of(xa[l], ya[l], za[l], hd[l], x[0].0[l]))
+        Self::lane_outputs(&self.core_t(x, u), x)
     }
 
     /// [`Beaver::recorded_outputs_lanes`] compiled with AVX.
     #[cfg(all(target_arch = "x86_64", not(target_feature = "avx")))]
     #[target_feature(enable = "avx")]
     fn recorded_outputs_lanes_avx(&self, x: &[F64x4; 12], u: &[F64x4; 12]) -> [[f64; 4]; LANES] {
-        use super::real::F64x4Avx;
-        let xv = x.map(|v| F64x4Avx(v.0));
-        let uv = u.map(|v| F64x4Avx(v.0));
-        let c = self.core_t(&xv, &uv);
-        let (xa, ya, za, hd) = (c.xa.0, c.ya.0, c.za.0, c.xdot[11].0);
+        Self::lane_outputs(&self.core_t(&to_avx(x), &to_avx(u)), x)
+    }
+
+    /// Per lane, [`Beaver::load_factors_gamma`] of a lane-wise core evaluation at x.
+    #[inline(always)]
+    fn lane_outputs<T: Copy + Into<[f64; LANES]>>(
+        c: &CoreT<T>,
+        x: &[F64x4; 12],
+    ) -> [[f64; 4]; LANES] {
+        let (xa, ya, za, hd): ([f64; LANES], [f64; LANES], [f64; LANES], [f64; LANES]) =
+            (c.xa.into(), c.ya.into(), c.za.into(), c.xdot[11].into());
         std::array::from_fn(|l| Self::load_factors_gamma_of(xa[l], ya[l], za[l], hd[l], x[0].0[l]))
     }
 

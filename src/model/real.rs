@@ -214,15 +214,6 @@ impl Neg for F64x4 {
     }
 }
 
-impl F64x4 {
-    /// Apply a scalar function per lane.
-    #[inline(always)]
-    pub fn map(self, f: impl Fn(f64) -> f64) -> F64x4 {
-        let a = self.0;
-        F64x4([f(a[0]), f(a[1]), f(a[2]), f(a[3])])
-    }
-}
-
 /// Four `f64` lanes whose operations are single AVX (256-bit) instructions, for the
 /// model's hot path on CPUs that have AVX when the build does not assume it.
 ///
@@ -234,6 +225,13 @@ impl F64x4 {
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[repr(C, align(32))]
 pub(crate) struct F64x4Avx(pub(crate) [f64; LANES]);
+
+#[cfg(all(target_arch = "x86_64", not(target_feature = "avx")))]
+impl From<F64x4Avx> for [f64; LANES] {
+    fn from(v: F64x4Avx) -> Self {
+        v.0
+    }
+}
 
 /// Does this CPU have AVX (so that [`F64x4Avx`] code may run)? Cached by the standard
 /// library after the first call.
@@ -338,7 +336,7 @@ mod avx_ops {
 /// included) — lane i equals [`super::trig::sin_cos`] of `a[i]` either way.
 #[inline(always)]
 fn lanes_sin_cos<T: Real>(x: T, a: [f64; LANES], wrap: fn([f64; LANES]) -> T) -> (T, T) {
-    if a.iter().all(|x| x.abs() <= std::f64::consts::FRAC_PI_4) {
+    if a.iter().all(|&v| super::trig::in_sin_cos_kernel_domain(v)) {
         super::trig::kernels(x)
     } else {
         let mut s = [0.0; LANES];
@@ -354,8 +352,7 @@ fn lanes_sin_cos<T: Real>(x: T, a: [f64; LANES], wrap: fn([f64; LANES]) -> T) ->
 /// its domain, else lane by lane — lane i equals [`super::trig::ln`] of `a[i]`.
 #[inline(always)]
 fn lanes_ln<T: Real>(x: T, a: [f64; LANES], wrap: fn([f64; LANES]) -> T) -> T {
-    let (lo, hi) = super::trig::LN_KERNEL_DOMAIN;
-    if a.iter().all(|&v| v >= lo && v <= hi) {
+    if a.iter().all(|&v| super::trig::in_ln_kernel_domain(v)) {
         super::trig::ln_kernel(x)
     } else {
         wrap(a.map(super::trig::ln))
@@ -365,10 +362,16 @@ fn lanes_ln<T: Real>(x: T, a: [f64; LANES], wrap: fn([f64; LANES]) -> T) -> T {
 /// exp of lanes, as [`lanes_ln`] for [`super::trig::exp`].
 #[inline(always)]
 fn lanes_exp<T: Real>(x: T, a: [f64; LANES], wrap: fn([f64; LANES]) -> T) -> T {
-    if a.iter().all(|v| v.abs() <= super::trig::EXP_KERNEL_MAX) {
+    if a.iter().all(|&v| super::trig::in_exp_kernel_domain(v)) {
         super::trig::exp_kernel(x)
     } else {
         wrap(a.map(super::trig::exp))
+    }
+}
+
+impl From<F64x4> for [f64; LANES] {
+    fn from(v: F64x4) -> Self {
+        v.0
     }
 }
 

@@ -47,23 +47,42 @@ const P3: f64 = 6.613_756_321_437_934_361_17e-5;
 const P4: f64 = -1.653_390_220_546_525_153_90e-6;
 const P5: f64 = 4.138_136_797_057_238_460_39e-8;
 
-/// Domain of [`ln_kernel`]: [√½, √2].
-pub const LN_KERNEL_DOMAIN: (f64, f64) =
-    (std::f64::consts::FRAC_1_SQRT_2, std::f64::consts::SQRT_2);
-/// Domain of [`exp_kernel`]: |x| ≤ ½ ln 2.
-pub const EXP_KERNEL_MAX: f64 = 0.5 * std::f64::consts::LN_2;
-
-/// fdlibm `e_log.c` for x = 1 + f in [√½, √2] (exponent k = 0): < 1 ulp.
+/// Is x in the domain of [`ln_kernel`], [√½, √2]?
 #[inline(always)]
-pub fn ln_kernel<T: Real>(x: T) -> T {
-    let f = x - 1.0;
+pub fn in_ln_kernel_domain(x: f64) -> bool {
+    (std::f64::consts::FRAC_1_SQRT_2..=std::f64::consts::SQRT_2).contains(&x)
+}
+
+/// Is x in the domain of [`exp_kernel`], |x| ≤ ½ ln 2?
+#[inline(always)]
+pub fn in_exp_kernel_domain(x: f64) -> bool {
+    x.abs() <= 0.5 * std::f64::consts::LN_2
+}
+
+/// Is x in the domain of the sin/cos [`kernels`], |x| ≤ π/4?
+#[inline(always)]
+pub fn in_sin_cos_kernel_domain(x: f64) -> bool {
+    x.abs() <= std::f64::consts::FRAC_PI_4
+}
+
+/// The parts of fdlibm's log for a mantissa m = 1 + f in [√½, √2]: (f, ½f², s, R)
+/// with s = f/(2 + f) and R the minimax polynomial in s².
+#[inline(always)]
+fn log_parts<T: Real>(m: T) -> (T, T, T, T) {
+    let f = m - 1.0;
     let hfsq = f * f * 0.5;
     let s = f / (f + 2.0);
     let z = s * s;
     let w = z * z;
     let t1 = w * (T::splat(LG2) + w * (T::splat(LG4) + w * LG6));
     let t2 = z * (T::splat(LG1) + w * (T::splat(LG3) + w * (T::splat(LG5) + w * LG7)));
-    let r = t2 + t1;
+    (f, hfsq, s, t2 + t1)
+}
+
+/// fdlibm `e_log.c` for x = 1 + f in [√½, √2] (exponent k = 0): < 1 ulp.
+#[inline(always)]
+pub fn ln_kernel<T: Real>(x: T) -> T {
+    let (f, hfsq, s, r) = log_parts(x);
     s * (hfsq + r) - hfsq + f
 }
 
@@ -92,14 +111,7 @@ pub fn ln_normal(x: f64) -> f64 {
         k += 1;
     }
     let dk = k as f64;
-    let f = m - 1.0;
-    let hfsq = f * f * 0.5;
-    let s = f / (f + 2.0);
-    let z = s * s;
-    let w = z * z;
-    let t1 = w * (LG2 + w * (LG4 + w * LG6));
-    let t2 = z * (LG1 + w * (LG3 + w * (LG5 + w * LG7)));
-    let r = t2 + t1;
+    let (f, hfsq, s, r) = log_parts(m);
     s * (hfsq + r) + dk * LN2_LO - hfsq + f + dk * LN2_HI
 }
 
@@ -121,7 +133,7 @@ pub fn sin_cos_turns(u: f64) -> (f64, f64) {
 /// ln x: [`ln_kernel`] on its domain, else the standard library's.
 #[inline(always)]
 pub fn ln(x: f64) -> f64 {
-    if x >= LN_KERNEL_DOMAIN.0 && x <= LN_KERNEL_DOMAIN.1 {
+    if in_ln_kernel_domain(x) {
         ln_kernel(x)
     } else {
         x.ln()
@@ -131,7 +143,7 @@ pub fn ln(x: f64) -> f64 {
 /// eˣ: [`exp_kernel`] on its domain, else the standard library's.
 #[inline(always)]
 pub fn exp(x: f64) -> f64 {
-    if x.abs() <= EXP_KERNEL_MAX {
+    if in_exp_kernel_domain(x) {
         exp_kernel(x)
     } else {
         x.exp()
@@ -141,7 +153,7 @@ pub fn exp(x: f64) -> f64 {
 /// (sin x, cos x), < 1 ulp from the true values.
 #[inline(always)]
 pub fn sin_cos(x: f64) -> (f64, f64) {
-    if x.abs() <= std::f64::consts::FRAC_PI_4 {
+    if in_sin_cos_kernel_domain(x) {
         kernels(x)
     } else {
         x.sin_cos()

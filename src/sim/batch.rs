@@ -12,7 +12,7 @@
 //! its runs are made one by one, so statuses and messages are the scalar ones too.
 
 use super::{
-    check_envelope, continuous_filters, inside_envelope, integrate, ix, push_record, Aircraft,
+    check_envelope, continuous_filters, envelope_violation, integrate, ix, push_record, Aircraft,
     Envelope, FilterVariant, NoiseMode, Plant, RunOutput, RunSpec, NZ, Z,
 };
 use crate::error::Result;
@@ -178,14 +178,14 @@ impl Plant<NB> for Batch<'_> {
         }
     }
     fn check(&self, z: &ZB, e: &Envelope) -> Option<String> {
-        let inside = (0..LANES).all(|l| {
-            let at = |i: usize| z[LANES * i + l];
-            inside_envelope(at(ix::V), at(ix::ALPHA), at(ix::BETA), e)
-        });
-        if inside && all_finite(z) {
-            return None;
+        if !all_finite(z) {
+            return (0..LANES).find_map(|l| check_envelope(&lane_of(z, l), e));
         }
-        (0..LANES).find_map(|l| check_envelope(&lane_of(z, l), e))
+        // All finite: each lane's check is its envelope test, read in place.
+        (0..LANES).find_map(|l| {
+            let at = |i: usize| z[LANES * i + l];
+            envelope_violation(at(ix::V), at(ix::ALPHA), at(ix::BETA), e)
+        })
     }
 }
 

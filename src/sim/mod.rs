@@ -840,21 +840,16 @@ where
     })
 }
 
-/// Is (V, α, β) inside the envelope (no message; NaN compares as inside)?
-#[inline(always)]
-fn inside_envelope(v: f64, a: f64, b: f64, e: &Envelope) -> bool {
-    !(v < e.v_min_mps || v > e.v_max_mps || a.abs() > e.alpha_max_rad || b.abs() > e.beta_max_rad)
-}
-
 fn check_envelope(z: &Z, e: &Envelope) -> Option<String> {
-    let (v, a, b) = (z[ix::V], z[ix::ALPHA], z[ix::BETA]);
-    let finite = all_finite(z);
-    if finite && inside_envelope(v, a, b, e) {
-        return None;
-    }
-    if !finite {
+    if !all_finite(z) {
         return Some("non-finite state".into());
     }
+    envelope_violation(z[ix::V], z[ix::ALPHA], z[ix::BETA], e)
+}
+
+/// Why (V, α, β) is outside the envelope, if it is (NaN compares as inside).
+#[inline(always)]
+fn envelope_violation(v: f64, a: f64, b: f64, e: &Envelope) -> Option<String> {
     if v < e.v_min_mps || v > e.v_max_mps {
         return Some(format!(
             "airspeed {v:.3} m/s outside [{}, {}]",
