@@ -79,6 +79,37 @@ where
         }
     }
 
+    /// Size h and end time of the next fixed step (`settings.step`) from t towards
+    /// `t_stop`: shortened only to land on `t_stop`, and only when within round-off of
+    /// a full step of it (the end is then exactly `t_stop`).
+    pub(super) fn fixed_step_to(&self, t: f64, t_stop: f64) -> (f64, f64) {
+        let h_nom = self.settings.step.unwrap_or(self.settings.max_step);
+        let rem = t_stop - t;
+        if h_nom >= rem * (1.0 - 1e-9) {
+            (rem, t_stop)
+        } else {
+            (h_nom, t + h_nom)
+        }
+    }
+
+    /// Accept the fixed step to (t_new, x_new) of size h, unless x_new is not finite.
+    pub(super) fn accept_fixed(
+        &mut self,
+        t: &mut f64,
+        x: &mut SVector<f64, N>,
+        x_new: SVector<f64, N>,
+        t_new: f64,
+        h: f64,
+    ) -> Result<(), StepError> {
+        if !super::all_finite(&x_new) {
+            return Err(StepError::NonFinite { t_s: *t });
+        }
+        *x = x_new;
+        *t = t_new;
+        self.stats.accept(h);
+        Ok(())
+    }
+
     /// One fixed step (`settings.step`), shortened only to land on `t_stop`.
     pub(super) fn erk_fixed<const S: usize, Sy: System<N>>(
         &mut self,
@@ -88,26 +119,12 @@ where
         x: &mut SVector<f64, N>,
         t_stop: f64,
     ) -> Result<(), StepError> {
-        let h_nom = self.settings.step.unwrap_or(self.settings.max_step);
-        let rem = t_stop - *t;
-        // Fixed step: land on the stop only when within round-off of a full step.
-        let (h, reaches) = if h_nom >= rem * (1.0 - 1e-9) {
-            (rem, true)
-        } else {
-            (h_nom, false)
-        };
-        let t_new = if reaches { t_stop } else { *t + h };
+        let (h, t_new) = self.fixed_step_to(*t, t_stop);
         self.erk.f_valid = false; // fixed-step methods here are not FSAL
         self.ensure_f0(sys, *t, x);
         let (x_new, _) = self.erk_stages(tab, sys, *t, t_new, x, h);
-        if !super::all_finite(&x_new) {
-            return Err(StepError::NonFinite { t_s: *t });
-        }
         self.erk.f_valid = false;
-        *x = x_new;
-        *t = t_new;
-        self.stats.accept(h);
-        Ok(())
+        self.accept_fixed(t, x, x_new, t_new, h)
     }
 
     /// One accepted adaptive step.

@@ -405,6 +405,34 @@ where
         }
     }
 
+    /// One step of the fixed-step method of tableau `tab` (the solver's own, euler or
+    /// rk4) whose stages the caller computes: `stages(t, t_new, h, x)` must return the
+    /// tableau's propagated solution at `t_new`, as the solver's own step would (the
+    /// last stage at exactly `t_new`). Step size, landing on `t_stop`, the finiteness
+    /// check and the statistics (S right-hand sides per step) are the solver's. For a
+    /// system that evaluates its stages faster than through [`System::rhs`] one at a
+    /// time (several runs in SIMD lanes, compiled for the CPU).
+    pub(crate) fn step_fixed_by<const S: usize>(
+        &mut self,
+        tab: &tableau::Tableau<S>,
+        t: &mut f64,
+        x: &mut SVector<f64, N>,
+        t_stop: f64,
+        stages: impl FnOnce(f64, f64, f64, &SVector<f64, N>) -> SVector<f64, N>,
+    ) -> Result<(), StepError> {
+        debug_assert!(matches!(
+            (self.settings.method, tab.order),
+            (Method::Euler, 1) | (Method::Rk4, 4)
+        ));
+        if t_stop <= *t {
+            return Ok(());
+        }
+        let (h, t_new) = self.fixed_step_to(*t, t_stop);
+        let x_new = stages(*t, t_new, h, x);
+        self.stats.rhs_evals += S as u64;
+        self.accept_fixed(t, x, x_new, t_new, h)
+    }
+
     /// Integrate from (t, x) to exactly `t_stop`.
     pub fn advance<S: System<N>>(
         &mut self,

@@ -365,6 +365,13 @@ impl Beaver {
         self.core_t(x, u).xdot
     }
 
+    /// The state derivatives for `f64` or lanes of any [`Real`] type, inlined into the
+    /// caller: for integrators compiled for the CPU around the model (the lane batch).
+    #[inline(always)]
+    pub(crate) fn derivatives_t<T: Real>(&self, x: &[T; 12], u: &[T; 12]) -> [T; 12] {
+        self.core_t(x, u).xdot
+    }
+
     /// [`Beaver::derivatives_lanes`] compiled with AVX (the model's equations inlined).
     #[cfg(all(target_arch = "x86_64", not(target_feature = "avx")))]
     #[target_feature(enable = "avx")]

@@ -228,8 +228,17 @@ pub(crate) struct F64x4Avx(pub(crate) [f64; LANES]);
 
 #[cfg(all(target_arch = "x86_64", not(target_feature = "avx")))]
 impl From<F64x4Avx> for [f64; LANES] {
+    #[inline(always)]
     fn from(v: F64x4Avx) -> Self {
         v.0
+    }
+}
+
+#[cfg(all(target_arch = "x86_64", not(target_feature = "avx")))]
+impl From<[f64; LANES]> for F64x4Avx {
+    #[inline(always)]
+    fn from(a: [f64; LANES]) -> Self {
+        F64x4Avx(a)
     }
 }
 
@@ -370,10 +379,23 @@ fn lanes_exp<T: Real>(x: T, a: [f64; LANES], wrap: fn([f64; LANES]) -> T) -> T {
 }
 
 impl From<F64x4> for [f64; LANES] {
+    #[inline(always)]
     fn from(v: F64x4) -> Self {
         v.0
     }
 }
+
+impl From<[f64; LANES]> for F64x4 {
+    #[inline(always)]
+    fn from(a: [f64; LANES]) -> Self {
+        F64x4(a)
+    }
+}
+
+/// A lane type the batch integrator can run on: [`F64x4`], or [`F64x4Avx`] inside
+/// AVX-compiled code.
+pub(crate) trait Lanes: Real + From<[f64; LANES]> + Into<[f64; LANES]> {}
+impl<T: Real + From<[f64; LANES]> + Into<[f64; LANES]>> Lanes for T {}
 
 impl Real for F64x4 {
     #[inline(always)]

@@ -13,11 +13,14 @@
 
 use super::{
     check_envelope, continuous_filters, envelope_violation, integrate, ix, push_record, Aircraft,
-    Envelope, FilterVariant, NoiseMode, Plant, RunOutput, RunSpec, NZ, Z,
+    Envelope, FilterVariant, NoiseMode, Plant, Row, RunOutput, RunSpec, NZ, Z,
 };
 use crate::error::Result;
-use crate::integrate::{all_finite, Method, System};
-use crate::model::real::{F64x4, LANES};
+use crate::integrate::tableau::{self, Tableau};
+use crate::integrate::{all_finite, Method, Solver, StepError, System};
+#[cfg(all(target_arch = "x86_64", not(target_feature = "avx")))]
+use crate::model::real::{avx_available, F64x4Avx};
+use crate::model::real::{F64x4, Lanes, LANES};
 use crate::trim::TrimPoint;
 use nalgebra::SVector;
 
@@ -46,28 +49,51 @@ fn lane_of(z: &ZB, l: usize) -> Z {
     Z::from_fn(|i, _| z[LANES * i + l])
 }
 
-/// Lanes of a batch state: state i of the four runs.
+/// The batch state as lanes: state i of the four runs in lane vector i.
 #[inline(always)]
-fn lanes_at(z: &ZB, i: usize) -> F64x4 {
-    F64x4([z[4 * i], z[4 * i + 1], z[4 * i + 2], z[4 * i + 3]])
+fn to_lanes<T: Lanes>(z: &ZB) -> [T; NZ] {
+    let z = z.as_slice();
+    std::array::from_fn(|i| T::from([z[4 * i], z[4 * i + 1], z[4 * i + 2], z[4 * i + 3]]))
+}
+
+/// Lane vectors back into a batch state.
+#[inline(always)]
+fn from_lanes<T: Lanes>(v: &[T; NZ]) -> ZB {
+    let mut z = ZB::zeros();
+    for (i, &vi) in v.iter().enumerate() {
+        let a: [f64; LANES] = vi.into();
+        z.as_mut_slice()[LANES * i..LANES * (i + 1)].copy_from_slice(&a);
+    }
+    z
 }
 
 /// Lane-wise quantities at (t, z), in the order of [`Aircraft::inputs_at`].
-struct LaneInputs {
+struct LaneInputs<T> {
     /// Full input vector.
-    u: [F64x4; 12],
+    u: [T; 12],
     /// Turbulence-only gust velocities and rates.
-    g: [F64x4; 3],
-    gd: [F64x4; 3],
+    g: [T; 3],
+    gd: [T; 3],
     /// Filter-state derivatives (when there is turbulence).
-    dx_filters: Option<[F64x4; 5]>,
+    dx_filters: Option<[T; 5]>,
 }
 
 impl Batch<'_> {
-    /// Inputs in force at t (discontinuous signals evaluated at `t_sig`; the same for
-    /// every lane), then turbulence per lane.
+    /// The held white noise of each lane (filter inputs), when there is turbulence.
     #[inline(always)]
-    fn inputs(&self, t: f64, t_sig: f64, z: &ZB) -> LaneInputs {
+    fn noise_lanes<T: Lanes>(&self) -> Option<[T; 3]> {
+        self.lanes[0].turb.as_ref()?;
+        Some(std::array::from_fn(|a| {
+            T::from(std::array::from_fn(|l| {
+                self.lanes[l].turb.as_ref().map_or(0.0, |tb| tb.w[a])
+            }))
+        }))
+    }
+
+    /// Inputs in force at t (discontinuous signals evaluated at `t_sig`; the same for
+    /// every lane), then turbulence per lane from the noise `w` and filter states `xf`.
+    #[inline(always)]
+    fn inputs<T: Lanes>(&self, t: f64, t_sig: f64, w: Option<[T; 3]>, xf: [T; 5]) -> LaneInputs<T> {
         let a0 = &self.lanes[0];
         let mut us = a0.u0;
         for i in a0.inputs {
@@ -78,18 +104,12 @@ impl Batch<'_> {
             };
             us[i.control.index()] += i.value(ts);
         }
-        let mut u: [F64x4; 12] = std::array::from_fn(|k| F64x4([us[k]; LANES]));
-        let zero = F64x4([0.0; LANES]);
+        let mut u: [T; 12] = std::array::from_fn(|k| T::splat(us[k]));
+        let zero = T::splat(0.0);
         let (mut g, mut gd, mut dx_filters) = ([zero; 3], [zero; 3], None);
-        if let Some(tb) = &a0.turb {
-            let w = std::array::from_fn(|a| {
-                F64x4(std::array::from_fn(|l| {
-                    self.lanes[l].turb.as_ref().expect("same spec").w[a]
-                }))
-            });
+        if let (Some(tb), Some(w)) = (&a0.turb, w) {
             let dx;
-            (dx, g, gd) =
-                continuous_filters(&tb.c0, w, std::array::from_fn(|k| lanes_at(z, 12 + k)));
+            (dx, g, gd) = continuous_filters(&tb.c0, w, xf);
             dx_filters = Some(dx);
             for a in 0..3 {
                 u[6 + a] = u[6 + a] + g[a];
@@ -108,29 +128,105 @@ impl Batch<'_> {
             dx_filters,
         }
     }
+
+    /// Right-hand side of the four runs at (t, z), with noise `w`, for any lane type
+    /// (inlined into the AVX-compiled step).
+    #[inline(always)]
+    fn rhs_lanes<T: Lanes>(&self, t: f64, w: Option<[T; 3]>, z: &[T; NZ]) -> [T; NZ] {
+        let inp = self.inputs(
+            t,
+            self.lanes[0].t_mid,
+            w,
+            std::array::from_fn(|k| z[12 + k]),
+        );
+        let x: [T; 12] = std::array::from_fn(|i| z[i]);
+        let xd = self.lanes[0].model.derivatives_t(&x, &inp.u);
+        let dxf = inp.dx_filters.unwrap_or([T::splat(0.0); 5]);
+        std::array::from_fn(|i| if i < 12 { xd[i] } else { dxf[i - 12] })
+    }
+
+    /// One step of the explicit tableau `tab` from (t, z) to t_new = t + h (exactly
+    /// t_new at the last stage), lane-wise: per lane the IEEE operations of the
+    /// solver's own step (`erk_stages`: stage i at x + Σ (h·a_ij)·k_j, then
+    /// x + Σ (h·b_i)·k_i, terms in order, zero coefficients skipped).
+    #[inline(always)]
+    fn rk_step_lanes<T: Lanes, const S: usize>(
+        &self,
+        tab: &Tableau<S>,
+        t: f64,
+        t_new: f64,
+        h: f64,
+        z: &ZB,
+    ) -> ZB {
+        let x: [T; NZ] = to_lanes(z);
+        // Held noise is constant over a step.
+        let w = self.noise_lanes::<T>();
+        // (Every stage is overwritten before it is read; k0 as the initial value lets
+        // the compiler drop the initialisation, which zeros would not.)
+        let mut k = [self.rhs_lanes(t, w, &x); S];
+        for i in 1..S {
+            let mut xi = x;
+            for (j, kj) in k.iter().enumerate().take(i) {
+                let a = tab.a[i][j];
+                if a != 0.0 {
+                    let ha = h * a;
+                    for n in 0..NZ {
+                        xi[n] = kj[n] * ha + xi[n];
+                    }
+                }
+            }
+            let ti = if tab.c[i] == 1.0 {
+                t_new
+            } else {
+                t + tab.c[i] * h
+            };
+            k[i] = self.rhs_lanes(ti, w, &xi);
+        }
+        let mut x_new = x;
+        for (i, ki) in k.iter().enumerate() {
+            if tab.b[i] != 0.0 {
+                let hb = h * tab.b[i];
+                for n in 0..NZ {
+                    x_new[n] = ki[n] * hb + x_new[n];
+                }
+            }
+        }
+        from_lanes(&x_new)
+    }
+
+    /// [`Batch::rk_step_lanes`] compiled with AVX, on [`F64x4Avx`] lanes.
+    #[cfg(all(target_arch = "x86_64", not(target_feature = "avx")))]
+    #[target_feature(enable = "avx")]
+    fn rk_step_avx<const S: usize>(
+        &self,
+        tab: &Tableau<S>,
+        t: f64,
+        t_new: f64,
+        h: f64,
+        z: &ZB,
+    ) -> ZB {
+        self.rk_step_lanes::<F64x4Avx, S>(tab, t, t_new, h, z)
+    }
+
+    /// One step of `tab`: AVX-compiled when the CPU has AVX (and the build does not
+    /// assume it), else on [`F64x4`]; the same bits either way.
+    #[inline(always)]
+    fn rk_step<const S: usize>(&self, tab: &Tableau<S>, t: f64, t_new: f64, h: f64, z: &ZB) -> ZB {
+        #[cfg(all(target_arch = "x86_64", not(target_feature = "avx")))]
+        if avx_available() {
+            // SAFETY: the CPU has AVX.
+            return unsafe { self.rk_step_avx(tab, t, t_new, h, z) };
+        }
+        self.rk_step_lanes::<F64x4, S>(tab, t, t_new, h, z)
+    }
 }
 
 impl System<NB> for Batch<'_> {
-    #[inline(always)]
+    /// The solver's generic path (not used by the batch's own steps, which compute
+    /// the same stages lane-wise in [`Batch::rk_step`]).
     fn rhs(&mut self, t: f64, z: &ZB) -> ZB {
-        let mut dz = ZB::zeros();
-        let mut put = |i: usize, v: F64x4| {
-            for l in 0..LANES {
-                dz[LANES * i + l] = v.0[l];
-            }
-        };
-        let inp = self.inputs(t, self.lanes[0].t_mid, z);
-        if let Some(dx) = inp.dx_filters {
-            for (k, d) in dx.into_iter().enumerate() {
-                put(12 + k, d);
-            }
-        }
-        let x: [F64x4; 12] = std::array::from_fn(|i| lanes_at(z, i));
-        let xd = self.lanes[0].model.derivatives_lanes(&x, &inp.u);
-        for (i, v) in xd.into_iter().enumerate() {
-            put(i, v);
-        }
-        dz
+        let w = self.noise_lanes::<F64x4>();
+        from_lanes(&self.rhs_lanes(t, w, &to_lanes(z)))
     }
 }
 
@@ -156,10 +252,16 @@ impl Plant<NB> for Batch<'_> {
             a.t_mid = t_mid;
         }
     }
-    fn record(&self, t: f64, z: &ZB, records: &mut [Vec<Vec<f64>>]) {
+    fn record(&self, t: f64, z: &ZB, records: &mut [Vec<Row>]) {
         // Right-continuous, as the single run's record: the inputs in force from t on.
-        let inp = self.inputs(t, t, z);
-        let x: [F64x4; 12] = std::array::from_fn(|i| lanes_at(z, i));
+        let zl: [F64x4; NZ] = to_lanes(z);
+        let inp = self.inputs(
+            t,
+            t,
+            self.noise_lanes(),
+            std::array::from_fn(|k| zl[12 + k]),
+        );
+        let x: [F64x4; 12] = std::array::from_fn(|i| zl[i]);
         let outputs = self.lanes[0].model.recorded_outputs_lanes(&x, &inp.u);
         for (l, (a, rec)) in self.lanes.iter().zip(records.iter_mut()).enumerate() {
             let w = a.turb.as_ref().map_or([0.0; 3], |tb| tb.w);
@@ -175,6 +277,23 @@ impl Plant<NB> for Batch<'_> {
                 w,
                 outputs[l],
             );
+        }
+    }
+    fn step(
+        &mut self,
+        solver: &mut Solver<NB>,
+        t: &mut f64,
+        z: &mut ZB,
+        t_stop: f64,
+    ) -> std::result::Result<(), StepError> {
+        match solver.settings().method {
+            Method::Euler => solver.step_fixed_by(&tableau::EULER, t, z, t_stop, |t, tn, h, z| {
+                self.rk_step(&tableau::EULER, t, tn, h, z)
+            }),
+            Method::Rk4 => solver.step_fixed_by(&tableau::RK4, t, z, t_stop, |t, tn, h, z| {
+                self.rk_step(&tableau::RK4, t, tn, h, z)
+            }),
+            _ => solver.step(self, t, z, t_stop),
         }
     }
     fn check(&self, z: &ZB, e: &Envelope) -> Option<String> {
@@ -269,4 +388,59 @@ fn simulate_lanes(specs: &[RunSpec], trim_point: &TrimPoint) -> Result<(Vec<RunO
         })
         .collect();
     Ok((outputs, true))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::integrate::Settings;
+
+    /// The batch's own steps (AVX-compiled on this CPU when it has AVX) equal the
+    /// solver's generic step through [`System::rhs`] on portable [`F64x4`] lanes bit for
+    /// bit, for rk4 and euler, over 300 steps with the noise changing at every step.
+    #[test]
+    fn batch_steps_equal_generic_solver_steps_bit_for_bit() {
+        for (method, h) in [(Method::Rk4, 0.01), (Method::Euler, 0.01)] {
+            let specs: Vec<RunSpec> = (0..LANES as u64)
+                .map(|r| RunSpec {
+                    integrator: Settings::fixed(method, h),
+                    replicate: r,
+                    ..RunSpec::default()
+                })
+                .collect();
+            let tp = crate::trim::trim(&crate::model::Beaver::fdc(), &specs[0].trim).unwrap();
+            let mut z = ZB::zeros();
+            let mut lanes = Vec::new();
+            for (l, s) in specs.iter().enumerate() {
+                let (a, zl) = Aircraft::at_start(s, &tp);
+                for i in 0..NZ {
+                    z[LANES * i + l] = zl[i];
+                }
+                lanes.push(a);
+            }
+            let mut sys = Batch { lanes };
+            let (mut za, mut zb) = (z, z);
+            let (mut ta, mut tb) = (0.0, 0.0);
+            let mut sa = Solver::<NB>::new(specs[0].integrator).unwrap();
+            let mut sb = Solver::<NB>::new(specs[0].integrator).unwrap();
+            for k in 0..300u64 {
+                Plant::held(&mut sys, k, ta);
+                let t_stop = (k + 1) as f64 * h;
+                sys.set_t_mid(0.5 * (ta + t_stop));
+                sa.step(&mut sys, &mut ta, &mut za, t_stop).unwrap();
+                Plant::step(&mut sys, &mut sb, &mut tb, &mut zb, t_stop).unwrap();
+                assert_eq!(ta.to_bits(), tb.to_bits());
+                for i in 0..NB {
+                    assert_eq!(
+                        za[i].to_bits(),
+                        zb[i].to_bits(),
+                        "{method} step {k} state {i}"
+                    );
+                }
+            }
+            assert_eq!(sa.stats(), sb.stats());
+            // The noise reached the states: the lanes differ.
+            assert_ne!(za[0], za[1]);
+        }
+    }
 }

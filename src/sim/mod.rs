@@ -685,7 +685,22 @@ trait Plant<const N: usize>: System<N> {
     /// Where discontinuous inputs are evaluated on the current segment.
     fn set_t_mid(&mut self, t_mid: f64);
     /// Append the output of every lane at (t, z) to its record.
-    fn record(&self, t: f64, z: &SVector<f64, N>, records: &mut [Vec<Vec<f64>>]);
+    fn record(&self, t: f64, z: &SVector<f64, N>, records: &mut [Vec<Row>]);
+    /// One accepted step of `solver` from (t, z) towards `t_stop` (the solver's own
+    /// step unless the plant computes the stages itself).
+    fn step(
+        &mut self,
+        solver: &mut Solver<N>,
+        t: &mut f64,
+        z: &mut SVector<f64, N>,
+        t_stop: f64,
+    ) -> std::result::Result<(), StepError>
+    where
+        Self: Sized,
+        nalgebra::Const<N>: nalgebra::DimMin<nalgebra::Const<N>, Output = nalgebra::Const<N>>,
+    {
+        solver.step(self, t, z, t_stop)
+    }
     /// Why (some lane of) z is outside the envelope, if it is.
     fn check(&self, z: &SVector<f64, N>, e: &Envelope) -> Option<String>;
 }
@@ -712,12 +727,39 @@ impl Plant<NZ> for Aircraft<'_> {
     fn set_t_mid(&mut self, t_mid: f64) {
         self.t_mid = t_mid;
     }
-    fn record(&self, t: f64, z: &Z, records: &mut [Vec<Vec<f64>>]) {
+    fn record(&self, t: f64, z: &Z, records: &mut [Vec<Row>]) {
         record(self, t, z, &mut records[0]);
     }
     fn check(&self, z: &Z, e: &Envelope) -> Option<String> {
         check_envelope(z, e)
     }
+}
+
+/// One output row, in the order of [`CHANNELS`] (records are kept row by row while
+/// integrating — one push per output time — and turned into channels at the end).
+type Row = [f64; CHANNELS.len()];
+
+/// The channels (columns) of a record of rows.
+fn transpose(rows: &[Row]) -> Vec<Vec<f64>> {
+    let mut cols: Vec<Vec<f64>> = (0..CHANNELS.len())
+        .map(|_| Vec::with_capacity(rows.len()))
+        .collect();
+    // Blocks of 8 rows: each column gets 8 values per pass (short strided reads, no
+    // per-element capacity checks).
+    let mut blocks = rows.chunks_exact(8);
+    for b in &mut blocks {
+        for (c, col) in cols.iter_mut().enumerate() {
+            col.extend_from_slice(&[
+                b[0][c], b[1][c], b[2][c], b[3][c], b[4][c], b[5][c], b[6][c], b[7][c],
+            ]);
+        }
+    }
+    for r in blocks.remainder() {
+        for (col, &v) in cols.iter_mut().zip(r) {
+            col.push(v);
+        }
+    }
+    cols
 }
 
 /// How an integration ended, with the records of every lane.
@@ -755,12 +797,8 @@ where
     events.dedup();
     let out_dt = 1.0 / spec.output_rate_hz;
     let n_out = (t_end * spec.output_rate_hz + 1e-9).floor() as usize + 1;
-    let mut records: Vec<Vec<Vec<f64>>> = (0..sys.lanes())
-        .map(|_| {
-            (0..CHANNELS.len())
-                .map(|_| Vec::with_capacity(n_out))
-                .collect()
-        })
+    let mut records: Vec<Vec<Row>> = (0..sys.lanes())
+        .map(|_| Vec::with_capacity(n_out))
         .collect();
     let noise = sys.noise();
     let per_step = noise.is_some_and(|(m, _)| m != NoiseMode::Held);
@@ -789,7 +827,7 @@ where
         let t_stop = t_out.min(t_noise).min(t_ev).min(t_end);
         sys.set_t_mid(0.5 * (t + t_stop));
         while t < t_stop {
-            if let Err(e) = solver.step(sys, &mut t, z, t_stop) {
+            if let Err(e) = sys.step(&mut solver, &mut t, z, t_stop) {
                 status = match e {
                     StepError::StepSizeTooSmall { .. } => Status::StepSizeTooSmall,
                     StepError::NonFinite { .. } => Status::Diverged,
@@ -836,7 +874,7 @@ where
         message,
         t_end_s: t,
         stats: *solver.stats(),
-        records,
+        records: records.iter().map(|r| transpose(r)).collect(),
     })
 }
 
@@ -869,7 +907,7 @@ fn envelope_violation(v: f64, a: f64, b: f64, e: &Envelope) -> Option<String> {
     None
 }
 
-fn record(sys: &Aircraft, t: f64, z: &Z, rec: &mut [Vec<f64>]) {
+fn record(sys: &Aircraft, t: f64, z: &Z, rec: &mut Vec<Row>) {
     let mut dz = Z::zeros();
     // Right-continuous: the inputs in force from t on.
     let (u, g, gd) = sys.inputs_at(t, t, z, &mut dz);
@@ -883,7 +921,7 @@ fn record(sys: &Aircraft, t: f64, z: &Z, rec: &mut [Vec<f64>]) {
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn push_record(
-    rec: &mut [Vec<f64>],
+    rec: &mut Vec<Row>,
     t: f64,
     x: &[f64; 12],
     u: &[f64; 12],
@@ -900,9 +938,7 @@ fn push_record(
     row[28..31].copy_from_slice(&gd);
     row[31..34].copy_from_slice(&w);
     row[34..38].copy_from_slice(&outputs);
-    for (col, v) in rec.iter_mut().zip(row) {
-        col.push(v);
-    }
+    rec.push(row);
 }
 
 /// Write a run's time series to `path` (one row per output time, one column per
