@@ -1,9 +1,15 @@
 //! The reference OLOOP2 run, four replicates in SIMD lanes, in a loop, for profilers:
-//! `cargo run --release --example ref_lanes -- 5`.
+//! `cargo run --release --example ref_lanes -- 5 [psd]`.
 use beaver_mc::integrate::{Method, Settings};
 use beaver_mc::sim::batch::simulate_many_counted;
 use beaver_mc::sim::RunSpec;
 fn main() {
+    // `… N psd` also computes the Welch PSD (nperseg 1024) of every channel, as the
+    // reference-run bench does.
+    let with_psd = std::env::args().nth(2).as_deref() == Some("psd");
+    let mut welch =
+        beaver_mc::stats::Welch::new(beaver_mc::stats::WelchConfig::half_overlap(1024)).unwrap();
+    let mut psd = vec![0.0; 513];
     let n: usize = std::env::args()
         .nth(1)
         .and_then(|s| s.parse().ok())
@@ -25,6 +31,14 @@ fn main() {
         let (outs, lanes) = simulate_many_counted(&specs, &tp).unwrap();
         assert_eq!(lanes, 4);
         acc += outs[3].channels[1][100];
+        if with_psd {
+            for out in &outs {
+                for ch in &out.channels[1..] {
+                    welch.psd_into(ch, 50.0, &mut psd);
+                    acc += psd[3];
+                }
+            }
+        }
     }
     println!(
         "{:.2} ms per run ({acc})",

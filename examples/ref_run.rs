@@ -1,8 +1,14 @@
 //! The reference OLOOP2 run (rk4 at 0.01 s, held noise) in a loop, for profilers:
-//! `cargo run --release --example ref_run -- 20`.
+//! `cargo run --release --example ref_run -- 20 [psd]`.
 use beaver_mc::integrate::{Method, Settings};
 use beaver_mc::sim::{simulate_from, RunSpec};
 fn main() {
+    // `… N psd` also computes the Welch PSD (nperseg 1024) of every channel, as the
+    // reference-run bench does.
+    let with_psd = std::env::args().nth(2).as_deref() == Some("psd");
+    let mut welch =
+        beaver_mc::stats::Welch::new(beaver_mc::stats::WelchConfig::half_overlap(1024)).unwrap();
+    let mut psd = vec![0.0; 513];
     let n: usize = std::env::args()
         .nth(1)
         .and_then(|s| s.parse().ok())
@@ -24,6 +30,12 @@ fn main() {
         )
         .unwrap();
         acc += out.channels[1][100];
+        if with_psd {
+            for ch in &out.channels[1..] {
+                welch.psd_into(ch, 50.0, &mut psd);
+                acc += psd[3];
+            }
+        }
     }
     println!(
         "{:.2} ms per run ({acc})",

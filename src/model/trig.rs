@@ -17,7 +17,7 @@
 // Coefficients are written exactly as published in fdlibm (k_sin.c, k_cos.c).
 #![allow(clippy::excessive_precision)]
 
-use super::real::Real;
+use super::real::{Lanes, Real, LANES};
 
 const S1: f64 = -1.666_666_666_666_663_243_48e-1;
 const S2: f64 = 8.333_333_333_322_489_461_24e-3;
@@ -100,8 +100,21 @@ pub fn exp_kernel<T: Real>(x: T) -> T {
 /// machine (unlike glibc's `log`, which dispatches to an FMA variant by CPU).
 #[inline]
 pub fn ln_normal(x: f64) -> f64 {
-    const LN2_HI: f64 = 6.931_471_803_691_238_164_90e-1;
-    const LN2_LO: f64 = 1.908_214_929_270_587_700_02e-10;
+    let (dk, m) = ln_reduce(x);
+    ln_from_parts(dk, m)
+}
+
+/// [`ln_normal`] of each lane of `x`: the reduction per lane, the polynomial on lanes
+/// (lane i equals `ln_normal(x[i])` bit for bit).
+#[inline(always)]
+pub(crate) fn ln_normal_lanes<T: Lanes>(x: [f64; LANES]) -> T {
+    let r = x.map(ln_reduce);
+    ln_from_parts(T::from(r.map(|p| p.0)), T::from(r.map(|p| p.1)))
+}
+
+/// The exponent reduction of [`ln_normal`]: (k, m) with x = 2^k·m, m ∈ [√½, √2].
+#[inline(always)]
+fn ln_reduce(x: f64) -> (f64, f64) {
     debug_assert!(x.is_normal() && x > 0.0);
     let bits = x.to_bits();
     let mut k = ((bits >> 52) & 0x7ff) as i64 - 1023;
@@ -110,7 +123,14 @@ pub fn ln_normal(x: f64) -> f64 {
         m *= 0.5;
         k += 1;
     }
-    let dk = k as f64;
+    (k as f64, m)
+}
+
+/// ln(2^k·m) from the reduction's k (as a float) and m.
+#[inline(always)]
+fn ln_from_parts<T: Real>(dk: T, m: T) -> T {
+    const LN2_HI: f64 = 6.931_471_803_691_238_164_90e-1;
+    const LN2_LO: f64 = 1.908_214_929_270_587_700_02e-10;
     let (f, hfsq, s, r) = log_parts(m);
     s * (hfsq + r) + dk * LN2_LO - hfsq + f + dk * LN2_HI
 }
@@ -120,8 +140,40 @@ pub fn ln_normal(x: f64) -> f64 {
 /// kernels and the quadrant is applied by exact swaps and sign changes.
 #[inline]
 pub fn sin_cos_turns(u: f64) -> (f64, f64) {
-    let q = (u * 4.0).round();
-    let (s, c) = kernels((u - q * 0.25) * std::f64::consts::TAU);
+    let q = quarter_turns(u);
+    let (s, c) = kernels(turns_remainder_rad(u, q));
+    apply_quarter_turns(q, s, c)
+}
+
+/// [`sin_cos_turns`] of each lane of `u`: reduction and kernels on lanes, quadrants per
+/// lane (lane i equals `sin_cos_turns(u[i])` bit for bit).
+#[inline(always)]
+pub(crate) fn sin_cos_turns_lanes<T: Lanes>(u: [f64; LANES]) -> ([f64; LANES], [f64; LANES]) {
+    let q = u.map(quarter_turns);
+    let (s, c) = kernels(turns_remainder_rad(T::from(u), T::from(q)));
+    let (s, c): ([f64; LANES], [f64; LANES]) = (s.into(), c.into());
+    let mut out = ([0.0; LANES], [0.0; LANES]);
+    for i in 0..LANES {
+        (out.0[i], out.1[i]) = apply_quarter_turns(q[i], s[i], c[i]);
+    }
+    out
+}
+
+/// q = round(4u), the nearest whole number of quarter turns.
+#[inline(always)]
+fn quarter_turns(u: f64) -> f64 {
+    (u * 4.0).round()
+}
+
+/// The angle of u − q/4 turns [rad] (u − q/4 is exact).
+#[inline(always)]
+fn turns_remainder_rad<T: Real>(u: T, q: T) -> T {
+    (u - q * 0.25) * std::f64::consts::TAU
+}
+
+/// (sin, cos) of q quarter turns more than the angle of (s, c).
+#[inline(always)]
+fn apply_quarter_turns(q: f64, s: f64, c: f64) -> (f64, f64) {
     match q as u64 & 3 {
         0 => (s, c),
         1 => (c, -s),

@@ -14,6 +14,7 @@
 //! results may differ in the last bit between CPUs (glibc picks FMA variants at run
 //! time) and versions: the same address gives the same bits on every machine.
 
+use crate::model::real::{F64x4, Lanes, LANES};
 use crate::model::trig;
 use rand_chacha::ChaCha8Rng;
 use rand_core::{RngCore, SeedableRng};
@@ -46,14 +47,21 @@ pub fn stream_id(replicate: u64, stream: Stream) -> u64 {
         .wrapping_add(stream as u64)
 }
 
+/// Samples made at a time: four Box–Muller pairs (16 words, one ChaCha block), whose
+/// transforms run on SIMD lanes.
+const GROUP: usize = 2 * LANES;
+
 /// A sequential reader of one noise stream, seekable to any sample index.
 #[derive(Debug, Clone)]
 pub struct NoiseStream {
     rng: ChaCha8Rng,
     /// Index of the next sample `next()` returns.
     index: u64,
-    /// The second member of the current Box–Muller pair, if pending.
-    spare: Option<f64>,
+    /// Samples GROUP·g … GROUP·g + GROUP − 1 of the group g = `group`.
+    buf: [f64; GROUP],
+    /// The group in `buf` (`u64::MAX`: none yet); the generator stands at the words
+    /// of group `group + 1`.
+    group: u64,
 }
 
 fn key(seed: u64) -> [u8; 32] {
@@ -75,19 +83,14 @@ impl NoiseStream {
         NoiseStream {
             rng,
             index: 0,
-            spare: None,
+            buf: [0.0; GROUP],
+            group: u64::MAX,
         }
     }
 
     /// Position the stream so that the next sample is number `index`.
     pub fn seek(&mut self, index: u64) {
-        let pair = index / 2;
-        self.rng.set_word_pos(pair as u128 * 4);
-        self.index = pair * 2;
-        self.spare = None;
-        if index % 2 == 1 {
-            self.next();
-        }
+        self.index = index;
     }
 
     /// Index of the sample the next call to [`NoiseStream::next`] returns.
@@ -97,20 +100,26 @@ impl NoiseStream {
 
     /// The next N(0, 1) sample.
     #[allow(clippy::should_implement_trait)]
+    #[inline]
     pub fn next(&mut self) -> f64 {
-        self.index += 1;
-        if let Some(z) = self.spare.take() {
-            return z;
+        let g = self.index / GROUP as u64;
+        if g != self.group {
+            self.fill(g);
         }
-        let a = self.rng.next_u64();
-        let b = self.rng.next_u64();
-        // 53-bit uniforms: u1 in (0, 1] (never 0, so ln is finite), u2 in [0, 1).
-        let u1 = ((a >> 11) + 1) as f64 * (1.0 / (1u64 << 53) as f64);
-        let u2 = (b >> 11) as f64 * (1.0 / (1u64 << 53) as f64);
-        let r = (-2.0 * trig::ln_normal(u1)).sqrt();
-        let (s, c) = trig::sin_cos_turns(u2);
-        self.spare = Some(r * s);
-        r * c
+        let z = self.buf[(self.index % GROUP as u64) as usize];
+        self.index += 1;
+        z
+    }
+
+    /// Make the samples of group g: pairs 4g … 4g + 3, words 16g … 16g + 15.
+    #[cold]
+    fn fill(&mut self, g: u64) {
+        if g != self.group.wrapping_add(1) {
+            self.rng.set_word_pos(g as u128 * (2 * GROUP) as u128);
+        }
+        let w: [u64; GROUP] = std::array::from_fn(|_| self.rng.next_u64());
+        self.buf = box_muller(&w);
+        self.group = g;
     }
 
     /// Sample number `index` of this stream (seeks).
@@ -120,9 +129,88 @@ impl NoiseStream {
     }
 }
 
+/// Four Box–Muller pairs from their words (pair p: w[2p], w[2p + 1]): AVX-compiled when
+/// the CPU has AVX (and the build does not assume it), else on [`F64x4`]; the same bits.
+#[inline(always)]
+fn box_muller(w: &[u64; GROUP]) -> [f64; GROUP] {
+    #[cfg(all(target_arch = "x86_64", not(target_feature = "avx")))]
+    if crate::model::real::avx_available() {
+        // SAFETY: the CPU has AVX.
+        return unsafe { box_muller_avx(w) };
+    }
+    box_muller_lanes::<F64x4>(w)
+}
+
+#[cfg(all(target_arch = "x86_64", not(target_feature = "avx")))]
+#[target_feature(enable = "avx")]
+fn box_muller_avx(w: &[u64; GROUP]) -> [f64; GROUP] {
+    box_muller_lanes::<crate::model::real::F64x4Avx>(w)
+}
+
+/// Pair p: 53-bit uniforms u1 ∈ (0, 1] (never 0, so ln is finite) and u2 ∈ [0, 1),
+/// r = √(−2 ln u1), z_2p = r cos 2πu2, z_2p+1 = r sin 2πu2; the transforms lane-wise.
+#[inline(always)]
+fn box_muller_lanes<T: Lanes>(w: &[u64; GROUP]) -> [f64; GROUP] {
+    const INV_2_53: f64 = 1.0 / (1u64 << 53) as f64;
+    let u1: [f64; LANES] = std::array::from_fn(|p| ((w[2 * p] >> 11) + 1) as f64 * INV_2_53);
+    let u2: [f64; LANES] = std::array::from_fn(|p| (w[2 * p + 1] >> 11) as f64 * INV_2_53);
+    let ln_u1: [f64; LANES] = (trig::ln_normal_lanes::<T>(u1) * -2.0).into();
+    let (s, c) = trig::sin_cos_turns_lanes::<T>(u2);
+    let mut z = [0.0; GROUP];
+    for p in 0..LANES {
+        let r = ln_u1[p].sqrt();
+        z[2 * p] = r * c[p];
+        z[2 * p + 1] = r * s[p];
+    }
+    z
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The scalar Box–Muller pair of words (a, b), as the stream was first written.
+    fn pair_scalar(a: u64, b: u64) -> (f64, f64) {
+        let u1 = ((a >> 11) + 1) as f64 * (1.0 / (1u64 << 53) as f64);
+        let u2 = (b >> 11) as f64 * (1.0 / (1u64 << 53) as f64);
+        let r = (-2.0 * trig::ln_normal(u1)).sqrt();
+        let (s, c) = trig::sin_cos_turns(u2);
+        (r * c, r * s)
+    }
+
+    /// The lane-wise transform (dispatched: AVX on this CPU if it has it; and portable)
+    /// equals the scalar one bit for bit: random words, and the edges u1 = 2⁻⁵³ and 1,
+    /// u2 = 0 and the quarter-turn ties (4u2 = k + ½, where rounding picks the quadrant).
+    #[test]
+    fn lane_transform_equals_scalar_bit_for_bit() {
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        // 4·u2 = k + ½ exactly: b >> 11 = (2k + 1)·2⁵⁰.
+        let tie = |k: u64| (2 * k + 1) << 61;
+        let mut groups: Vec<[u64; GROUP]> = (0..20_000)
+            .map(|_| std::array::from_fn(|_| rng.next_u64()))
+            .collect();
+        groups.push([0, 0, u64::MAX, tie(0), 0, tie(1), u64::MAX, tie(2)]);
+        groups.push([
+            1 << 11,
+            tie(3),
+            5 << 11,
+            (1 << 11) - 1,
+            0,
+            u64::MAX,
+            0,
+            1 << 11,
+        ]);
+        for w in &groups {
+            let lanes = [box_muller(w), box_muller_lanes::<F64x4>(w)];
+            for p in 0..LANES {
+                let (c, s) = pair_scalar(w[2 * p], w[2 * p + 1]);
+                for z in &lanes {
+                    assert_eq!(z[2 * p].to_bits(), c.to_bits(), "{w:?} pair {p}");
+                    assert_eq!(z[2 * p + 1].to_bits(), s.to_bits(), "{w:?} pair {p}");
+                }
+            }
+        }
+    }
 
     #[test]
     fn seek_equals_sequential() {
