@@ -239,8 +239,10 @@ pub struct BlockMarker {
 /// Version of the numbers a run produces for a given spec. Bumped whenever a change
 /// alters any run's results (even in the last bit), so that a resumed or sharded
 /// campaign never mixes blocks of two versions: 1 — up to issue 6; 2 — own ln/exp in the
-/// density and own ln, sin/cos in the noise transform (issue 7).
-pub const NUMERICS_VERSION: u32 = 2;
+/// density and own ln, sin/cos in the noise transform (issue 7); 3 — fdlibm asin for the
+/// recorded γ and own reductions where sin/cos, ln and exp leave their kernels' domains
+/// (|angle| > π/4, H > 4.5 km), in place of the C library's (issue 7).
+pub const NUMERICS_VERSION: u32 = 3;
 
 fn numerics_v1() -> u32 {
     1

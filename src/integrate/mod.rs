@@ -628,12 +628,10 @@ discontinuity (multistep methods at order 1).";
 /// Are all components finite? One branch-free pass (vectorisable), unlike `iter().all`.
 #[inline(always)]
 pub fn all_finite<const N: usize>(x: &SVector<f64, N>) -> bool {
-    // A double is finite iff its exponent bits are not all ones.
-    const EXP: u64 = 0x7ff0_0000_0000_0000;
-    x.as_slice()
-        .iter()
-        .fold(0u64, |bad, v| bad | ((v.to_bits() & EXP) ^ EXP == 0) as u64)
-        == 0
+    // v − v is 0 for finite v and NaN for ±∞ and NaN; a branch-free fold of the
+    // comparisons (which the compiler vectorises).
+    #[allow(clippy::eq_op)]
+    x.as_slice().iter().fold(true, |ok, &v| ok & (v - v == 0.0))
 }
 
 #[cfg(test)]

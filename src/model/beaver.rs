@@ -430,7 +430,7 @@ impl Beaver {
             xa * INV_MG0,
             ya * INV_MG0,
             -za * INV_MG0,
-            (hdot / v).clamp(-1.0, 1.0).asin(),
+            super::trig::asin((hdot / v).clamp(-1.0, 1.0)),
         ]
     }
 

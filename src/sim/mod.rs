@@ -741,15 +741,15 @@ type Row = [f64; CHANNELS.len()];
 
 /// The channels (columns) of a record of rows.
 fn transpose(rows: &[Row]) -> Vec<Vec<f64>> {
-    let mut cols: Vec<Vec<f64>> = (0..CHANNELS.len())
-        .map(|_| Vec::with_capacity(rows.len()))
-        .collect();
+    const NCH: usize = CHANNELS.len();
+    let mut cols: [Vec<f64>; NCH] = std::array::from_fn(|_| Vec::with_capacity(rows.len()));
     // Blocks of 8 rows: each column gets 8 values per pass (short strided reads, no
-    // per-element capacity checks).
+    // per-element capacity or bounds checks).
     let mut blocks = rows.chunks_exact(8);
     for b in &mut blocks {
-        for (c, col) in cols.iter_mut().enumerate() {
-            col.extend_from_slice(&[
+        let b: &[Row; 8] = b.try_into().expect("blocks of 8");
+        for c in 0..NCH {
+            cols[c].extend_from_slice(&[
                 b[0][c], b[1][c], b[2][c], b[3][c], b[4][c], b[5][c], b[6][c], b[7][c],
             ]);
         }
@@ -759,7 +759,7 @@ fn transpose(rows: &[Row]) -> Vec<Vec<f64>> {
             col.push(v);
         }
     }
-    cols
+    cols.into()
 }
 
 /// How an integration ended, with the records of every lane.

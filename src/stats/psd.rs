@@ -110,14 +110,14 @@ impl Welch {
         let scale = 1.0 / (fs * wss);
         for s in 0..k {
             let seg = &x[s * step..s * step + l];
-            for i in 0..l {
-                self.buf[i] = seg[i] * self.window[i];
+            for ((b, &v), &w) in self.buf.iter_mut().zip(seg).zip(&self.window) {
+                *b = v * w;
             }
             self.fft
                 .process_with_scratch(&mut self.buf, &mut self.spec, &mut self.scratch)
                 .expect("lengths fixed by the plan");
-            for (j, c) in self.spec.iter().enumerate() {
-                out[j] += c.norm_sqr();
+            for (o, c) in out.iter_mut().zip(&self.spec) {
+                *o += c.norm_sqr();
             }
         }
         let nb = out.len();
