@@ -13,7 +13,7 @@
 
 use super::{
     check_envelope, continuous_filters, envelope_violation, integrate, ix, push_record, Aircraft,
-    Envelope, FilterVariant, NoiseMode, Plant, Row, RunOutput, RunSpec, NZ, Z,
+    Envelope, FilterVariant, NoiseMode, Plant, Recorder, RunOutput, RunSpec, NZ, Z,
 };
 use crate::error::Result;
 use crate::integrate::tableau::{self, Tableau};
@@ -252,7 +252,7 @@ impl Plant<NB> for Batch<'_> {
             a.t_mid = t_mid;
         }
     }
-    fn record(&self, t: f64, z: &ZB, records: &mut [Vec<Row>]) {
+    fn record(&self, t: f64, z: &ZB, records: &mut [Recorder]) {
         // Right-continuous, as the single run's record: the inputs in force from t on.
         let zl: [F64x4; NZ] = to_lanes(z);
         let inp = self.inputs(

@@ -685,7 +685,7 @@ trait Plant<const N: usize>: System<N> {
     /// Where discontinuous inputs are evaluated on the current segment.
     fn set_t_mid(&mut self, t_mid: f64);
     /// Append the output of every lane at (t, z) to its record.
-    fn record(&self, t: f64, z: &SVector<f64, N>, records: &mut [Vec<Row>]);
+    fn record(&self, t: f64, z: &SVector<f64, N>, records: &mut [Recorder]);
     /// One accepted step of `solver` from (t, z) towards `t_stop` (the solver's own
     /// step unless the plant computes the stages itself).
     fn step(
@@ -727,7 +727,7 @@ impl Plant<NZ> for Aircraft<'_> {
     fn set_t_mid(&mut self, t_mid: f64) {
         self.t_mid = t_mid;
     }
-    fn record(&self, t: f64, z: &Z, records: &mut [Vec<Row>]) {
+    fn record(&self, t: f64, z: &Z, records: &mut [Recorder]) {
         record(self, t, z, &mut records[0]);
     }
     fn check(&self, z: &Z, e: &Envelope) -> Option<String> {
@@ -735,31 +735,62 @@ impl Plant<NZ> for Aircraft<'_> {
     }
 }
 
-/// One output row, in the order of [`CHANNELS`] (records are kept row by row while
-/// integrating — one push per output time — and turned into channels at the end).
+/// One output row, in the order of [`CHANNELS`].
 type Row = [f64; CHANNELS.len()];
 
-/// The channels (columns) of a record of rows.
-fn transpose(rows: &[Row]) -> Vec<Vec<f64>> {
-    const NCH: usize = CHANNELS.len();
-    let mut cols: [Vec<f64>; NCH] = std::array::from_fn(|_| Vec::with_capacity(rows.len()));
-    // Blocks of 8 rows: each column gets 8 values per pass (short strided reads, no
-    // per-element capacity or bounds checks).
-    let mut blocks = rows.chunks_exact(8);
-    for b in &mut blocks {
-        let b: &[Row; 8] = b.try_into().expect("blocks of 8");
-        for c in 0..NCH {
-            cols[c].extend_from_slice(&[
-                b[0][c], b[1][c], b[2][c], b[3][c], b[4][c], b[5][c], b[6][c], b[7][c],
-            ]);
+/// Rows a [`Recorder`] gathers before moving them into its channels.
+const ROW_BLOCK: usize = 8;
+
+/// A run's record: rows are pushed one per output time (one small copy each) and moved
+/// into the channels (columns) eight at a time — no per-value capacity checks, and no
+/// run-sized row buffer (which, allocated per run, cost a page fault per 4 kB).
+struct Recorder {
+    cols: Vec<Vec<f64>>,
+    block: [Row; ROW_BLOCK],
+    len: usize,
+}
+
+impl Recorder {
+    fn with_capacity(n: usize) -> Self {
+        Recorder {
+            cols: (0..CHANNELS.len()).map(|_| Vec::with_capacity(n)).collect(),
+            block: [[0.0; CHANNELS.len()]; ROW_BLOCK],
+            len: 0,
         }
     }
-    for r in blocks.remainder() {
-        for (col, &v) in cols.iter_mut().zip(r) {
-            col.push(v);
+
+    #[inline(always)]
+    fn push(&mut self, row: Row) {
+        self.block[self.len] = row;
+        self.len += 1;
+        if self.len == ROW_BLOCK {
+            self.flush();
         }
     }
-    cols.into()
+
+    fn flush(&mut self) {
+        let b = &self.block;
+        if self.len == ROW_BLOCK {
+            for (c, col) in self.cols.iter_mut().enumerate().take(CHANNELS.len()) {
+                col.extend_from_slice(&[
+                    b[0][c], b[1][c], b[2][c], b[3][c], b[4][c], b[5][c], b[6][c], b[7][c],
+                ]);
+            }
+        } else {
+            for r in &b[..self.len] {
+                for (col, &v) in self.cols.iter_mut().zip(r) {
+                    col.push(v);
+                }
+            }
+        }
+        self.len = 0;
+    }
+
+    /// The channels, in the order of [`CHANNELS`].
+    fn into_channels(mut self) -> Vec<Vec<f64>> {
+        self.flush();
+        self.cols
+    }
 }
 
 /// How an integration ended, with the records of every lane.
@@ -797,8 +828,8 @@ where
     events.dedup();
     let out_dt = 1.0 / spec.output_rate_hz;
     let n_out = (t_end * spec.output_rate_hz + 1e-9).floor() as usize + 1;
-    let mut records: Vec<Vec<Row>> = (0..sys.lanes())
-        .map(|_| Vec::with_capacity(n_out))
+    let mut records: Vec<Recorder> = (0..sys.lanes())
+        .map(|_| Recorder::with_capacity(n_out))
         .collect();
     let noise = sys.noise();
     let per_step = noise.is_some_and(|(m, _)| m != NoiseMode::Held);
@@ -874,7 +905,7 @@ where
         message,
         t_end_s: t,
         stats: *solver.stats(),
-        records: records.iter().map(|r| transpose(r)).collect(),
+        records: records.into_iter().map(Recorder::into_channels).collect(),
     })
 }
 
@@ -907,7 +938,7 @@ fn envelope_violation(v: f64, a: f64, b: f64, e: &Envelope) -> Option<String> {
     None
 }
 
-fn record(sys: &Aircraft, t: f64, z: &Z, rec: &mut Vec<Row>) {
+fn record(sys: &Aircraft, t: f64, z: &Z, rec: &mut Recorder) {
     let mut dz = Z::zeros();
     // Right-continuous: the inputs in force from t on.
     let (u, g, gd) = sys.inputs_at(t, t, z, &mut dz);
@@ -921,7 +952,7 @@ fn record(sys: &Aircraft, t: f64, z: &Z, rec: &mut Vec<Row>) {
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn push_record(
-    rec: &mut Vec<Row>,
+    rec: &mut Recorder,
     t: f64,
     x: &[f64; 12],
     u: &[f64; 12],
