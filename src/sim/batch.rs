@@ -10,6 +10,11 @@
 //! lane's record and solver statistics equal those of [`super::simulate_from`] bit for
 //! bit (tested). When a lane leaves the envelope or diverges, the batch is abandoned and
 //! its runs are made one by one, so statuses and messages are the scalar ones too.
+//!
+//! The batch computes its steps itself ([`Batch::rk_step`]: all stages, the model
+//! inlined, in one function compiled with AVX when the CPU has it) and leaves the step
+//! policy and statistics to the solver ([`Solver::step_fixed_by`]); the stage arithmetic
+//! repeats the solver's own `erk_stages` operation for operation (tested bit for bit).
 
 use super::{
     check_envelope, continuous_filters, envelope_violation, integrate, ix, push_record, Aircraft,

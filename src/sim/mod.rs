@@ -772,9 +772,8 @@ impl Recorder {
         let b = &self.block;
         if self.len == ROW_BLOCK {
             for (c, col) in self.cols.iter_mut().enumerate().take(CHANNELS.len()) {
-                col.extend_from_slice(&[
-                    b[0][c], b[1][c], b[2][c], b[3][c], b[4][c], b[5][c], b[6][c], b[7][c],
-                ]);
+                let vals: [f64; ROW_BLOCK] = std::array::from_fn(|r| b[r][c]);
+                col.extend_from_slice(&vals);
             }
         } else {
             for r in &b[..self.len] {
