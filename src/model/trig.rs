@@ -197,6 +197,7 @@ pub fn ln(x: f64) -> f64 {
     }
 }
 
+#[cold]
 #[inline(never)]
 fn ln_outside(x: f64) -> f64 {
     if x.is_normal() && x > 0.0 {
@@ -218,6 +219,7 @@ pub fn exp(x: f64) -> f64 {
     }
 }
 
+#[cold]
 #[inline(never)]
 fn exp_outside(x: f64) -> f64 {
     const LN2_HI: f64 = 6.931_471_803_691_238_164_90e-1;
@@ -257,6 +259,7 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
     }
 }
 
+#[cold]
 #[inline(never)]
 fn sin_cos_outside(x: f64) -> (f64, f64) {
     match rem_pio2(x) {
