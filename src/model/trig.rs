@@ -229,15 +229,18 @@ fn exp_outside(x: f64) -> f64 {
     if x.abs() > 700.0 || x.is_nan() {
         return x.exp();
     }
-    let (hi, lo, k) = if x.abs() < 1.5 * std::f64::consts::LN_2 {
+    let k = if x.abs() < 1.5 * std::f64::consts::LN_2 {
         // fdlibm: |x| < 1.5 ln 2 → k = ±1.
-        let k = if x < 0.0 { -1.0 } else { 1.0 };
-        (x - k * LN2_HI, k * LN2_LO, k)
+        if x < 0.0 {
+            -1.0
+        } else {
+            1.0
+        }
     } else {
-        let k = (INV_LN2 * x + if x < 0.0 { -0.5 } else { 0.5 }).trunc();
-        // k·LN2_HI is exact (LN2_HI has 32 significant bits, |k| < 2^11).
-        (x - k * LN2_HI, k * LN2_LO, k)
+        (INV_LN2 * x + if x < 0.0 { -0.5 } else { 0.5 }).trunc()
     };
+    // k·LN2_HI is exact (LN2_HI has 32 significant bits, |k| < 2^11).
+    let (hi, lo) = (x - k * LN2_HI, k * LN2_LO);
     let r = hi - lo;
     let t = r * r;
     let c = r - t * (P1 + t * (P2 + t * (P3 + t * (P4 + t * P5))));
@@ -282,41 +285,28 @@ fn rem_pio2(x: f64) -> Option<(f64, f64, f64)> {
     const PIO2_2T: f64 = 2.022_266_248_795_950_631_54e-21;
     const PIO2_3: f64 = 2.022_266_248_711_166_455_80e-21;
     const PIO2_3T: f64 = 8.478_427_660_368_899_569_97e-32;
-    const PIO4: f64 = std::f64::consts::FRAC_PI_4;
     if x.is_nan() || x.abs() >= 1_647_099.0 {
         return None; // 2^20·π/2 ≈ 1 647 099.3; also NaN and ±∞
     }
     let biased_exp = |v: f64| ((v.to_bits() >> 52) & 0x7ff) as i64;
-    let mut fnn = (x * INV_PIO2).round_ties_even();
+    // (musl moves n by one when r − w leaves [−π/4, π/4]; that happens only under
+    // directed rounding, never in Rust's round-to-nearest.)
+    let fnn = (x * INV_PIO2).round_ties_even();
     let mut r = x - fnn * PIO2_1;
     let mut w = fnn * PIO2_1T; // good to 85 bits
-                               // Matters with directed rounding only (musl); kept for fidelity.
-    if r - w < -PIO4 {
-        fnn -= 1.0;
-        r = x - fnn * PIO2_1;
-        w = fnn * PIO2_1T;
-    } else if r - w > PIO4 {
-        fnn += 1.0;
-        r = x - fnn * PIO2_1;
-        w = fnn * PIO2_1T;
-    }
     let mut y0 = r - w;
     let ex = biased_exp(x);
-    if ex - biased_exp(y0) > 16 {
-        // 2nd round, good to 118 bits
-        let t = r;
-        w = fnn * PIO2_2;
-        r = t - w;
-        w = fnn * PIO2_2T - ((t - r) - w);
-        y0 = r - w;
-        if ex - biased_exp(y0) > 49 {
-            // 3rd round, good to 151 bits: all cases
-            let t = r;
-            w = fnn * PIO2_3;
-            r = t - w;
-            w = fnn * PIO2_3T - ((t - r) - w);
-            y0 = r - w;
+    // A 2nd round (good to 118 bits) when more than 16 bits cancelled, a 3rd (151 bits,
+    // all cases) when more than 49: each with the next pieces of π/2.
+    for (p, pt, lost) in [(PIO2_2, PIO2_2T, 16), (PIO2_3, PIO2_3T, 49)] {
+        if ex - biased_exp(y0) <= lost {
+            break;
         }
+        let t = r;
+        w = fnn * p;
+        r = t - w;
+        w = fnn * pt - ((t - r) - w);
+        y0 = r - w;
     }
     let y1 = (r - y0) - w;
     Some((fnn, y0, y1))

@@ -112,7 +112,6 @@ impl NoiseStream {
     }
 
     /// Make the samples of group g: pairs 4g … 4g + 3, words 16g … 16g + 15.
-    #[cold]
     fn fill(&mut self, g: u64) {
         if g != self.group.wrapping_add(1) {
             self.rng.set_word_pos(g as u128 * (2 * GROUP) as u128);
