@@ -241,8 +241,10 @@ pub struct BlockMarker {
 /// campaign never mixes blocks of two versions: 1 — up to issue 6; 2 — own ln/exp in the
 /// density and own ln, sin/cos in the noise transform (issue 7); 3 — fdlibm asin for the
 /// recorded γ and own reductions where sin/cos, ln and exp leave their kernels' domains
-/// (|angle| > π/4, H > 4.5 km), in place of the C library's (issue 7).
-pub const NUMERICS_VERSION: u32 = 3;
+/// (|angle| > π/4, H > 4.5 km), in place of the C library's (issue 7); 4 — the density
+/// from a table of nodes in double-double arithmetic and a polynomial in δH
+/// (`model::atmosphere::DensityTable`) in place of exp(·ln ·) (issue 7).
+pub const NUMERICS_VERSION: u32 = 4;
 
 fn numerics_v1() -> u32 {
     1

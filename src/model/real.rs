@@ -2,8 +2,8 @@
 //! evaluated together in SIMD lanes.
 //!
 //! Every operation of [`F64x4`] is the IEEE operation of `f64` applied lane by lane (no
-//! fused multiply-add, no reassociation), and the transcendental functions call the very
-//! same scalar code per lane, so lane i of a batched evaluation equals the scalar
+//! fused multiply-add, no reassociation), and what is done per lane (angle reductions,
+//! table lookups) is the very same scalar code, so lane i of a batched evaluation equals the scalar
 //! evaluation of run i bit for bit.
 
 use std::ops::{Add, Div, Mul, Neg, Sub};
@@ -25,10 +25,9 @@ pub trait Real:
     fn splat(c: f64) -> Self;
     /// (sin x, cos x) as [`super::trig::sin_cos`].
     fn sin_cos(self) -> (Self, Self);
-    /// Natural logarithm as [`super::trig::ln`].
-    fn ln(self) -> Self;
-    /// Exponential as [`super::trig::exp`].
-    fn exp(self) -> Self;
+    /// `f` applied to each lane's value, its N results gathered as N lane values (a
+    /// table lookup per lane).
+    fn per_lane<const N: usize>(self, f: impl Fn(f64) -> [f64; N]) -> [Self; N];
 }
 
 impl Real for f64 {
@@ -41,12 +40,8 @@ impl Real for f64 {
         super::trig::sin_cos(self)
     }
     #[inline(always)]
-    fn ln(self) -> Self {
-        super::trig::ln(self)
-    }
-    #[inline(always)]
-    fn exp(self) -> Self {
-        super::trig::exp(self)
+    fn per_lane<const N: usize>(self, f: impl Fn(f64) -> [f64; N]) -> [Self; N] {
+        f(self)
     }
 }
 
@@ -330,12 +325,8 @@ mod avx_ops {
             super::lanes_sin_cos(self, self.0, F64x4Avx)
         }
         #[inline(always)]
-        fn ln(self) -> Self {
-            super::lanes_ln(self, self.0, F64x4Avx)
-        }
-        #[inline(always)]
-        fn exp(self) -> Self {
-            super::lanes_exp(self, self.0, F64x4Avx)
+        fn per_lane<const N: usize>(self, f: impl Fn(f64) -> [f64; N]) -> [Self; N] {
+            super::lanes_per_lane(self.0, f, F64x4Avx)
         }
     }
 }
@@ -357,25 +348,15 @@ fn lanes_sin_cos<T: Real>(x: T, a: [f64; LANES], wrap: fn([f64; LANES]) -> T) ->
     }
 }
 
-/// ln of lanes `x` (values `a`): the kernel on all lanes at once when every lane is in
-/// its domain, else lane by lane — lane i equals [`super::trig::ln`] of `a[i]`.
+/// [`Real::per_lane`] for lanes of values `a`: `f` per lane, the results transposed.
 #[inline(always)]
-fn lanes_ln<T: Real>(x: T, a: [f64; LANES], wrap: fn([f64; LANES]) -> T) -> T {
-    if a.iter().all(|&v| super::trig::in_ln_kernel_domain(v)) {
-        super::trig::ln_kernel(x)
-    } else {
-        wrap(a.map(super::trig::ln))
-    }
-}
-
-/// exp of lanes, as [`lanes_ln`] for [`super::trig::exp`].
-#[inline(always)]
-fn lanes_exp<T: Real>(x: T, a: [f64; LANES], wrap: fn([f64; LANES]) -> T) -> T {
-    if a.iter().all(|&v| super::trig::in_exp_kernel_domain(v)) {
-        super::trig::exp_kernel(x)
-    } else {
-        wrap(a.map(super::trig::exp))
-    }
+fn lanes_per_lane<T, const N: usize>(
+    a: [f64; LANES],
+    f: impl Fn(f64) -> [f64; N],
+    wrap: fn([f64; LANES]) -> T,
+) -> [T; N] {
+    let r = a.map(f);
+    std::array::from_fn(|j| wrap([r[0][j], r[1][j], r[2][j], r[3][j]]))
 }
 
 impl From<F64x4> for [f64; LANES] {
@@ -407,11 +388,7 @@ impl Real for F64x4 {
         lanes_sin_cos(self, self.0, F64x4)
     }
     #[inline(always)]
-    fn ln(self) -> Self {
-        lanes_ln(self, self.0, F64x4)
-    }
-    #[inline(always)]
-    fn exp(self) -> Self {
-        lanes_exp(self, self.0, F64x4)
+    fn per_lane<const N: usize>(self, f: impl Fn(f64) -> [f64; N]) -> [Self; N] {
+        lanes_per_lane(self.0, f, F64x4)
     }
 }
