@@ -494,6 +494,24 @@ fn run_one(
     ))
 }
 
+thread_local! {
+    /// The worker thread's Welch estimator (FFT plans made once per thread).
+    static WELCH: std::cell::RefCell<Option<Welch>> = const { std::cell::RefCell::new(None) };
+}
+
+/// `f` with this thread's [`Welch`] for `cfg` (made on first use, or when another
+/// campaign's configuration comes along).
+fn with_welch<R>(cfg: &WelchConfig, f: impl FnOnce(&mut Welch) -> Result<R>) -> Result<R> {
+    WELCH.with(|cell| {
+        let mut slot = cell.borrow_mut();
+        let welch = match slot.as_mut() {
+            Some(w) if w.config() == cfg => w,
+            _ => slot.insert(Welch::new(*cfg)?),
+        };
+        f(welch)
+    })
+}
+
 /// Runs `run_indices` (one cell): in SIMD lanes when there are four and the cell is
 /// [`crate::sim::batch::batchable`], else one by one.
 fn run_chunk(
@@ -852,48 +870,54 @@ pub fn execute(c: &Campaign, opts: &ExecOptions) -> Result<Summary> {
         opts.stop.is_some_and(|s| s.load(Ordering::SeqCst))
             || failure.lock().map(|f| f.is_some()).unwrap_or(true)
     };
+    let cs = &c.spec.campaign;
+    let cfg = WelchConfig {
+        nperseg: cs.psd.nperseg,
+        noverlap: (cs.psd.overlap * cs.psd.nperseg as f64).round() as usize,
+    };
+    // A bad PSD configuration fails the campaign before any run.
+    Welch::new(cfg)?;
     let work = || {
         todo.par_iter().for_each(|&b| {
             if stopped() {
                 return;
             }
-            let cs = &c.spec.campaign;
-            let cfg = WelchConfig {
-                nperseg: cs.psd.nperseg,
-                noverlap: (cs.psd.overlap * cs.psd.nperseg as f64).round() as usize,
-            };
-            let mut welch = match Welch::new(cfg) {
-                Ok(w) => w,
-                Err(e) => {
-                    *failure.lock().expect("lock") = Some(e);
-                    return;
-                }
-            };
-            let mut rows = Vec::with_capacity(c.block_size() as usize);
             // Runs of one cell go four at a time through SIMD lanes where the cell allows
-            // (each equal to its single run bit for bit); rows are kept in run order.
+            // (each equal to its single run bit for bit). The block's chunks are tasks of
+            // their own, so that a thread with no block left takes chunks of another's
+            // block (the campaign's tail is one chunk, not one block); rows are put back
+            // in run order.
             let mut by_cell: BTreeMap<u64, Vec<u64>> = BTreeMap::new();
             for ri in c.block_runs(b) {
                 by_cell.entry(c.run(ri).0.cell_index).or_default().push(ri);
             }
-            for group in by_cell.values() {
-                for chunk in group.chunks(crate::model::real::LANES) {
+            let chunks: Vec<&[u64]> = by_cell
+                .values()
+                .flat_map(|group| group.chunks(crate::model::real::LANES))
+                .collect();
+            let done: Vec<Option<Result<Vec<RunRow>>>> = chunks
+                .par_iter()
+                .map(|chunk| {
                     if stopped() {
-                        return; // abandon the block: it stays uncommitted
+                        return None; // abandon the block: it stays uncommitted
                     }
-                    match run_chunk(c, &trims, &mut welch, chunk) {
-                        Ok(rs) => {
-                            for r in rs {
-                                if let Some(o) = opts.observer {
-                                    o.run_done(r.status);
-                                }
-                                rows.push(r);
-                            }
+                    let rs = with_welch(&cfg, |welch| run_chunk(c, &trims, welch, chunk));
+                    if let (Ok(rs), Some(o)) = (&rs, opts.observer) {
+                        for r in rs {
+                            o.run_done(r.status);
                         }
-                        Err(e) => {
-                            *failure.lock().expect("lock") = Some(e);
-                            return;
-                        }
+                    }
+                    Some(rs)
+                })
+                .collect();
+            let mut rows = Vec::with_capacity(c.block_size() as usize);
+            for d in done {
+                match d {
+                    None => return,
+                    Some(Ok(rs)) => rows.extend(rs),
+                    Some(Err(e)) => {
+                        *failure.lock().expect("lock") = Some(e);
+                        return;
                     }
                 }
             }

@@ -54,11 +54,7 @@ pub fn density_gravity(h_m: f64) -> (f64, f64) {
 pub fn density_gravity_t<T: super::real::Real>(h_m: T) -> (T, T) {
     let k = T::splat(R_EARTH_M) / (h_m + R_EARTH_M);
     let g = T::splat(G0_MPS2) * k * k;
-    let table = &*DENSITY_TABLE;
-    let [r0, d1, d2, d3, d4, d5, dh] = h_m.per_lane(|h| table.lookup(h));
-    let dh2 = dh * dh;
-    let p = (d1 + d2 * dh) + dh2 * ((d3 + d4 * dh) + dh2 * d5);
-    (r0 + dh * p, g)
+    (DENSITY_TABLE.density(h_m), g)
 }
 
 /// ρ(H) by FDC's formula, ρ = ps/(R t) = ρ_ref·x^(e−1), x = t/T0, e = g(H)/(λR), with
@@ -177,12 +173,17 @@ mod dd {
 /// left out, ψ_6 δ⁶, is < 10⁻²⁰: the result is ρ_i plus a correction rounded to ½ ulp,
 /// i.e. within about an ulp of [`density_exact`] (test `density_table_equals_exact`).
 /// Built once per process from plain IEEE arithmetic and the fdlibm functions, so the
-/// same bits on every machine. Outside the grid [`DensityTable::lookup`] gives
+/// same bits on every machine. Outside the grid [`DensityTable::density`] gives
 /// [`density_exact`] itself.
 #[derive(Debug)]
 pub struct DensityTable {
-    nodes: Vec<[f64; 6]>,
+    nodes: Vec<Node>,
 }
+
+/// One node: ρ_i, d1 … d5, H_i and a pad, in one 64-byte cache line.
+#[derive(Debug, Clone, Copy)]
+#[repr(C, align(64))]
+struct Node([f64; 8]);
 
 /// The process's [`DensityTable`], built on first use.
 pub static DENSITY_TABLE: std::sync::LazyLock<DensityTable> =
@@ -238,46 +239,54 @@ impl DensityTable {
                     ex[n] = (1..=n).map(|k| k as f64 * phi[k] * ex[n - k]).sum::<f64>() / n as f64;
                 }
                 let r0 = node_density(h);
-                [
-                    r0,
-                    r0 * ex[1],
-                    r0 * ex[2],
-                    r0 * ex[3],
-                    r0 * ex[4],
-                    r0 * ex[5],
-                ]
+                let d = |n: usize| r0 * ex[n];
+                Node([r0, d(1), d(2), d(3), d(4), d(5), h, 0.0])
             })
             .collect();
         DensityTable { nodes }
     }
 
-    /// (ρ_i, d1 … d5, δ) for altitude `h_m`: the nearest node's entry and δ = H − H_i;
-    /// off the grid (or H not a number), (ρ_exact(H), 0, …, 0, 0), so that the
-    /// polynomial gives [`density_exact`] unchanged.
+    /// ρ at altitude `h_m` (each lane's): the polynomial of the nearest node in δ =
+    /// H − H_i; off the grid (or H not a number), [`density_exact`].
     #[inline(always)]
-    pub fn lookup(&self, h_m: f64) -> [f64; 7] {
-        let fi = (h_m - Self::H_MIN_M) * (1.0 / Self::SPACING_M) + 0.5;
-        if fi >= 0.0 && fi < Self::NODES as f64 {
-            let i = fi as usize;
-            let [r0, d1, d2, d3, d4, d5] = self.nodes[i];
-            [
-                r0,
-                d1,
-                d2,
-                d3,
-                d4,
-                d5,
-                h_m - (Self::H_MIN_M + i as f64 * Self::SPACING_M),
-            ]
+    pub fn density<T: super::real::Real>(&self, h_m: T) -> T {
+        let fi = Self::position(h_m);
+        if fi.all_lanes(Self::on_grid) {
+            self.polynomial(h_m, fi)
         } else {
-            Self::off_grid(h_m)
+            h_m.map_lanes(|h| self.density_mixed(h))
         }
     }
 
+    /// (H − H_min)/spacing + ½: the nearest node's index plus a fraction.
+    #[inline(always)]
+    fn position<T: super::real::Real>(h_m: T) -> T {
+        (h_m - Self::H_MIN_M) * (1.0 / Self::SPACING_M) + 0.5
+    }
+
+    #[inline(always)]
+    fn on_grid(fi: f64) -> bool {
+        fi >= 0.0 && fi < Self::NODES as f64
+    }
+
+    #[inline(always)]
+    fn polynomial<T: super::real::Real>(&self, h_m: T, fi: T) -> T {
+        let [r0, d1, d2, d3, d4, d5, h_i, _] = fi.gather(|v| &self.nodes[v as usize].0);
+        let dh = h_m - h_i;
+        let dh2 = dh * dh;
+        r0 + dh * ((d1 + d2 * dh) + dh2 * ((d3 + d4 * dh) + dh2 * d5))
+    }
+
+    /// One lane of a batch of which some lane is off the grid.
     #[cold]
     #[inline(never)]
-    fn off_grid(h_m: f64) -> [f64; 7] {
-        [density_exact(h_m), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+    fn density_mixed(&self, h_m: f64) -> f64 {
+        let fi = Self::position(h_m);
+        if Self::on_grid(fi) {
+            self.polynomial(h_m, fi)
+        } else {
+            density_exact(h_m)
+        }
     }
 }
 

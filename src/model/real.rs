@@ -25,9 +25,13 @@ pub trait Real:
     fn splat(c: f64) -> Self;
     /// (sin x, cos x) as [`super::trig::sin_cos`].
     fn sin_cos(self) -> (Self, Self);
-    /// `f` applied to each lane's value, its N results gathered as N lane values (a
-    /// table lookup per lane).
-    fn per_lane<const N: usize>(self, f: impl Fn(f64) -> [f64; N]) -> [Self; N];
+    /// Does `pred` hold for every lane's value?
+    fn all_lanes(self, pred: impl Fn(f64) -> bool) -> bool;
+    /// `f` of each lane's value.
+    fn map_lanes(self, f: impl Fn(f64) -> f64) -> Self;
+    /// A table lookup per lane: the row `f(v)` for each lane's value v, gathered column
+    /// by column (element j holds each lane's row[j]).
+    fn gather<'a, const N: usize>(self, f: impl Fn(f64) -> &'a [f64; N]) -> [Self; N];
 }
 
 impl Real for f64 {
@@ -40,8 +44,16 @@ impl Real for f64 {
         super::trig::sin_cos(self)
     }
     #[inline(always)]
-    fn per_lane<const N: usize>(self, f: impl Fn(f64) -> [f64; N]) -> [Self; N] {
+    fn all_lanes(self, pred: impl Fn(f64) -> bool) -> bool {
+        pred(self)
+    }
+    #[inline(always)]
+    fn map_lanes(self, f: impl Fn(f64) -> f64) -> Self {
         f(self)
+    }
+    #[inline(always)]
+    fn gather<'a, const N: usize>(self, f: impl Fn(f64) -> &'a [f64; N]) -> [Self; N] {
+        *f(self)
     }
 }
 
@@ -325,8 +337,16 @@ mod avx_ops {
             super::lanes_sin_cos(self, self.0, F64x4Avx)
         }
         #[inline(always)]
-        fn per_lane<const N: usize>(self, f: impl Fn(f64) -> [f64; N]) -> [Self; N] {
-            super::lanes_per_lane(self.0, f, F64x4Avx)
+        fn all_lanes(self, pred: impl Fn(f64) -> bool) -> bool {
+            self.0.iter().all(|&v| pred(v))
+        }
+        #[inline(always)]
+        fn map_lanes(self, f: impl Fn(f64) -> f64) -> Self {
+            F64x4Avx(self.0.map(f))
+        }
+        #[inline(always)]
+        fn gather<'a, const N: usize>(self, f: impl Fn(f64) -> &'a [f64; N]) -> [Self; N] {
+            super::lanes_gather(self.0, f, F64x4Avx)
         }
     }
 }
@@ -348,15 +368,20 @@ fn lanes_sin_cos<T: Real>(x: T, a: [f64; LANES], wrap: fn([f64; LANES]) -> T) ->
     }
 }
 
-/// [`Real::per_lane`] for lanes of values `a`: `f` per lane, the results transposed.
+/// [`Real::gather`] for lanes of values `a`: the four rows, transposed.
 #[inline(always)]
-fn lanes_per_lane<T, const N: usize>(
+fn lanes_gather<'a, T, const N: usize>(
     a: [f64; LANES],
-    f: impl Fn(f64) -> [f64; N],
+    f: impl Fn(f64) -> &'a [f64; N],
     wrap: fn([f64; LANES]) -> T,
 ) -> [T; N] {
-    let r = a.map(f);
-    std::array::from_fn(|j| wrap([r[0][j], r[1][j], r[2][j], r[3][j]]))
+    let (r0, r1, r2, r3) = (f(a[0]), f(a[1]), f(a[2]), f(a[3]));
+    if std::ptr::eq(r0, r1) && std::ptr::eq(r0, r2) && std::ptr::eq(r0, r3) {
+        // The usual case (the runs of a batch fly near one another): one row, broadcast.
+        std::array::from_fn(|j| wrap([r0[j]; LANES]))
+    } else {
+        std::array::from_fn(|j| wrap([r0[j], r1[j], r2[j], r3[j]]))
+    }
 }
 
 impl From<F64x4> for [f64; LANES] {
@@ -388,7 +413,15 @@ impl Real for F64x4 {
         lanes_sin_cos(self, self.0, F64x4)
     }
     #[inline(always)]
-    fn per_lane<const N: usize>(self, f: impl Fn(f64) -> [f64; N]) -> [Self; N] {
-        lanes_per_lane(self.0, f, F64x4)
+    fn all_lanes(self, pred: impl Fn(f64) -> bool) -> bool {
+        self.0.iter().all(|&v| pred(v))
+    }
+    #[inline(always)]
+    fn map_lanes(self, f: impl Fn(f64) -> f64) -> Self {
+        F64x4(self.0.map(f))
+    }
+    #[inline(always)]
+    fn gather<'a, const N: usize>(self, f: impl Fn(f64) -> &'a [f64; N]) -> [Self; N] {
+        lanes_gather(self.0, f, F64x4)
     }
 }
