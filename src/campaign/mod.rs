@@ -202,6 +202,14 @@ pub struct Summary {
     pub dataset_blocks_total: u64,
     /// Stopped early (Ctrl-C).
     pub interrupted: bool,
+    /// Worker threads used.
+    pub threads: usize,
+    /// Wall time of the parallel part (runs and block writes) [s].
+    pub parallel_wall_s: f64,
+    /// Time the workers spent running chunks and writing blocks, summed over threads
+    /// [s]; `busy_s / (threads·parallel_wall_s)` is how busy the cores were (below 1:
+    /// idle workers — a tail, or a writer holding them up).
+    pub busy_s: f64,
 }
 
 impl Summary {
@@ -864,6 +872,10 @@ pub fn execute(c: &Campaign, opts: &ExecOptions) -> Result<Summary> {
         .collect();
     let trims = trims(c);
     let committed_here = AtomicU64::new(0);
+    let busy_ns = AtomicU64::new(0);
+    let busy = |since: std::time::Instant| {
+        busy_ns.fetch_add(since.elapsed().as_nanos() as u64, Ordering::Relaxed);
+    };
     let failure: Mutex<Option<Error>> = Mutex::new(None);
     let results: Mutex<Vec<BlockMarker>> = Mutex::new(Vec::new());
     let stopped = || {
@@ -901,7 +913,9 @@ pub fn execute(c: &Campaign, opts: &ExecOptions) -> Result<Summary> {
                     if stopped() {
                         return None; // abandon the block: it stays uncommitted
                     }
+                    let t0 = std::time::Instant::now();
                     let rs = with_welch(&cfg, |welch| run_chunk(c, &trims, welch, chunk));
+                    busy(t0);
                     if let (Ok(rs), Some(o)) = (&rs, opts.observer) {
                         for r in rs {
                             o.run_done(r.status);
@@ -922,7 +936,10 @@ pub fn execute(c: &Campaign, opts: &ExecOptions) -> Result<Summary> {
                 }
             }
             rows.sort_by_key(|r| r.run_index);
-            match write_block(c, out, b, &rows) {
+            let t0 = std::time::Instant::now();
+            let written = write_block(c, out, b, &rows);
+            busy(t0);
+            match written {
                 Ok(m) => {
                     results.lock().expect("lock").push(m);
                     if let Some(o) = opts.observer {
@@ -937,14 +954,22 @@ pub fn execute(c: &Campaign, opts: &ExecOptions) -> Result<Summary> {
             }
         })
     };
-    match opts.threads {
-        Some(n) => rayon::ThreadPoolBuilder::new()
-            .num_threads(n)
-            .build()
-            .map_err(|e| Error::Numerical(e.to_string()))?
-            .install(work),
-        None => work(),
-    }
+    let parallel_start = std::time::Instant::now();
+    let threads = match opts.threads {
+        Some(n) => {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(n)
+                .build()
+                .map_err(|e| Error::Numerical(e.to_string()))?;
+            pool.install(work);
+            pool.current_num_threads()
+        }
+        None => {
+            work();
+            rayon::current_num_threads()
+        }
+    };
+    let parallel_wall_s = parallel_start.elapsed().as_secs_f64();
     if let Some(e) = failure.into_inner().expect("lock") {
         return Err(e);
     }
@@ -970,6 +995,9 @@ pub fn execute(c: &Campaign, opts: &ExecOptions) -> Result<Summary> {
         interrupted,
         dataset_blocks_committed: all.len() as u64,
         dataset_blocks_total: c.n_blocks(),
+        threads,
+        parallel_wall_s,
+        busy_s: busy_ns.load(Ordering::Relaxed) as f64 * 1e-9,
         ..Summary::default()
     };
     for m in &markers {

@@ -181,6 +181,16 @@ pub fn run_run(a: &RunArgs) -> Result<u8> {
             shard.count
         );
         println!("  this process: {:?}", s.runs_by_status);
+        if s.parallel_wall_s > 0.0 && s.blocks_run > 0 {
+            println!(
+                "  workers: {} threads, busy {:.2} of {} over {:.2} s ({:.0} %)",
+                s.threads,
+                s.busy_s / s.parallel_wall_s,
+                s.threads,
+                s.parallel_wall_s,
+                100.0 * s.busy_s / (s.threads as f64 * s.parallel_wall_s)
+            );
+        }
         println!(
             "  dataset {}: {}/{} blocks committed, runs {:?}",
             a.out.display(),

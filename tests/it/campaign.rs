@@ -64,8 +64,17 @@ pub fn content(dir: &Path) -> Vec<(String, Vec<RecordBatch>)> {
 fn campaign_is_deterministic_across_threads_and_shards() {
     let c = quick();
     let (a, b, s) = (tmp("det1"), tmp("det2"), tmp("det3"));
-    execute(&c, &opts(&a, 1, Shard::default())).unwrap();
-    execute(&c, &opts(&b, 2, Shard::default())).unwrap();
+    let s1 = execute(&c, &opts(&a, 1, Shard::default())).unwrap();
+    let s2 = execute(&c, &opts(&b, 2, Shard::default())).unwrap();
+    // The workers' busy time is accounted: positive, and at most threads × wall.
+    for (sum, threads) in [(&s1, 1), (&s2, 2)] {
+        assert_eq!(sum.threads, threads);
+        assert!(sum.busy_s > 0.0, "{sum:?}");
+        assert!(
+            sum.busy_s <= threads as f64 * sum.parallel_wall_s * (1.0 + 1e-9),
+            "{sum:?}"
+        );
+    }
     for i in 0..3 {
         execute(&c, &opts(&s, 1, Shard { index: i, count: 3 })).unwrap();
     }
