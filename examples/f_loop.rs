@@ -16,6 +16,10 @@ fn main() {
         x[11] = 609.6 + (i % 7) as f64;
         let xd = model.derivatives(std::hint::black_box(&x), std::hint::black_box(&u));
         acc += xd[0];
+        // The whole derivative must be computed: with only xd[0] used, the inlined model
+        // loses the other eleven outputs' work to dead-code elimination (575 instead of
+        // 913 instructions a call, measured).
+        std::hint::black_box(&xd);
     }
     println!(
         "{} ns/call {acc}",
