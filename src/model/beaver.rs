@@ -410,8 +410,25 @@ impl Beaver {
     }
 
     /// State derivative dx/dt = f(x, u). Allocation-free; the simulation hot path.
+    ///
+    /// On x86-64 builds without AVX in the target (the default), evaluated in an
+    /// AVX-compiled copy when the CPU has AVX (three-operand VEX forms: 747 instead of
+    /// 905 instructions a call, the register copies of two-operand SSE2 gone); the same
+    /// IEEE operations, so the same bits.
     #[inline]
     pub fn derivatives(&self, x: &Vec12, u: &Vec12) -> Vec12 {
+        #[cfg(all(target_arch = "x86_64", not(target_feature = "avx")))]
+        if super::real::avx_available() {
+            // SAFETY: the CPU has AVX.
+            return unsafe { self.derivatives_avx(x, u) };
+        }
+        Vec12::from(self.core(x, u).xdot)
+    }
+
+    /// [`Beaver::derivatives`] compiled with AVX (the model's equations inlined).
+    #[cfg(all(target_arch = "x86_64", not(target_feature = "avx")))]
+    #[target_feature(enable = "avx")]
+    fn derivatives_avx(&self, x: &Vec12, u: &Vec12) -> Vec12 {
         Vec12::from(self.core(x, u).xdot)
     }
 
@@ -437,6 +454,18 @@ impl Beaver {
     /// [nx, ny, nz (g), γ (rad)] only: what a run records besides states and inputs
     /// (cheaper than [`Beaver::evaluate`], which also computes the full atmosphere).
     pub fn recorded_outputs(&self, x: &Vec12, u: &Vec12) -> [f64; 4] {
+        #[cfg(all(target_arch = "x86_64", not(target_feature = "avx")))]
+        if super::real::avx_available() {
+            // SAFETY: the CPU has AVX.
+            return unsafe { self.recorded_outputs_avx(x, u) };
+        }
+        Self::load_factors_gamma(&self.core(x, u), x[0])
+    }
+
+    /// [`Beaver::recorded_outputs`] compiled with AVX, as [`Beaver::derivatives_avx`].
+    #[cfg(all(target_arch = "x86_64", not(target_feature = "avx")))]
+    #[target_feature(enable = "avx")]
+    fn recorded_outputs_avx(&self, x: &Vec12, u: &Vec12) -> [f64; 4] {
         Self::load_factors_gamma(&self.core(x, u), x[0])
     }
 
@@ -471,7 +500,8 @@ mod lane_tests {
     use super::*;
 
     /// Four runs in SIMD lanes give exactly the scalar derivatives of each run, also when
-    /// some lane's angle is outside the polynomial kernels' domain.
+    /// some lane's angle is outside the polynomial kernels' domain; the AVX-compiled and
+    /// the portable forms of each agree bit for bit.
     #[test]
     fn lanes_equal_scalar_bit_for_bit() {
         let mut seed = 12345u64;
@@ -525,8 +555,12 @@ mod lane_tests {
                 let d_portable = m.core_t(&xl, &ul).xdot;
                 let o = m.recorded_outputs_lanes(&xl, &ul);
                 for l in 0..LANES {
+                    // The dispatched scalar evaluation (AVX-compiled where the CPU has
+                    // it) and the portable scalar one, inlined here (SSE2).
                     let s = m.derivatives(&xs[l], &us[l]);
+                    let s_portable = m.core(&xs[l], &us[l]);
                     for i in 0..12 {
+                        assert_eq!(s[i].to_bits(), s_portable.xdot[i].to_bits(), "scalar");
                         assert_eq!(
                             d[i].0[l].to_bits(),
                             s[i].to_bits(),
@@ -535,8 +569,10 @@ mod lane_tests {
                         assert_eq!(d_portable[i].0[l].to_bits(), s[i].to_bits());
                     }
                     let so = m.recorded_outputs(&xs[l], &us[l]);
+                    let so_portable = Beaver::load_factors_gamma(&s_portable, xs[l][0]);
                     for i in 0..4 {
                         assert_eq!(o[l][i].to_bits(), so[i].to_bits(), "output {i}");
+                        assert_eq!(so[i].to_bits(), so_portable[i].to_bits(), "scalar {i}");
                     }
                 }
             }
