@@ -47,9 +47,8 @@ pub fn density_gravity(h_m: f64) -> (f64, f64) {
 
 /// [`density_gravity`] for `f64` or lanes of it.
 ///
-/// g(H) as [`gravity`]; ρ(H) from [`DensityTable`] (within an ulp or two of
-/// [`density_exact`], see there), lane i equal to the `f64` result of lane i's H bit for
-/// bit.
+/// g(H) as [`gravity`]; ρ(H) from [`DensityTable`] (1.7 ulp of the exact formula at
+/// worst, see there), lane i equal to the `f64` result of lane i's H bit for bit.
 #[inline(always)]
 pub fn density_gravity_t<T: super::real::Real>(h_m: T) -> (T, T) {
     let k = T::splat(R_EARTH_M) / (h_m + R_EARTH_M);
@@ -76,8 +75,8 @@ const INV_T0: f64 = 1.0 / T0_K;
 /// with k = R_E/(R_E + H), y = (e − 1)·ln x, ρ = ρ_ref·eʸ, every product and quotient
 /// with its rounding error carried (Dekker). Left: exp's < 1 ulp, ln x's < 1 ulp times
 /// (e − 1)·|ln x| ≤ 1.3, and the final rounding — where the plain formula also rounds x
-/// and e, whose errors (e − 1) multiplies: up to 6.5·2⁻⁵² against a 40-digit evaluation
-/// (mpmath), vs 1.5·2⁻⁵² this way.
+/// and e, whose errors (e − 1) multiplies: up to 6.5·2⁻⁵²·ρ against a 40-digit
+/// evaluation (mpmath), where the table built on these nodes stays within 1.7·2⁻⁵²·ρ.
 fn node_density(h_m: f64) -> f64 {
     use dd::Dd;
     let t = Dd::from(T0_K).add(Dd::prod(-LAPSE_K_PER_M, h_m));
@@ -161,17 +160,19 @@ mod dd {
 }
 
 /// ρ(H) on a grid of nodes H_i every [`DensityTable::SPACING_M`] from −2 km to 12 km:
-/// ρ(H_i + δ) = ρ_i + δ·(d1 + d2 δ + … + d5 δ⁴) for |δ| ≤ 64 m, with ρ_i the
-/// node's density in double-double arithmetic (`node_density`) and d_n = ρ_i·ψ_n the Taylor coefficients of
-/// ψ(δ) = ρ(H_i + δ)/ρ_i − 1, from the exact series of the formula (see
-/// [`DensityTable::new`]).
+/// ρ(H_i + δ) = ρ_i + δ·(d1 + d2 δ + … + d5 δ⁴) for |δ| ≤ 64 m, with ρ_i the node's
+/// density in double-double arithmetic (`node_density`) and d_n = ρ_i·ψ_n, ψ_n the
+/// Taylor coefficients of ψ(δ) = ρ(H_i + δ)/ρ_i − 1 from the exact series of the
+/// formula (see [`DensityTable::new`]).
 ///
 /// Why: the equations of motion evaluate ρ in every call, and exp(·ln ·) put two
 /// polynomial chains and two divisions (≈ 150 cycles) on the path ρ → q̄ → forces; the
 /// polynomial in δ is a few multiplications deep. Accuracy: |ψ| < 6.4·10⁻³, so the
 /// coefficients' own round-off (~10⁻¹⁶ relative) is < 10⁻¹⁸ of ρ, and the first term
-/// left out, ψ_6 δ⁶, is < 10⁻²⁰: the result is ρ_i plus a correction rounded to ½ ulp,
-/// i.e. within about an ulp of [`density_exact`] (test `density_table_equals_exact`).
+/// left out, ψ_6 δ⁶, is < 10⁻²⁰: the result is ρ_i plus a correction, rounded once —
+/// within 1.7·2⁻⁵²·ρ of FDC's formula evaluated to 40 digits, where the plain
+/// [`density_exact`] is up to 6.5·2⁻⁵²·ρ off (tests `density_table_against_forty_digits`,
+/// `density_table_equals_exact`).
 /// Built once per process from plain IEEE arithmetic and the fdlibm functions, so the
 /// same bits on every machine. Outside the grid [`DensityTable::density`] gives
 /// [`density_exact`] itself.
