@@ -7,6 +7,8 @@
 //! steady-flight equilibria (ACTRIM's job); [`linearize`] gives A, B, C, D and the
 //! classical modes (ACLIN's job).
 #![deny(missing_docs)]
+// Units are written in brackets after a quantity ("Altitude [m]"), not intra-doc links.
+#![allow(rustdoc::broken_intra_doc_links)]
 // Numerical kernels index several arrays in lockstep; index loops read as the formulas do.
 #![allow(clippy::needless_range_loop)]
 

@@ -11,9 +11,9 @@
 //! bit (tested). When a lane leaves the envelope or diverges, the batch is abandoned and
 //! its runs are made one by one, so statuses and messages are the scalar ones too.
 //!
-//! The batch computes its steps itself ([`Batch::rk_step`]: all stages, the model
+//! The batch computes its steps itself (`Batch::rk_step`: all stages, the model
 //! inlined, in one function compiled with AVX when the CPU has it) and leaves the step
-//! policy and statistics to the solver ([`Solver::step_fixed_by`]); the stage arithmetic
+//! policy and statistics to the solver (`Solver::step_fixed_by`); the stage arithmetic
 //! repeats the solver's own `erk_stages` operation for operation (tested bit for bit).
 
 use super::{
