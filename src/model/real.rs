@@ -3,8 +3,8 @@
 //!
 //! Every operation of [`F64x4`] is the IEEE operation of `f64` applied lane by lane (no
 //! fused multiply-add, no reassociation), and what is done per lane (angle reductions,
-//! table lookups) is the very same scalar code, so lane i of a batched evaluation equals the scalar
-//! evaluation of run i bit for bit.
+//! table lookups) is the very same scalar code, so lane i of a batched evaluation equals
+//! the scalar evaluation of run i bit for bit.
 
 use std::ops::{Add, Div, Mul, Neg, Sub};
 
@@ -212,6 +212,35 @@ lanewise!(Sub, sub, sub_s);
 lanewise!(Mul, mul, mul_s);
 lanewise!(Div, div, div_s);
 
+/// [`Real`] for a four-lane type `$t` (its lanes in field 0): the lane-wise parts by the
+/// shared helpers below, so [`F64x4`] and [`F64x4Avx`] differ only in their arithmetic.
+macro_rules! lanes_real {
+    ($t:ident) => {
+        impl $crate::model::real::Real for $t {
+            #[inline(always)]
+            fn splat(c: f64) -> Self {
+                $t([c; $crate::model::real::LANES])
+            }
+            #[inline(always)]
+            fn sin_cos(self) -> (Self, Self) {
+                $crate::model::real::lanes_sin_cos(self, self.0, $t)
+            }
+            #[inline(always)]
+            fn all_lanes(self, pred: impl Fn(f64) -> bool) -> bool {
+                self.0.iter().all(|&v| pred(v))
+            }
+            #[inline(always)]
+            fn map_lanes(self, f: impl Fn(f64) -> f64) -> Self {
+                $t(self.0.map(f))
+            }
+            #[inline(always)]
+            fn gather<'a, const N: usize>(self, f: impl Fn(f64) -> &'a [f64; N]) -> [Self; N] {
+                $crate::model::real::lanes_gather(self.0, f, $t)
+            }
+        }
+    };
+}
+
 impl Neg for F64x4 {
     type Output = F64x4;
     #[inline(always)]
@@ -259,7 +288,7 @@ pub(crate) fn avx_available() -> bool {
 
 #[cfg(all(target_arch = "x86_64", not(target_feature = "avx")))]
 mod avx_ops {
-    use super::{F64x4Avx, Real, LANES};
+    use super::{F64x4Avx, LANES};
     use std::arch::x86_64::{
         __m256d, _mm256_add_pd, _mm256_div_pd, _mm256_loadu_pd, _mm256_mul_pd, _mm256_set1_pd,
         _mm256_storeu_pd, _mm256_sub_pd,
@@ -327,28 +356,7 @@ mod avx_ops {
         }
     }
 
-    impl Real for F64x4Avx {
-        #[inline(always)]
-        fn splat(c: f64) -> Self {
-            F64x4Avx([c; LANES])
-        }
-        #[inline(always)]
-        fn sin_cos(self) -> (Self, Self) {
-            super::lanes_sin_cos(self, self.0, F64x4Avx)
-        }
-        #[inline(always)]
-        fn all_lanes(self, pred: impl Fn(f64) -> bool) -> bool {
-            self.0.iter().all(|&v| pred(v))
-        }
-        #[inline(always)]
-        fn map_lanes(self, f: impl Fn(f64) -> f64) -> Self {
-            F64x4Avx(self.0.map(f))
-        }
-        #[inline(always)]
-        fn gather<'a, const N: usize>(self, f: impl Fn(f64) -> &'a [f64; N]) -> [Self; N] {
-            super::lanes_gather(self.0, f, F64x4Avx)
-        }
-    }
+    lanes_real!(F64x4Avx);
 }
 
 /// sin/cos of lanes `x` (values `a`): the polynomial kernels on all lanes at once when
@@ -403,25 +411,4 @@ impl From<[f64; LANES]> for F64x4 {
 pub(crate) trait Lanes: Real + From<[f64; LANES]> + Into<[f64; LANES]> {}
 impl<T: Real + From<[f64; LANES]> + Into<[f64; LANES]>> Lanes for T {}
 
-impl Real for F64x4 {
-    #[inline(always)]
-    fn splat(c: f64) -> Self {
-        F64x4([c; LANES])
-    }
-    #[inline(always)]
-    fn sin_cos(self) -> (Self, Self) {
-        lanes_sin_cos(self, self.0, F64x4)
-    }
-    #[inline(always)]
-    fn all_lanes(self, pred: impl Fn(f64) -> bool) -> bool {
-        self.0.iter().all(|&v| pred(v))
-    }
-    #[inline(always)]
-    fn map_lanes(self, f: impl Fn(f64) -> f64) -> Self {
-        F64x4(self.0.map(f))
-    }
-    #[inline(always)]
-    fn gather<'a, const N: usize>(self, f: impl Fn(f64) -> &'a [f64; N]) -> [Self; N] {
-        lanes_gather(self.0, f, F64x4)
-    }
-}
+lanes_real!(F64x4);

@@ -10,11 +10,11 @@
 //! three rounds) and the kernels take the reduction's tail. glibc's `sincos` spent ~73
 //! instructions per call on dispatch and reduction that the small angles never need.
 //!
-//! Likewise the density's ln and exp (MODEL.md §3: ρ = ρ_ref·exp((e−1)·ln(T/T0))): on
-//! the primary ranges of `e_log.c` (x ∈ [√½, √2], no exponent reduction) and `e_exp.c`
-//! (|x| ≤ ½ ln 2, no reduction) the polynomial kernels are evaluated inline — H up to
-//! ≈ 4.5 km, the Beaver's whole operating range — else the same functions with their
-//! reductions. Only where no flyable state leads (angles beyond 10⁶ rad, exp beyond
+//! ln and exp (the density table's nodes and the formula off its grid,
+//! `model::atmosphere`; ln also in the noise transform): on the primary ranges of
+//! `e_log.c` (x ∈ [√½, √2], no exponent reduction) and `e_exp.c` (|x| ≤ ½ ln 2, no
+//! reduction) the polynomial kernels are evaluated inline, else the same functions with
+//! their reductions. Only where no flyable state leads (angles beyond 10⁶ rad, exp beyond
 //! ±700, ln of 0, negatives or subnormals) is the standard library called.
 
 // Coefficients are written exactly as published in fdlibm (k_sin.c, k_cos.c).
