@@ -1,9 +1,67 @@
 //! Explicit Runge–Kutta steps over any [`Tableau`]: fixed step, or adaptive with the
 //! embedded error estimate and FSAL reuse.
 
-use super::tableau::Tableau;
+use super::tableau::{FixedTableau, Tableau};
 use super::{Solver, StepError, System};
+use crate::model::real::Real;
 use nalgebra::{Const, DimMin, SVector};
+
+/// A right-hand side on state arrays, for [`rk_stages_array`]. Implementations mark
+/// `rhs_array` `#[inline(always)]`, so that it is compiled into (and with the target
+/// features of) the step that calls it; a closure would not be inlined reliably.
+pub(crate) trait ArrayRhs<T, const M: usize> {
+    /// dx/dt at (t, x).
+    fn rhs_array(&self, t: f64, x: &[T; M]) -> [T; M];
+}
+
+/// One step of the fixed-step tableau `F` from (t, x) to t_new = t + h on a state array
+/// of any [`Real`] type (`f64`, or several runs in SIMD lanes), with the right-hand side
+/// `rhs` inlined: per element the IEEE operations of the solver's own step
+/// ([`Solver::step`] through `erk_stages`: stage i at x + Σ (h·a_ij)·k_j, the last stage
+/// at exactly `t_new`, then x + Σ (h·b_i)·k_i, terms in order, zero coefficients
+/// skipped), so the same bits. For plants that compute their fixed steps themselves,
+/// compiled for the CPU around the model ([`Solver::step_fixed_by`]).
+#[inline(always)]
+pub(crate) fn rk_stages_array<T: Real, const M: usize, const S: usize, F: FixedTableau<S>>(
+    t: f64,
+    t_new: f64,
+    h: f64,
+    x: &[T; M],
+    rhs: &impl ArrayRhs<T, M>,
+) -> [T; M] {
+    let tab = &F::TAB;
+    // (Every stage is overwritten before it is read; k0 as the initial value lets the
+    // compiler drop the initialisation, which zeros would not.)
+    let mut k = [rhs.rhs_array(t, x); S];
+    for i in 1..S {
+        let mut xi = *x;
+        for (j, kj) in k.iter().enumerate().take(i) {
+            let a = tab.a[i][j];
+            if a != 0.0 {
+                let ha = h * a;
+                for n in 0..M {
+                    xi[n] = kj[n] * ha + xi[n];
+                }
+            }
+        }
+        let ti = if tab.c[i] == 1.0 {
+            t_new
+        } else {
+            t + tab.c[i] * h
+        };
+        k[i] = rhs.rhs_array(ti, &xi);
+    }
+    let mut x_new = *x;
+    for (i, ki) in k.iter().enumerate() {
+        if tab.b[i] != 0.0 {
+            let hb = h * tab.b[i];
+            for n in 0..M {
+                x_new[n] = ki[n] * hb + x_new[n];
+            }
+        }
+    }
+    x_new
+}
 
 /// Stage storage (up to 7 stages) and the FSAL derivative at the current point.
 #[derive(Debug, Clone)]

@@ -20,6 +20,7 @@
 mod adams;
 mod bdf;
 mod erk;
+pub(crate) use erk::{rk_stages_array, ArrayRhs};
 pub mod tableau;
 
 use crate::error::{Error, Result};
@@ -29,6 +30,21 @@ use nalgebra::{Const, DimMin, SVector};
 pub trait System<const N: usize> {
     /// The right-hand side at (t, x).
     fn rhs(&mut self, t: f64, x: &SVector<f64, N>) -> SVector<f64, N>;
+}
+
+/// A system that computes the stages of a fixed explicit step itself
+/// ([`Solver::step_own_stages`]), with exactly the operations of the solver's own step
+/// (e.g. through [`rk_stages_array`]).
+pub(crate) trait FixedStages<const N: usize>: System<N> {
+    /// The propagated solution at `t_new` = t + h of one step of tableau `F` from
+    /// (t, x), its last stage at exactly `t_new`.
+    fn fixed_stages<const S: usize, F: tableau::FixedTableau<S>>(
+        &self,
+        t: f64,
+        t_new: f64,
+        h: f64,
+        x: &SVector<f64, N>,
+    ) -> SVector<f64, N>;
 }
 
 impl<const N: usize, F: FnMut(f64, &SVector<f64, N>) -> SVector<f64, N>> System<N> for F {
@@ -405,23 +421,20 @@ where
         }
     }
 
-    /// One step of the fixed-step method of tableau `tab` (the solver's own, euler or
+    /// One step of the fixed-step method of tableau `F` (the solver's own, euler or
     /// rk4) whose stages the caller computes: `stages(t, t_new, h, x)` must return the
     /// tableau's propagated solution at `t_new`, as the solver's own step would (the
     /// last stage at exactly `t_new`). Step size, landing on `t_stop`, the finiteness
-    /// check and the statistics (S right-hand sides per step) are the solver's. For a
-    /// system that evaluates its stages faster than through [`System::rhs`] one at a
-    /// time (several runs in SIMD lanes, compiled for the CPU).
-    pub(crate) fn step_fixed_by<const S: usize>(
+    /// check and the statistics (S right-hand sides per step) are the solver's.
+    fn step_fixed_by<const S: usize, F: tableau::FixedTableau<S>>(
         &mut self,
-        tab: &tableau::Tableau<S>,
         t: &mut f64,
         x: &mut SVector<f64, N>,
         t_stop: f64,
         stages: impl FnOnce(f64, f64, f64, &SVector<f64, N>) -> SVector<f64, N>,
     ) -> Result<(), StepError> {
         debug_assert!(matches!(
-            (self.settings.method, tab.order),
+            (self.settings.method, F::TAB.order),
             (Method::Euler, 1) | (Method::Rk4, 4)
         ));
         if t_stop <= *t {
@@ -431,6 +444,43 @@ where
         let x_new = stages(*t, t_new, h, x);
         self.stats.rhs_evals += S as u64;
         self.accept_fixed(t, x, x_new, t_new, h)
+    }
+
+    /// One accepted step, as [`Solver::step`], but the fixed-step explicit methods
+    /// (euler, rk4) with the stages computed by the system itself
+    /// ([`FixedStages::fixed_stages`]: the model inlined, compiled for the CPU, several
+    /// runs in SIMD lanes); the same bits as the solver's own step.
+    pub(crate) fn step_own_stages<Sy: FixedStages<N>>(
+        &mut self,
+        sys: &mut Sy,
+        t: &mut f64,
+        x: &mut SVector<f64, N>,
+        t_stop: f64,
+    ) -> Result<(), StepError> {
+        use tableau::{EulerTab, Rk4Tab};
+        match self.settings.method {
+            Method::Euler => self.step_fixed_by::<1, EulerTab>(t, x, t_stop, |t, tn, h, x| {
+                sys.fixed_stages::<1, EulerTab>(t, tn, h, x)
+            }),
+            Method::Rk4 => self.step_fixed_by::<4, Rk4Tab>(t, x, t_stop, |t, tn, h, x| {
+                sys.fixed_stages::<4, Rk4Tab>(t, tn, h, x)
+            }),
+            _ => self.step_outlined(sys, t, x, t_stop),
+        }
+    }
+
+    /// [`Solver::step`] kept out of line: inlined into [`Solver::step_own_stages`], the
+    /// other methods' state would enlarge the fixed steps' stack frame (measured: the
+    /// lane run 9 % slower).
+    #[inline(never)]
+    fn step_outlined<S: System<N>>(
+        &mut self,
+        sys: &mut S,
+        t: &mut f64,
+        x: &mut SVector<f64, N>,
+        t_stop: f64,
+    ) -> Result<(), StepError> {
+        self.step(sys, t, x, t_stop)
     }
 
     /// Integrate from (t, x) to exactly `t_stop`.

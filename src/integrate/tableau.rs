@@ -57,6 +57,28 @@ pub const RK4: Tableau<4> = Tableau {
     fsal: false,
 };
 
+/// A fixed-step method's tableau as a type: code generic over it (the stages a plant
+/// computes itself, `FixedStages`) sees the coefficients as constants, so its
+/// loops unroll and the zero coefficients drop out at compile time.
+pub trait FixedTableau<const S: usize> {
+    /// The tableau.
+    const TAB: Tableau<S>;
+}
+
+/// Forward Euler as a type ([`EULER`]).
+#[derive(Debug, Clone, Copy)]
+pub struct EulerTab;
+impl FixedTableau<1> for EulerTab {
+    const TAB: Tableau<1> = EULER;
+}
+
+/// Classical RK4 as a type ([`RK4`]).
+#[derive(Debug, Clone, Copy)]
+pub struct Rk4Tab;
+impl FixedTableau<4> for Rk4Tab {
+    const TAB: Tableau<4> = RK4;
+}
+
 /// Bogacki–Shampine 3(2), FSAL (P. Bogacki, L.F. Shampine, "A 3(2) pair of Runge–Kutta
 /// formulas", Appl. Math. Lett. 2(4):321–325, 1989). Propagates the third-order solution.
 pub const BS23: Tableau<4> = Tableau {

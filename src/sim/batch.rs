@@ -11,9 +11,9 @@
 //! bit (tested). When a lane leaves the envelope or diverges, the batch is abandoned and
 //! its runs are made one by one, so statuses and messages are the scalar ones too.
 //!
-//! The batch computes its steps itself (`Batch::rk_step`: all stages, the model
-//! inlined, in one function compiled with AVX when the CPU has it) and leaves the step
-//! policy and statistics to the solver (`Solver::step_fixed_by`); the stage arithmetic
+//! The batch computes its steps itself (`FixedStages::fixed_stages`: all stages, the
+//! model inlined, in one function compiled with AVX when the CPU has it) and leaves the
+//! step policy and statistics to the solver (`Solver::step_own_stages`); the stage arithmetic
 //! repeats the solver's own `erk_stages` operation for operation (tested bit for bit).
 
 use super::{
@@ -21,8 +21,10 @@ use super::{
     Envelope, FilterVariant, NoiseMode, Plant, Recorder, RunOutput, RunSpec, NZ, Z,
 };
 use crate::error::Result;
-use crate::integrate::tableau::{self, Tableau};
-use crate::integrate::{all_finite, Method, Solver, StepError, System};
+use crate::integrate::tableau::FixedTableau;
+use crate::integrate::{
+    all_finite, rk_stages_array, ArrayRhs, FixedStages, Method, Solver, StepError, System,
+};
 #[cfg(all(target_arch = "x86_64", not(target_feature = "avx")))]
 use crate::model::real::{avx_available, F64x4Avx};
 use crate::model::real::{F64x4, Lanes, LANES};
@@ -150,14 +152,12 @@ impl Batch<'_> {
         std::array::from_fn(|i| if i < 12 { xd[i] } else { dxf[i - 12] })
     }
 
-    /// One step of the explicit tableau `tab` from (t, z) to t_new = t + h (exactly
+    /// One step of the fixed-step tableau `F` from (t, z) to t_new = t + h (exactly
     /// t_new at the last stage), lane-wise: per lane the IEEE operations of the
-    /// solver's own step (`erk_stages`: stage i at x + Σ (h·a_ij)·k_j, then
-    /// x + Σ (h·b_i)·k_i, terms in order, zero coefficients skipped).
+    /// solver's own step ([`rk_stages_array`]).
     #[inline(always)]
-    fn rk_step_lanes<T: Lanes, const S: usize>(
+    fn rk_step_lanes<T: Lanes, const S: usize, F: FixedTableau<S>>(
         &self,
-        tab: &Tableau<S>,
         t: f64,
         t_new: f64,
         h: f64,
@@ -166,69 +166,60 @@ impl Batch<'_> {
         let x: [T; NZ] = to_lanes(z);
         // Held noise is constant over a step.
         let w = self.noise_lanes::<T>();
-        // (Every stage is overwritten before it is read; k0 as the initial value lets
-        // the compiler drop the initialisation, which zeros would not.)
-        let mut k = [self.rhs_lanes(t, w, &x); S];
-        for i in 1..S {
-            let mut xi = x;
-            for (j, kj) in k.iter().enumerate().take(i) {
-                let a = tab.a[i][j];
-                if a != 0.0 {
-                    let ha = h * a;
-                    for n in 0..NZ {
-                        xi[n] = kj[n] * ha + xi[n];
-                    }
-                }
-            }
-            let ti = if tab.c[i] == 1.0 {
-                t_new
-            } else {
-                t + tab.c[i] * h
-            };
-            k[i] = self.rhs_lanes(ti, w, &xi);
-        }
-        let mut x_new = x;
-        for (i, ki) in k.iter().enumerate() {
-            if tab.b[i] != 0.0 {
-                let hb = h * tab.b[i];
-                for n in 0..NZ {
-                    x_new[n] = ki[n] * hb + x_new[n];
-                }
-            }
-        }
-        from_lanes(&x_new)
+        let rhs = LaneRhs { batch: self, w };
+        from_lanes(&rk_stages_array::<T, NZ, S, F>(t, t_new, h, &x, &rhs))
     }
 
     /// [`Batch::rk_step_lanes`] compiled with AVX, on [`F64x4Avx`] lanes.
     #[cfg(all(target_arch = "x86_64", not(target_feature = "avx")))]
     #[target_feature(enable = "avx")]
-    fn rk_step_avx<const S: usize>(
+    fn rk_step_avx<const S: usize, F: FixedTableau<S>>(
         &self,
-        tab: &Tableau<S>,
         t: f64,
         t_new: f64,
         h: f64,
         z: &ZB,
     ) -> ZB {
-        self.rk_step_lanes::<F64x4Avx, S>(tab, t, t_new, h, z)
+        self.rk_step_lanes::<F64x4Avx, S, F>(t, t_new, h, z)
     }
+}
 
-    /// One step of `tab`: AVX-compiled when the CPU has AVX (and the build does not
-    /// assume it), else on [`F64x4`]; the same bits either way.
+impl FixedStages<NB> for Batch<'_> {
+    /// AVX-compiled when the CPU has AVX (and the build does not assume it), else on
+    /// [`F64x4`]; the same bits either way.
     #[inline(always)]
-    fn rk_step<const S: usize>(&self, tab: &Tableau<S>, t: f64, t_new: f64, h: f64, z: &ZB) -> ZB {
+    fn fixed_stages<const S: usize, F: FixedTableau<S>>(
+        &self,
+        t: f64,
+        t_new: f64,
+        h: f64,
+        z: &ZB,
+    ) -> ZB {
         #[cfg(all(target_arch = "x86_64", not(target_feature = "avx")))]
         if avx_available() {
             // SAFETY: the CPU has AVX.
-            return unsafe { self.rk_step_avx(tab, t, t_new, h, z) };
+            return unsafe { self.rk_step_avx::<S, F>(t, t_new, h, z) };
         }
-        self.rk_step_lanes::<F64x4, S>(tab, t, t_new, h, z)
+        self.rk_step_lanes::<F64x4, S, F>(t, t_new, h, z)
+    }
+}
+
+/// The batch's right-hand side over one step (the held noise `w` of its lanes).
+struct LaneRhs<'b, 'a, T> {
+    batch: &'b Batch<'a>,
+    w: Option<[T; 3]>,
+}
+
+impl<T: Lanes> ArrayRhs<T, NZ> for LaneRhs<'_, '_, T> {
+    #[inline(always)]
+    fn rhs_array(&self, t: f64, z: &[T; NZ]) -> [T; NZ] {
+        self.batch.rhs_lanes(t, self.w, z)
     }
 }
 
 impl System<NB> for Batch<'_> {
     /// The solver's generic path (not used by the batch's own steps, which compute
-    /// the same stages lane-wise in [`Batch::rk_step`]).
+    /// the same stages lane-wise in [`FixedStages::fixed_stages`]).
     fn rhs(&mut self, t: f64, z: &ZB) -> ZB {
         let w = self.noise_lanes::<F64x4>();
         from_lanes(&self.rhs_lanes(t, w, &to_lanes(z)))
@@ -291,15 +282,7 @@ impl Plant<NB> for Batch<'_> {
         z: &mut ZB,
         t_stop: f64,
     ) -> std::result::Result<(), StepError> {
-        match solver.settings().method {
-            Method::Euler => solver.step_fixed_by(&tableau::EULER, t, z, t_stop, |t, tn, h, z| {
-                self.rk_step(&tableau::EULER, t, tn, h, z)
-            }),
-            Method::Rk4 => solver.step_fixed_by(&tableau::RK4, t, z, t_stop, |t, tn, h, z| {
-                self.rk_step(&tableau::RK4, t, tn, h, z)
-            }),
-            _ => solver.step(self, t, z, t_stop),
-        }
+        solver.step_own_stages(self, t, z, t_stop)
     }
     fn check(&self, z: &ZB, e: &Envelope) -> Option<String> {
         if !all_finite(z) {

@@ -19,7 +19,10 @@ pub mod batch;
 pub mod signals;
 
 use crate::error::{Error, Result};
-use crate::integrate::{all_finite, Settings, Solver, Stats, StepError, System};
+use crate::integrate::tableau::FixedTableau;
+use crate::integrate::{
+    all_finite, rk_stages_array, ArrayRhs, FixedStages, Settings, Solver, Stats, StepError, System,
+};
 use crate::model::state::ix;
 use crate::model::{Beaver, BetaDotMode, Vec12};
 use crate::trim::{trim, TrimPoint, TrimSpec};
@@ -345,6 +348,85 @@ mod tests {
         assert_eq!(&CHANNELS[13..19], &crate::model::INPUT_NAMES[..6]);
         assert_eq!(&CHANNELS[19..25], &crate::model::INPUT_NAMES[6..]);
     }
+
+    /// A single run's own fixed steps (the model inlined, AVX-compiled on this CPU when
+    /// it has AVX; and the portable form) equal the solver's generic step through
+    /// [`System::rhs`] bit for bit: rk4 and euler, every filter variant, held and
+    /// per-step noise, no turbulence, with a block and a ramp input crossing the run.
+    #[test]
+    fn own_fixed_steps_equal_generic_solver_steps_bit_for_bit() {
+        use crate::integrate::tableau::{EulerTab, Rk4Tab};
+        let turbs = [
+            None,
+            Some((FilterVariant::Constant, NoiseMode::Held)),
+            Some((FilterVariant::Varying, NoiseMode::Held)),
+            Some((FilterVariant::Discrete, NoiseMode::Held)),
+            Some((FilterVariant::Varying, NoiseMode::PerStepScaled)),
+        ];
+        for (method, h) in [
+            (crate::integrate::Method::Rk4, 0.01),
+            (crate::integrate::Method::Euler, 0.005),
+        ] {
+            for turb in turbs {
+                let spec = RunSpec {
+                    integrator: Settings::fixed(method, h),
+                    replicate: 3,
+                    turbulence: turb.map(|(filter, noise)| TurbulenceSpec {
+                        filter,
+                        noise,
+                        ..TurbulenceSpec::oloop2()
+                    }),
+                    inputs: vec![
+                        "elevator:block:amplitude=-0.05,start=0.5,duration=1"
+                            .parse()
+                            .unwrap(),
+                        "aileron:ramp:amplitude=0.02,start=0.2,duration=1"
+                            .parse()
+                            .unwrap(),
+                    ],
+                    ..RunSpec::default()
+                };
+                spec.validate().unwrap();
+                let tp = crate::trim::trim(&Beaver::fdc(), &spec.trim).unwrap();
+                let (mut sys, z0) = Aircraft::at_start(&spec, &tp);
+                let (mut za, mut zb) = (z0, z0);
+                let (mut ta, mut tb) = (0.0, 0.0);
+                let mut sa = Solver::<NZ>::new(spec.integrator).unwrap();
+                let mut sb = Solver::<NZ>::new(spec.integrator).unwrap();
+                let per_step = matches!(turb, Some((_, NoiseMode::PerStepScaled)));
+                for k in 0..300u64 {
+                    if per_step {
+                        Plant::per_step(&mut sys, Some(h));
+                    } else {
+                        Plant::held(&mut sys, k, ta);
+                    }
+                    let t_stop = (k + 1) as f64 * h;
+                    sys.set_t_mid(0.5 * (ta + t_stop));
+                    // The portable form of the same step (before either solver moves).
+                    let zp = if method == crate::integrate::Method::Rk4 {
+                        sys.rk_step_inlined::<4, Rk4Tab>(ta, t_stop, t_stop - ta, &za)
+                    } else {
+                        sys.rk_step_inlined::<1, EulerTab>(ta, t_stop, t_stop - ta, &za)
+                    };
+                    sa.step(&mut sys, &mut ta, &mut za, t_stop).unwrap();
+                    Plant::step(&mut sys, &mut sb, &mut tb, &mut zb, t_stop).unwrap();
+                    assert_eq!(ta.to_bits(), tb.to_bits());
+                    for i in 0..NZ {
+                        let what = format!("{method} {turb:?} step {k} state {i}");
+                        assert_eq!(za[i].to_bits(), zb[i].to_bits(), "{what}");
+                        assert_eq!(za[i].to_bits(), zp[i].to_bits(), "portable {what}");
+                    }
+                }
+                assert_eq!(sa.stats(), sb.stats());
+                // The inputs and the noise reached the states (the discrete filters keep
+                // their states outside z).
+                assert_ne!(za[ix::P], z0[ix::P]);
+                if turb.is_some_and(|(f, _)| f != FilterVariant::Discrete) {
+                    assert_ne!(za[12], z0[12]);
+                }
+            }
+        }
+    }
 }
 
 /// Column index of a channel.
@@ -625,15 +707,88 @@ impl<'a> Aircraft<'a> {
     }
 }
 
+impl Aircraft<'_> {
+    /// Right-hand side at (t, z): the model through [`Beaver::derivatives`] (its own
+    /// CPU dispatch), or with `INLINED` its equations inlined into the caller.
+    #[inline(always)]
+    fn rhs_by<const INLINED: bool>(&self, t: f64, z: &Z) -> Z {
+        let mut dz = Z::zeros();
+        let (u, _, _) = self.inputs_at(t, self.t_mid, z, &mut dz);
+        let x: [f64; 12] = std::array::from_fn(|i| z[i]);
+        let xd = if INLINED {
+            self.model.derivatives_t(&x, &u.data.0[0])
+        } else {
+            self.model.derivatives(&Vec12::from(x), &u).data.0[0]
+        };
+        dz.as_mut_slice()[..12].copy_from_slice(&xd);
+        dz
+    }
+
+    /// One fixed step of tableau `F` (euler, rk4) from (t, z), all stages with the
+    /// model inlined ([`rk_stages_array`]: the solver's own operations, so the same bits).
+    #[inline(always)]
+    fn rk_step_inlined<const S: usize, F: FixedTableau<S>>(
+        &self,
+        t: f64,
+        t_new: f64,
+        h: f64,
+        z: &Z,
+    ) -> Z {
+        Z::from(rk_stages_array::<f64, NZ, S, F>(
+            t,
+            t_new,
+            h,
+            &z.data.0[0],
+            self,
+        ))
+    }
+
+    /// [`Aircraft::rk_step_inlined`] compiled with AVX (the model's equations inlined:
+    /// 18 % fewer instructions than SSE2, the same IEEE operations).
+    #[cfg(all(target_arch = "x86_64", not(target_feature = "avx")))]
+    #[target_feature(enable = "avx")]
+    fn rk_step_avx<const S: usize, F: FixedTableau<S>>(
+        &self,
+        t: f64,
+        t_new: f64,
+        h: f64,
+        z: &Z,
+    ) -> Z {
+        self.rk_step_inlined::<S, F>(t, t_new, h, z)
+    }
+}
+
+impl FixedStages<NZ> for Aircraft<'_> {
+    /// AVX-compiled when the CPU has AVX (and the build does not assume it), else
+    /// portable; the same bits either way.
+    #[inline(always)]
+    fn fixed_stages<const S: usize, F: FixedTableau<S>>(
+        &self,
+        t: f64,
+        t_new: f64,
+        h: f64,
+        z: &Z,
+    ) -> Z {
+        #[cfg(all(target_arch = "x86_64", not(target_feature = "avx")))]
+        if crate::model::real::avx_available() {
+            // SAFETY: the CPU has AVX.
+            return unsafe { self.rk_step_avx::<S, F>(t, t_new, h, z) };
+        }
+        self.rk_step_inlined::<S, F>(t, t_new, h, z)
+    }
+}
+
+impl ArrayRhs<f64, NZ> for Aircraft<'_> {
+    #[inline(always)]
+    fn rhs_array(&self, t: f64, z: &[f64; NZ]) -> [f64; NZ] {
+        self.rhs_by::<true>(t, &Z::from(*z)).data.0[0]
+    }
+}
+
 impl System<NZ> for Aircraft<'_> {
     #[inline(always)]
     fn rhs(&mut self, t: f64, z: &Z) -> Z {
-        let mut dz = Z::zeros();
-        let (u, _, _) = self.inputs_at(t, self.t_mid, z, &mut dz);
-        let x: Vec12 = z.fixed_rows::<12>(0).into_owned();
-        let xd = self.model.derivatives(&x, &u);
-        dz.fixed_rows_mut::<12>(0).copy_from(&xd);
-        dz
+        self.rhs_by::<false>(t, z)
     }
 }
 
@@ -729,6 +884,17 @@ impl Plant<NZ> for Aircraft<'_> {
     }
     fn record(&self, t: f64, z: &Z, records: &mut [Recorder]) {
         record(self, t, z, &mut records[0]);
+    }
+    fn step(
+        &mut self,
+        solver: &mut Solver<NZ>,
+        t: &mut f64,
+        z: &mut Z,
+        t_stop: f64,
+    ) -> std::result::Result<(), StepError> {
+        // Euler and rk4 with the stages computed here, the model inlined (the
+        // solver's own step calls f through `System::rhs` per stage).
+        solver.step_own_stages(self, t, z, t_stop)
     }
     fn check(&self, z: &Z, e: &Envelope) -> Option<String> {
         check_envelope(z, e)
