@@ -1,5 +1,6 @@
 //! The reference OLOOP2 run (rk4 at 0.01 s, held noise) in a loop, for profilers:
-//! `cargo run --release --example ref_run -- 20 [psd]`.
+//! `cargo run --release --example ref_run -- 20 [psd] [rk45]` (rk45: the reference run
+//! with rk45 at rtol = atol = 1e-7 instead of rk4 at 0.01 s, as the rk45 bench).
 use beaver_mc::integrate::{Method, Settings};
 use beaver_mc::sim::{simulate_from, RunSpec};
 fn main() {
@@ -13,8 +14,13 @@ fn main() {
         .nth(1)
         .and_then(|s| s.parse().ok())
         .unwrap_or(20);
+    let rk45 = std::env::args().any(|a| a == "rk45");
     let spec = RunSpec {
-        integrator: Settings::fixed(Method::Rk4, 0.01),
+        integrator: if rk45 {
+            Settings::default()
+        } else {
+            Settings::fixed(Method::Rk4, 0.01)
+        },
         ..RunSpec::default()
     };
     let tp = beaver_mc::trim::trim(&beaver_mc::model::Beaver::fdc(), &spec.trim).unwrap();

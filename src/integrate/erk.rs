@@ -1,7 +1,7 @@
 //! Explicit Runge–Kutta steps over any [`Tableau`]: fixed step, or adaptive with the
 //! embedded error estimate and FSAL reuse.
 
-use super::tableau::{FixedTableau, Tableau};
+use super::tableau::{ConstTableau, Tableau};
 use super::{Solver, StepError, System};
 use crate::model::real::Real;
 use nalgebra::{Const, DimMin, SVector};
@@ -14,25 +14,27 @@ pub(crate) trait ArrayRhs<T, const M: usize> {
     fn rhs_array(&self, t: f64, x: &[T; M]) -> [T; M];
 }
 
-/// One step of the fixed-step tableau `F` from (t, x) to t_new = t + h on a state array
-/// of any [`Real`] type (`f64`, or several runs in SIMD lanes), with the right-hand side
-/// `rhs` inlined: per element the IEEE operations of the solver's own step
-/// ([`Solver::step`] through `erk_stages`: stage i at x + Σ (h·a_ij)·k_j, the last stage
-/// at exactly `t_new`, then x + Σ (h·b_i)·k_i, terms in order, zero coefficients
-/// skipped), so the same bits. For plants that compute their fixed steps themselves,
-/// compiled for the CPU around the model ([`Solver::step_fixed_by`]).
+/// The stages of one step of tableau `F` from (t, x) to t_new = t + h on a state array
+/// of any [`Real`] type (`f64`, or several runs in SIMD lanes), from the first stage `k0`
+/// = f(t, x), with the right-hand side `rhs` inlined: per element the IEEE operations of
+/// the solver's own step (`erk_stages`: stage i at x + Σ (h·a_ij)·k_j, the last stage at
+/// exactly `t_new`, then x + Σ (h·b_i)·k_i and the error Σ (h·e_i)·k_i, terms in order,
+/// zero coefficients skipped), so the same bits. Returns (x_new, error, last stage); for
+/// systems that compute their steps themselves, compiled for the CPU around the model
+/// ([`Solver::step_own_stages`]).
 #[inline(always)]
-pub(crate) fn rk_stages_array<T: Real, const M: usize, const S: usize, F: FixedTableau<S>>(
+pub(crate) fn rk_stages_array<T: Real, const M: usize, const S: usize, F: ConstTableau<S>>(
     t: f64,
     t_new: f64,
     h: f64,
     x: &[T; M],
+    k0: [T; M],
     rhs: &impl ArrayRhs<T, M>,
-) -> [T; M] {
+) -> ([T; M], [T; M], [T; M]) {
     let tab = &F::TAB;
     // (Every stage is overwritten before it is read; k0 as the initial value lets the
     // compiler drop the initialisation, which zeros would not.)
-    let mut k = [rhs.rhs_array(t, x); S];
+    let mut k = [k0; S];
     for i in 1..S {
         let mut xi = *x;
         for (j, kj) in k.iter().enumerate().take(i) {
@@ -52,6 +54,7 @@ pub(crate) fn rk_stages_array<T: Real, const M: usize, const S: usize, F: FixedT
         k[i] = rhs.rhs_array(ti, &xi);
     }
     let mut x_new = *x;
+    let mut err = [T::splat(0.0); M];
     for (i, ki) in k.iter().enumerate() {
         if tab.b[i] != 0.0 {
             let hb = h * tab.b[i];
@@ -59,8 +62,14 @@ pub(crate) fn rk_stages_array<T: Real, const M: usize, const S: usize, F: FixedT
                 x_new[n] = ki[n] * hb + x_new[n];
             }
         }
+        if tab.e[i] != 0.0 {
+            let he = h * tab.e[i];
+            for n in 0..M {
+                err[n] = ki[n] * he + err[n];
+            }
+        }
     }
-    x_new
+    (x_new, err, k[S - 1])
 }
 
 /// Stage storage (up to 7 stages) and the FSAL derivative at the current point.
@@ -130,6 +139,18 @@ where
         (x_new, err)
     }
 
+    /// The current point's derivative f0 (valid after `ensure_f0`).
+    pub(super) fn erk_f0(&self) -> &SVector<f64, N> {
+        &self.erk.f0
+    }
+
+    /// Record stages computed outside (`erk_adaptive_by`): the last stage (FSAL) and
+    /// the S − 1 evaluations after f0.
+    pub(super) fn erk_set_last_stage<const S: usize>(&mut self, k_last: SVector<f64, N>) {
+        self.erk.k[S - 1] = k_last;
+        self.stats.rhs_evals += S as u64 - 1;
+    }
+
     fn ensure_f0<Sy: System<N>>(&mut self, sys: &mut Sy, t: f64, x: &SVector<f64, N>) {
         if !self.erk.f_valid {
             self.erk.f0 = self.eval(sys, t, x);
@@ -194,6 +215,31 @@ where
         x: &mut SVector<f64, N>,
         t_stop: f64,
     ) -> Result<(), StepError> {
+        self.erk_adaptive_by(tab, sys, t, x, t_stop, |s, sys, t, t_new, x, h| {
+            s.erk_stages(tab, sys, t, t_new, x, h)
+        })
+    }
+
+    /// One accepted adaptive step of `tab`, each attempt's stages from `stages(solver,
+    /// sys, t, t_new, x, h)`, which returns (x_new, error) with the last stage in
+    /// `erk.k[S − 1]` and the S − 1 evaluations counted, as `erk_stages` does.
+    #[inline(always)]
+    pub(super) fn erk_adaptive_by<const S: usize, Sy: System<N>>(
+        &mut self,
+        tab: &Tableau<S>,
+        sys: &mut Sy,
+        t: &mut f64,
+        x: &mut SVector<f64, N>,
+        t_stop: f64,
+        mut stages: impl FnMut(
+            &mut Self,
+            &mut Sy,
+            f64,
+            f64,
+            &SVector<f64, N>,
+            f64,
+        ) -> (SVector<f64, N>, SVector<f64, N>),
+    ) -> Result<(), StepError> {
         self.ensure_f0(sys, *t, x);
         if self.h <= 0.0 {
             let f0 = self.erk.f0;
@@ -205,7 +251,7 @@ where
             let h_prop = self.h.min(self.settings.max_step);
             let (h, reaches) = Self::fit(h_prop, *t, t_stop);
             let t_new = if reaches { t_stop } else { *t + h };
-            let (x_new, e) = self.erk_stages(tab, sys, *t, t_new, x, h);
+            let (x_new, e) = stages(self, sys, *t, t_new, x, h);
             let finite = super::all_finite(&x_new);
             let err = if finite {
                 self.err_norm(&e, x, &x_new)

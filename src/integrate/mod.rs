@@ -32,19 +32,35 @@ pub trait System<const N: usize> {
     fn rhs(&mut self, t: f64, x: &SVector<f64, N>) -> SVector<f64, N>;
 }
 
-/// A system that computes the stages of a fixed explicit step itself
-/// ([`Solver::step_own_stages`]), with exactly the operations of the solver's own step
-/// (e.g. through [`rk_stages_array`]).
+/// A system that computes the stages of its fixed explicit steps (euler, rk4) itself
+/// ([`Solver::step_own_fixed`]: the model inlined, compiled for the CPU, several runs in
+/// SIMD lanes), with exactly the operations of the solver's own step (through
+/// [`rk_stages_array`]).
 pub(crate) trait FixedStages<const N: usize>: System<N> {
-    /// The propagated solution at `t_new` = t + h of one step of tableau `F` from
-    /// (t, x), its last stage at exactly `t_new`.
-    fn fixed_stages<const S: usize, F: tableau::FixedTableau<S>>(
+    /// The solution at `t_new` = t + h of one step of tableau `F` from (t, x), its last
+    /// stage at exactly `t_new`.
+    fn fixed_stages<const S: usize, F: tableau::ConstTableau<S>>(
         &self,
         t: f64,
         t_new: f64,
         h: f64,
         x: &SVector<f64, N>,
     ) -> SVector<f64, N>;
+}
+
+/// A system that also computes the stages of adaptive embedded steps (rk23, rk45,
+/// rk45-fehlberg) itself ([`Solver::step_own_stages`]).
+pub(crate) trait EmbeddedStages<const N: usize>: FixedStages<N> {
+    /// (x_new, error estimate, last stage) of one step of tableau `F` from (t, x) to
+    /// `t_new` = t + h, from the first stage `k0` = f(t, x).
+    fn embedded_stages<const S: usize, F: tableau::ConstTableau<S>>(
+        &self,
+        t: f64,
+        t_new: f64,
+        h: f64,
+        x: &SVector<f64, N>,
+        k0: &SVector<f64, N>,
+    ) -> (SVector<f64, N>, SVector<f64, N>, SVector<f64, N>);
 }
 
 impl<const N: usize, F: FnMut(f64, &SVector<f64, N>) -> SVector<f64, N>> System<N> for F {
@@ -426,7 +442,7 @@ where
     /// tableau's propagated solution at `t_new`, as the solver's own step would (the
     /// last stage at exactly `t_new`). Step size, landing on `t_stop`, the finiteness
     /// check and the statistics (S right-hand sides per step) are the solver's.
-    fn step_fixed_by<const S: usize, F: tableau::FixedTableau<S>>(
+    fn step_fixed_by<const S: usize, F: tableau::ConstTableau<S>>(
         &mut self,
         t: &mut f64,
         x: &mut SVector<f64, N>,
@@ -446,11 +462,27 @@ where
         self.accept_fixed(t, x, x_new, t_new, h)
     }
 
-    /// One accepted step, as [`Solver::step`], but the fixed-step explicit methods
-    /// (euler, rk4) with the stages computed by the system itself
-    /// ([`FixedStages::fixed_stages`]: the model inlined, compiled for the CPU, several
-    /// runs in SIMD lanes); the same bits as the solver's own step.
-    pub(crate) fn step_own_stages<Sy: FixedStages<N>>(
+    /// One accepted adaptive step of tableau `F` with the stages computed by `sys`
+    /// ([`EmbeddedStages::embedded_stages`]); step control, FSAL and statistics the
+    /// solver's.
+    fn erk_adaptive_own<const S: usize, F: tableau::ConstTableau<S>, Sy: EmbeddedStages<N>>(
+        &mut self,
+        sys: &mut Sy,
+        t: &mut f64,
+        x: &mut SVector<f64, N>,
+        t_stop: f64,
+    ) -> Result<(), StepError> {
+        self.erk_adaptive_by(&F::TAB, sys, t, x, t_stop, |s, sys, t, t_new, x, h| {
+            let (x_new, err, k_last) = sys.embedded_stages::<S, F>(t, t_new, h, x, s.erk_f0());
+            s.erk_set_last_stage::<S>(k_last);
+            (x_new, err)
+        })
+    }
+
+    /// One accepted step, as [`Solver::step`], but euler and rk4 with the stages
+    /// computed by the system itself ([`FixedStages::fixed_stages`]); the same bits as
+    /// the solver's own step.
+    pub(crate) fn step_own_fixed<Sy: FixedStages<N>>(
         &mut self,
         sys: &mut Sy,
         t: &mut f64,
@@ -469,7 +501,33 @@ where
         }
     }
 
-    /// [`Solver::step`] kept out of line: inlined into [`Solver::step_own_stages`], the
+    /// One accepted step, as [`Solver::step`], but the explicit Runge–Kutta methods
+    /// (euler, rk4; rk23, rk45, rk45-fehlberg when adaptive) with the stages computed by
+    /// the system itself ([`EmbeddedStages`]: the model inlined, compiled for the CPU);
+    /// the same bits as the solver's own step.
+    pub(crate) fn step_own_stages<Sy: EmbeddedStages<N>>(
+        &mut self,
+        sys: &mut Sy,
+        t: &mut f64,
+        x: &mut SVector<f64, N>,
+        t_stop: f64,
+    ) -> Result<(), StepError> {
+        use tableau::{Bs23Tab, Dopri5Tab, Rkf45Tab};
+        if t_stop <= *t {
+            return Ok(());
+        }
+        let adaptive = self.settings.step.is_none();
+        match self.settings.method {
+            Method::Rk23 if adaptive => self.erk_adaptive_own::<4, Bs23Tab, _>(sys, t, x, t_stop),
+            Method::Rk45 if adaptive => self.erk_adaptive_own::<7, Dopri5Tab, _>(sys, t, x, t_stop),
+            Method::Rk45Fehlberg if adaptive => {
+                self.erk_adaptive_own::<6, Rkf45Tab, _>(sys, t, x, t_stop)
+            }
+            _ => self.step_own_fixed(sys, t, x, t_stop),
+        }
+    }
+
+    /// [`Solver::step`] kept out of line: inlined into [`Solver::step_own_fixed`], the
     /// other methods' state would enlarge the fixed steps' stack frame (measured: the
     /// lane run 9 % slower).
     #[inline(never)]

@@ -57,28 +57,6 @@ pub const RK4: Tableau<4> = Tableau {
     fsal: false,
 };
 
-/// A fixed-step method's tableau as a type: code generic over it (the stages a plant
-/// computes itself, `FixedStages`) sees the coefficients as constants, so its
-/// loops unroll and the zero coefficients drop out at compile time.
-pub trait FixedTableau<const S: usize> {
-    /// The tableau.
-    const TAB: Tableau<S>;
-}
-
-/// Forward Euler as a type ([`EULER`]).
-#[derive(Debug, Clone, Copy)]
-pub struct EulerTab;
-impl FixedTableau<1> for EulerTab {
-    const TAB: Tableau<1> = EULER;
-}
-
-/// Classical RK4 as a type ([`RK4`]).
-#[derive(Debug, Clone, Copy)]
-pub struct Rk4Tab;
-impl FixedTableau<4> for Rk4Tab {
-    const TAB: Tableau<4> = RK4;
-}
-
 /// Bogacki–Shampine 3(2), FSAL (P. Bogacki, L.F. Shampine, "A 3(2) pair of Runge–Kutta
 /// formulas", Appl. Math. Lett. 2(4):321–325, 1989). Propagates the third-order solution.
 pub const BS23: Tableau<4> = Tableau {
@@ -235,6 +213,46 @@ pub const RKF45: Tableau<6> = Tableau {
     err_order: 4,
     fsal: false,
 };
+
+/// A tableau as a type: code generic over it (the stages a system computes itself,
+/// `OwnStages`) sees the coefficients as constants, so its loops unroll and the zero
+/// coefficients drop out at compile time.
+pub trait ConstTableau<const S: usize> {
+    /// The tableau.
+    const TAB: Tableau<S>;
+}
+
+macro_rules! tableau_type {
+    ($(#[$doc:meta])* $name:ident, $s:literal, $tab:ident) => {
+        $(#[$doc])*
+        #[derive(Debug, Clone, Copy)]
+        pub struct $name;
+        impl ConstTableau<$s> for $name {
+            const TAB: Tableau<$s> = $tab;
+        }
+    };
+}
+
+tableau_type!(
+    /// [`EULER`] as a type.
+    EulerTab, 1, EULER
+);
+tableau_type!(
+    /// [`RK4`] as a type.
+    Rk4Tab, 4, RK4
+);
+tableau_type!(
+    /// [`BS23`] as a type.
+    Bs23Tab, 4, BS23
+);
+tableau_type!(
+    /// [`DOPRI5`] as a type.
+    Dopri5Tab, 7, DOPRI5
+);
+tableau_type!(
+    /// [`RKF45`] as a type.
+    Rkf45Tab, 6, RKF45
+);
 
 #[cfg(test)]
 mod tests {

@@ -13,7 +13,7 @@
 //!
 //! The batch computes its steps itself (`FixedStages::fixed_stages`: all stages, the
 //! model inlined, in one function compiled with AVX when the CPU has it) and leaves the
-//! step policy and statistics to the solver (`Solver::step_own_stages`); the stage arithmetic
+//! step policy and statistics to the solver (`Solver::step_own_fixed`); the stage arithmetic
 //! repeats the solver's own `erk_stages` operation for operation (tested bit for bit).
 
 use super::{
@@ -21,7 +21,7 @@ use super::{
     Envelope, FilterVariant, NoiseMode, Plant, Recorder, RunOutput, RunSpec, NZ, Z,
 };
 use crate::error::Result;
-use crate::integrate::tableau::FixedTableau;
+use crate::integrate::tableau::ConstTableau;
 use crate::integrate::{
     all_finite, rk_stages_array, ArrayRhs, FixedStages, Method, Solver, StepError, System,
 };
@@ -152,11 +152,11 @@ impl Batch<'_> {
         std::array::from_fn(|i| if i < 12 { xd[i] } else { dxf[i - 12] })
     }
 
-    /// One step of the fixed-step tableau `F` from (t, z) to t_new = t + h (exactly
-    /// t_new at the last stage), lane-wise: per lane the IEEE operations of the
-    /// solver's own step ([`rk_stages_array`]).
+    /// One step of tableau `F` from (t, z) to t_new = t + h (exactly t_new at the
+    /// last stage), lane-wise: per lane the IEEE operations of the solver's own step
+    /// ([`rk_stages_array`]).
     #[inline(always)]
-    fn rk_step_lanes<T: Lanes, const S: usize, F: FixedTableau<S>>(
+    fn rk_step_lanes<T: Lanes, const S: usize, F: ConstTableau<S>>(
         &self,
         t: f64,
         t_new: f64,
@@ -167,13 +167,14 @@ impl Batch<'_> {
         // Held noise is constant over a step.
         let w = self.noise_lanes::<T>();
         let rhs = LaneRhs { batch: self, w };
-        from_lanes(&rk_stages_array::<T, NZ, S, F>(t, t_new, h, &x, &rhs))
+        let k0 = rhs.rhs_array(t, &x);
+        from_lanes(&rk_stages_array::<T, NZ, S, F>(t, t_new, h, &x, k0, &rhs).0)
     }
 
     /// [`Batch::rk_step_lanes`] compiled with AVX, on [`F64x4Avx`] lanes.
     #[cfg(all(target_arch = "x86_64", not(target_feature = "avx")))]
     #[target_feature(enable = "avx")]
-    fn rk_step_avx<const S: usize, F: FixedTableau<S>>(
+    fn rk_step_avx<const S: usize, F: ConstTableau<S>>(
         &self,
         t: f64,
         t_new: f64,
@@ -188,7 +189,7 @@ impl FixedStages<NB> for Batch<'_> {
     /// AVX-compiled when the CPU has AVX (and the build does not assume it), else on
     /// [`F64x4`]; the same bits either way.
     #[inline(always)]
-    fn fixed_stages<const S: usize, F: FixedTableau<S>>(
+    fn fixed_stages<const S: usize, F: ConstTableau<S>>(
         &self,
         t: f64,
         t_new: f64,
@@ -282,7 +283,7 @@ impl Plant<NB> for Batch<'_> {
         z: &mut ZB,
         t_stop: f64,
     ) -> std::result::Result<(), StepError> {
-        solver.step_own_stages(self, t, z, t_stop)
+        solver.step_own_fixed(self, t, z, t_stop)
     }
     fn check(&self, z: &ZB, e: &Envelope) -> Option<String> {
         if !all_finite(z) {

@@ -19,9 +19,10 @@ pub mod batch;
 pub mod signals;
 
 use crate::error::{Error, Result};
-use crate::integrate::tableau::FixedTableau;
+use crate::integrate::tableau::ConstTableau;
 use crate::integrate::{
-    all_finite, rk_stages_array, ArrayRhs, FixedStages, Settings, Solver, Stats, StepError, System,
+    all_finite, rk_stages_array, ArrayRhs, EmbeddedStages, FixedStages, Settings, Solver, Stats,
+    StepError, System,
 };
 use crate::model::state::ix;
 use crate::model::{Beaver, BetaDotMode, Vec12};
@@ -349,6 +350,63 @@ mod tests {
         assert_eq!(&CHANNELS[19..25], &crate::model::INPUT_NAMES[6..]);
     }
 
+    /// A single run's own adaptive steps (rk23, rk45, rk45-fehlberg: the stages with
+    /// the model inlined, AVX-compiled on this CPU when it has AVX) equal the solver's
+    /// generic steps through [`System::rhs`] bit for bit — steps, rejections, FSAL
+    /// reuse and statistics — over 3 s of held noise with inputs crossing the run.
+    #[test]
+    fn own_adaptive_steps_equal_generic_solver_steps_bit_for_bit() {
+        use crate::integrate::Method;
+        for method in [Method::Rk23, Method::Rk45, Method::Rk45Fehlberg] {
+            for filter in [FilterVariant::Constant, FilterVariant::Varying] {
+                let spec = RunSpec {
+                    integrator: Settings::adaptive(method, 1e-7, 1e-7),
+                    replicate: 5,
+                    turbulence: Some(TurbulenceSpec {
+                        filter,
+                        ..TurbulenceSpec::oloop2()
+                    }),
+                    inputs: vec!["elevator:block:amplitude=-0.05,start=0.5,duration=1"
+                        .parse()
+                        .unwrap()],
+                    ..RunSpec::default()
+                };
+                spec.validate().unwrap();
+                let tp = crate::trim::trim(&Beaver::fdc(), &spec.trim).unwrap();
+                let (mut sys, z0) = Aircraft::at_start(&spec, &tp);
+                let (mut za, mut zb) = (z0, z0);
+                let (mut ta, mut tb) = (0.0, 0.0);
+                let mut sa = Solver::<NZ>::new(spec.integrator).unwrap();
+                let mut sb = Solver::<NZ>::new(spec.integrator).unwrap();
+                let mut steps = 0;
+                for k in 0..300u64 {
+                    Plant::held(&mut sys, k, ta);
+                    let t_stop = (k + 1) as f64 * 0.01;
+                    sys.set_t_mid(0.5 * (ta + t_stop));
+                    // A new noise sample: the derivative at the segment start changes.
+                    sa.discontinuity();
+                    sb.discontinuity();
+                    while ta < t_stop {
+                        sa.step(&mut sys, &mut ta, &mut za, t_stop).unwrap();
+                        Plant::step(&mut sys, &mut sb, &mut tb, &mut zb, t_stop).unwrap();
+                        steps += 1;
+                        assert_eq!(ta.to_bits(), tb.to_bits(), "{method} t, segment {k}");
+                        for i in 0..NZ {
+                            assert_eq!(
+                                za[i].to_bits(),
+                                zb[i].to_bits(),
+                                "{method} {filter:?} segment {k} state {i}"
+                            );
+                        }
+                    }
+                }
+                assert_eq!(sa.stats(), sb.stats(), "{method}");
+                assert!(steps >= 300);
+                assert_ne!(za[ix::Q], z0[ix::Q]);
+            }
+        }
+    }
+
     /// A single run's own fixed steps (the model inlined, AVX-compiled on this CPU when
     /// it has AVX; and the portable form) equal the solver's generic step through
     /// [`System::rhs`] bit for bit: rk4 and euler, every filter variant, held and
@@ -404,9 +462,11 @@ mod tests {
                     sys.set_t_mid(0.5 * (ta + t_stop));
                     // The portable form of the same step (before either solver moves).
                     let zp = if method == crate::integrate::Method::Rk4 {
-                        sys.rk_step_inlined::<4, Rk4Tab>(ta, t_stop, t_stop - ta, &za)
+                        sys.rk_step_inlined::<4, Rk4Tab>(ta, t_stop, t_stop - ta, &za, None)
+                            .0
                     } else {
-                        sys.rk_step_inlined::<1, EulerTab>(ta, t_stop, t_stop - ta, &za)
+                        sys.rk_step_inlined::<1, EulerTab>(ta, t_stop, t_stop - ta, &za, None)
+                            .0
                     };
                     sa.step(&mut sys, &mut ta, &mut za, t_stop).unwrap();
                     Plant::step(&mut sys, &mut sb, &mut tb, &mut zb, t_stop).unwrap();
@@ -724,45 +784,62 @@ impl Aircraft<'_> {
         dz
     }
 
-    /// One fixed step of tableau `F` (euler, rk4) from (t, z), all stages with the
-    /// model inlined ([`rk_stages_array`]: the solver's own operations, so the same bits).
+    /// (x_new, error, last stage) of one step of tableau `F` from (t, z), all stages
+    /// with the model inlined ([`rk_stages_array`]: the solver's own operations, so
+    /// the same bits); the first stage `k0` when given, else evaluated.
     #[inline(always)]
-    fn rk_step_inlined<const S: usize, F: FixedTableau<S>>(
+    fn rk_step_inlined<const S: usize, F: ConstTableau<S>>(
         &self,
         t: f64,
         t_new: f64,
         h: f64,
         z: &Z,
-    ) -> Z {
-        Z::from(rk_stages_array::<f64, NZ, S, F>(
-            t,
-            t_new,
-            h,
-            &z.data.0[0],
-            self,
-        ))
+        k0: Option<&Z>,
+    ) -> (Z, Z, Z) {
+        let x = &z.data.0[0];
+        let k0 = match k0 {
+            Some(k) => k.data.0[0],
+            None => self.rhs_array(t, x),
+        };
+        let (x_new, err, k_last) = rk_stages_array::<f64, NZ, S, F>(t, t_new, h, x, k0, self);
+        (Z::from(x_new), Z::from(err), Z::from(k_last))
     }
 
-    /// [`Aircraft::rk_step_inlined`] compiled with AVX (the model's equations inlined:
-    /// 18 % fewer instructions than SSE2, the same IEEE operations).
+    /// A fixed step ([`Aircraft::rk_step_inlined`]) compiled with AVX (the model's
+    /// equations inlined: 18 % fewer instructions than SSE2, the same IEEE operations).
     #[cfg(all(target_arch = "x86_64", not(target_feature = "avx")))]
     #[target_feature(enable = "avx")]
-    fn rk_step_avx<const S: usize, F: FixedTableau<S>>(
+    fn fixed_step_avx<const S: usize, F: ConstTableau<S>>(
         &self,
         t: f64,
         t_new: f64,
         h: f64,
         z: &Z,
     ) -> Z {
-        self.rk_step_inlined::<S, F>(t, t_new, h, z)
+        self.rk_step_inlined::<S, F>(t, t_new, h, z, None).0
+    }
+
+    /// An embedded step from the first stage `k0` ([`Aircraft::rk_step_inlined`])
+    /// compiled with AVX.
+    #[cfg(all(target_arch = "x86_64", not(target_feature = "avx")))]
+    #[target_feature(enable = "avx")]
+    fn embedded_step_avx<const S: usize, F: ConstTableau<S>>(
+        &self,
+        t: f64,
+        t_new: f64,
+        h: f64,
+        z: &Z,
+        k0: &Z,
+    ) -> (Z, Z, Z) {
+        self.rk_step_inlined::<S, F>(t, t_new, h, z, Some(k0))
     }
 }
 
+// Both AVX-compiled when the CPU has AVX (and the build does not assume it), else
+// portable; the same bits either way.
 impl FixedStages<NZ> for Aircraft<'_> {
-    /// AVX-compiled when the CPU has AVX (and the build does not assume it), else
-    /// portable; the same bits either way.
     #[inline(always)]
-    fn fixed_stages<const S: usize, F: FixedTableau<S>>(
+    fn fixed_stages<const S: usize, F: ConstTableau<S>>(
         &self,
         t: f64,
         t_new: f64,
@@ -772,9 +849,28 @@ impl FixedStages<NZ> for Aircraft<'_> {
         #[cfg(all(target_arch = "x86_64", not(target_feature = "avx")))]
         if crate::model::real::avx_available() {
             // SAFETY: the CPU has AVX.
-            return unsafe { self.rk_step_avx::<S, F>(t, t_new, h, z) };
+            return unsafe { self.fixed_step_avx::<S, F>(t, t_new, h, z) };
         }
-        self.rk_step_inlined::<S, F>(t, t_new, h, z)
+        self.rk_step_inlined::<S, F>(t, t_new, h, z, None).0
+    }
+}
+
+impl EmbeddedStages<NZ> for Aircraft<'_> {
+    #[inline(always)]
+    fn embedded_stages<const S: usize, F: ConstTableau<S>>(
+        &self,
+        t: f64,
+        t_new: f64,
+        h: f64,
+        z: &Z,
+        k0: &Z,
+    ) -> (Z, Z, Z) {
+        #[cfg(all(target_arch = "x86_64", not(target_feature = "avx")))]
+        if crate::model::real::avx_available() {
+            // SAFETY: the CPU has AVX.
+            return unsafe { self.embedded_step_avx::<S, F>(t, t_new, h, z, k0) };
+        }
+        self.rk_step_inlined::<S, F>(t, t_new, h, z, Some(k0))
     }
 }
 
@@ -892,8 +988,8 @@ impl Plant<NZ> for Aircraft<'_> {
         z: &mut Z,
         t_stop: f64,
     ) -> std::result::Result<(), StepError> {
-        // Euler and rk4 with the stages computed here, the model inlined (the
-        // solver's own step calls f through `System::rhs` per stage).
+        // The explicit Runge–Kutta methods with the stages computed here, the model
+        // inlined (the solver's own step calls f through `System::rhs` per stage).
         solver.step_own_stages(self, t, z, t_stop)
     }
     fn check(&self, z: &Z, e: &Envelope) -> Option<String> {
