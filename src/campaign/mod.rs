@@ -210,6 +210,8 @@ pub struct Summary {
     /// [s]; `busy_s / (threads·parallel_wall_s)` is how busy the cores were (below 1:
     /// idle workers — a tail, or a writer holding them up).
     pub busy_s: f64,
+    /// Trims computed: one per distinct operating point of the campaign's cells.
+    pub trims_computed: usize,
 }
 
 impl Summary {
@@ -442,19 +444,22 @@ fn summarise(
 }
 
 /// Trims, once per distinct operating point (a failed trim is kept as its message).
+/// The cache key is the whole trim request and the model's β̇ mode (their `Debug` text,
+/// which spells every f64 exactly), not only the fields campaigns vary today.
 pub(crate) fn trims(c: &Campaign) -> Vec<std::result::Result<TrimPoint, String>> {
-    let mut cache: BTreeMap<[u64; 5], std::result::Result<TrimPoint, String>> = BTreeMap::new();
-    c.cells
+    trims_counted(c).0
+}
+
+/// [`trims`] and how many were computed (the distinct operating points).
+fn trims_counted(c: &Campaign) -> (Vec<std::result::Result<TrimPoint, String>>, usize) {
+    let mut cache: BTreeMap<String, std::result::Result<TrimPoint, String>> = BTreeMap::new();
+    let trims = c
+        .cells
         .iter()
         .map(|cell| {
             let t = &cell.run.trim;
-            let key = [
-                t.v_mps.to_bits(),
-                t.h_m.to_bits(),
-                t.df_rad.to_bits(),
-                t.n_rpm.to_bits(),
-                cell.gamma_rad.to_bits(),
-            ];
+            let key = format!("{t:?} {:?}", cell.run.betadot_mode);
+            debug_assert_eq!(t.vertical, crate::trim::Vertical::Gamma(cell.gamma_rad));
             cache
                 .entry(key)
                 .or_insert_with(|| {
@@ -468,7 +473,8 @@ pub(crate) fn trims(c: &Campaign) -> Vec<std::result::Result<TrimPoint, String>>
                 })
                 .clone()
         })
-        .collect()
+        .collect();
+    (trims, cache.len())
 }
 
 fn run_one(
@@ -870,7 +876,7 @@ pub fn execute(c: &Campaign, opts: &ExecOptions) -> Result<Summary> {
         .copied()
         .filter(|b| !done.contains_key(b))
         .collect();
-    let trims = trims(c);
+    let (trims, trims_computed) = trims_counted(c);
     let committed_here = AtomicU64::new(0);
     let busy_ns = AtomicU64::new(0);
     let busy = |since: std::time::Instant| {
@@ -998,6 +1004,7 @@ pub fn execute(c: &Campaign, opts: &ExecOptions) -> Result<Summary> {
         threads,
         parallel_wall_s,
         busy_s: busy_ns.load(Ordering::Relaxed) as f64 * 1e-9,
+        trims_computed,
         ..Summary::default()
     };
     for m in &markers {

@@ -180,7 +180,12 @@ pub fn run_run(a: &RunArgs) -> Result<u8> {
             shard.index,
             shard.count
         );
-        println!("  this process: {:?}", s.runs_by_status);
+        println!(
+            "  this process: {:?}; trims: {} for {} cells",
+            s.runs_by_status,
+            s.trims_computed,
+            c.n_cells()
+        );
         if s.parallel_wall_s > 0.0 && s.blocks_run > 0 {
             println!(
                 "  workers: {} threads, busy {:.2} of {} over {:.2} s ({:.0} %)",

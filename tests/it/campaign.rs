@@ -69,6 +69,8 @@ fn campaign_is_deterministic_across_threads_and_shards() {
     // The workers' busy time is accounted: positive, and at most threads × wall.
     for (sum, threads) in [(&s1, 1), (&s2, 2)] {
         assert_eq!(sum.threads, threads);
+        // Six cells at one operating point: one trim.
+        assert_eq!((c.n_cells(), sum.trims_computed), (6, 1));
         assert!(sum.busy_s > 0.0, "{sum:?}");
         assert!(
             sum.busy_s <= threads as f64 * sum.parallel_wall_s * (1.0 + 1e-9),
@@ -264,6 +266,8 @@ turbulence = { preset = "none" }             # (held noise would cut the step to
     let s = execute(&c, &opts(&out, 2, Shard::default())).unwrap();
     assert_eq!(s.runs_by_status.get("completed"), Some(&2));
     assert_eq!(s.runs_by_status.get("trim_failed"), Some(&2));
+    // Trims once per operating point: cells 0 and 2 share theirs, cell 1's fails.
+    assert_eq!(s.trims_computed, 2);
     let bad: u64 = s
         .runs_by_status
         .iter()
