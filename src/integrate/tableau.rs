@@ -215,8 +215,8 @@ pub const RKF45: Tableau<6> = Tableau {
 };
 
 /// A tableau as a type: code generic over it (the stages a system computes itself,
-/// `OwnStages`) sees the coefficients as constants, so its loops unroll and the zero
-/// coefficients drop out at compile time.
+/// through the crate's `FixedStages` and `EmbeddedStages`) sees the coefficients as
+/// constants, so its loops unroll and the zero coefficients drop out at compile time.
 pub trait ConstTableau<const S: usize> {
     /// The tableau.
     const TAB: Tableau<S>;

@@ -353,10 +353,23 @@ mod tests {
     /// A single run's own adaptive steps (rk23, rk45, rk45-fehlberg: the stages with
     /// the model inlined, AVX-compiled on this CPU when it has AVX) equal the solver's
     /// generic steps through [`System::rhs`] bit for bit — steps, rejections, FSAL
-    /// reuse and statistics — over 3 s of held noise with inputs crossing the run.
+    /// reuse and statistics — over 3 s of held noise with inputs crossing the run; and
+    /// the portable form of the stages equals the dispatched one.
     #[test]
     fn own_adaptive_steps_equal_generic_solver_steps_bit_for_bit() {
+        use crate::integrate::tableau::{Bs23Tab, Dopri5Tab, Rkf45Tab};
         use crate::integrate::Method;
+        /// The dispatched (AVX on this CPU) and the portable embedded stages agree.
+        fn portable_equal<const S: usize, F: ConstTableau<S>>(a: &Aircraft, t: f64, z: &Z) {
+            let (t_new, h) = (t + 0.01, 0.01);
+            let k0 = Z::from(a.rhs_array(t, &z.data.0[0]));
+            let p = a.rk_step_inlined::<S, F>(t, t_new, h, z, Some(&k0));
+            let d = a.embedded_stages::<S, F>(t, t_new, h, z, &k0);
+            for (u, v) in [(p.0, d.0), (p.1, d.1), (p.2, d.2)] {
+                assert!(u.iter().zip(&v).all(|(x, y)| x.to_bits() == y.to_bits()));
+            }
+            assert!(p.1.iter().any(|e| *e != 0.0), "an error estimate");
+        }
         for method in [Method::Rk23, Method::Rk45, Method::Rk45Fehlberg] {
             for filter in [FilterVariant::Constant, FilterVariant::Varying] {
                 let spec = RunSpec {
@@ -386,6 +399,11 @@ mod tests {
                     // A new noise sample: the derivative at the segment start changes.
                     sa.discontinuity();
                     sb.discontinuity();
+                    match method {
+                        Method::Rk23 => portable_equal::<4, Bs23Tab>(&sys, ta, &za),
+                        Method::Rk45 => portable_equal::<7, Dopri5Tab>(&sys, ta, &za),
+                        _ => portable_equal::<6, Rkf45Tab>(&sys, ta, &za),
+                    }
                     while ta < t_stop {
                         sa.step(&mut sys, &mut ta, &mut za, t_stop).unwrap();
                         Plant::step(&mut sys, &mut sb, &mut tb, &mut zb, t_stop).unwrap();
