@@ -350,6 +350,15 @@ mod tests {
         assert_eq!(&CHANNELS[19..25], &crate::model::INPUT_NAMES[6..]);
     }
 
+    /// The trimmed start of `spec` (validated) and two fresh solvers for it.
+    fn start_with_two_solvers(spec: &RunSpec) -> (Aircraft<'_>, Z, Solver<NZ>, Solver<NZ>) {
+        spec.validate().unwrap();
+        let tp = crate::trim::trim(&Beaver::fdc(), &spec.trim).unwrap();
+        let (sys, z0) = Aircraft::at_start(spec, &tp);
+        let solver = || Solver::<NZ>::new(spec.integrator).unwrap();
+        (sys, z0, solver(), solver())
+    }
+
     /// A single run's own adaptive steps (rk23, rk45, rk45-fehlberg: the stages with
     /// the model inlined, AVX-compiled on this CPU when it has AVX) equal the solver's
     /// generic steps through [`System::rhs`] bit for bit — steps, rejections, FSAL
@@ -384,13 +393,9 @@ mod tests {
                         .unwrap()],
                     ..RunSpec::default()
                 };
-                spec.validate().unwrap();
-                let tp = crate::trim::trim(&Beaver::fdc(), &spec.trim).unwrap();
-                let (mut sys, z0) = Aircraft::at_start(&spec, &tp);
+                let (mut sys, z0, mut sa, mut sb) = start_with_two_solvers(&spec);
                 let (mut za, mut zb) = (z0, z0);
                 let (mut ta, mut tb) = (0.0, 0.0);
-                let mut sa = Solver::<NZ>::new(spec.integrator).unwrap();
-                let mut sb = Solver::<NZ>::new(spec.integrator).unwrap();
                 let mut steps = 0;
                 for k in 0..300u64 {
                     Plant::held(&mut sys, k, ta);
@@ -462,13 +467,9 @@ mod tests {
                     ],
                     ..RunSpec::default()
                 };
-                spec.validate().unwrap();
-                let tp = crate::trim::trim(&Beaver::fdc(), &spec.trim).unwrap();
-                let (mut sys, z0) = Aircraft::at_start(&spec, &tp);
+                let (mut sys, z0, mut sa, mut sb) = start_with_two_solvers(&spec);
                 let (mut za, mut zb) = (z0, z0);
                 let (mut ta, mut tb) = (0.0, 0.0);
-                let mut sa = Solver::<NZ>::new(spec.integrator).unwrap();
-                let mut sb = Solver::<NZ>::new(spec.integrator).unwrap();
                 let per_step = matches!(turb, Some((_, NoiseMode::PerStepScaled)));
                 for k in 0..300u64 {
                     if per_step {
