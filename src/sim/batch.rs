@@ -13,8 +13,9 @@
 //!
 //! The batch computes its steps itself (`FixedStages::fixed_stages`: all stages, the
 //! model inlined, in one function compiled with AVX when the CPU has it) and leaves the
-//! step policy and statistics to the solver (`Solver::step_own_fixed`); the stage arithmetic
-//! repeats the solver's own `erk_stages` operation for operation (tested bit for bit).
+//! step policy and statistics to the solver (`Solver::step_own_fixed`). The stages are
+//! those of a single run's own steps (`rk_stages_array`, on lanes), which repeat the
+//! solver's generic `erk_stages` operation for operation (tested bit for bit).
 
 use super::{
     check_envelope, continuous_filters, envelope_violation, integrate, ix, push_record, Aircraft,
