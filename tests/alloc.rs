@@ -1,27 +1,43 @@
 //! No allocation per integration step: a counting global allocator shows that a run's
 //! number of heap allocations does not depend on its length (the recorder is sized once
 //! up front), for every integrator and noise mode. Own test binary, because a global
-//! allocator applies to the whole process.
+//! allocator applies to the whole process. Allocations are counted per thread: the test
+//! harness's own threads allocate while a test runs (a process-wide count made this test
+//! fail at random, by 2–4 allocations, in CI).
 
 use beaver_mc::integrate::{Method, Settings};
 use beaver_mc::sim::{simulate_from, NoiseMode, RunSpec, TurbulenceSpec};
 use beaver_mc::trim::trim;
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::cell::Cell;
 
 struct Counting;
-static ALLOCS: AtomicU64 = AtomicU64::new(0);
+
+thread_local! {
+    /// Allocations (and reallocations) made by this thread.
+    static ALLOCS: Cell<u64> = const { Cell::new(0) };
+}
+
+/// Count one allocation on the calling thread (ignored while the thread is torn down).
+fn count_one() {
+    let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
+}
+
+/// Allocations made by the calling thread so far.
+fn allocs() -> u64 {
+    ALLOCS.with(Cell::get)
+}
 
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        count_one();
         unsafe { System.alloc(l) }
     }
     unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
         unsafe { System.dealloc(p, l) }
     }
     unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        count_one();
         unsafe { System.realloc(p, l, n) }
     }
 }
@@ -50,9 +66,9 @@ fn alloc_count_is_independent_of_run_length() {
                     }),
                     ..base.clone()
                 };
-                let before = ALLOCS.load(Ordering::SeqCst);
+                let before = allocs();
                 let out = simulate_from(&spec, &tp).unwrap();
-                let n = ALLOCS.load(Ordering::SeqCst) - before;
+                let n = allocs() - before;
                 assert_eq!(out.status.name(), "completed");
                 (n, out.stats.steps)
             };

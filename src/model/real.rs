@@ -278,12 +278,16 @@ impl From<[f64; LANES]> for F64x4Avx {
     }
 }
 
-/// Does this CPU have AVX (so that [`F64x4Avx`] code may run)? Cached by the standard
-/// library after the first call.
+/// Does this CPU have AVX (so that [`F64x4Avx`] code may run)? Decided once per process
+/// and cached. The environment variable `BEAVER_MC_NO_AVX` (any value) forces the
+/// portable SSE2 path, so that a machine with AVX can test what a machine without it runs.
 #[cfg(all(target_arch = "x86_64", not(target_feature = "avx")))]
 #[inline(always)]
 pub(crate) fn avx_available() -> bool {
-    std::arch::is_x86_feature_detected!("avx")
+    static AVX: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+    *AVX.get_or_init(|| {
+        std::env::var_os("BEAVER_MC_NO_AVX").is_none() && std::arch::is_x86_feature_detected!("avx")
+    })
 }
 
 #[cfg(all(target_arch = "x86_64", not(target_feature = "avx")))]

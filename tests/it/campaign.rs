@@ -214,6 +214,33 @@ fn campaign_killed_midway_resumes_to_the_same_dataset() {
     }
 }
 
+/// The AVX-compiled model, stages and noise (taken when the CPU has AVX) and the portable
+/// SSE2 code (what a CPU without AVX runs; forced by `BEAVER_MC_NO_AVX`) give the same
+/// dataset bit for bit: single runs, SIMD lanes, fixed and adaptive steps, held and
+/// per-step noise. On a CPU without AVX both runs take the portable path.
+#[test]
+fn campaign_is_the_same_on_the_avx_and_the_portable_path() {
+    let spec = concat!(env!("CARGO_MANIFEST_DIR"), "/campaigns/quick.toml");
+    let (avx, portable) = (tmp("avx"), tmp("portable"));
+    for (dir, no_avx) in [(&avx, false), (&portable, true)] {
+        let mut cmd = std::process::Command::new(env!("CARGO_BIN_EXE_beaver-mc"));
+        cmd.args(["run", spec, "--out", dir.to_str().unwrap(), "--quiet"]);
+        if no_avx {
+            cmd.env("BEAVER_MC_NO_AVX", "1");
+        } else {
+            cmd.env_remove("BEAVER_MC_NO_AVX");
+        }
+        let o = cmd.output().unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    let (a, p) = (content(&avx), content(&portable));
+    assert!(a.len() >= 3, "runs, psd and time-series parts expected");
+    assert_eq!(a, p);
+    for d in [avx, portable] {
+        std::fs::remove_dir_all(d).unwrap();
+    }
+}
+
 /// A folder holding blocks made by a build whose runs give other numbers (an older
 /// numerics version; its markers lack the field) is refused on resume instead of being
 /// completed into a dataset that mixes two versions.
