@@ -1,6 +1,7 @@
 //! The reference OLOOP2 run (rk4 at 0.01 s, held noise) in a loop, for profilers:
-//! `cargo run --release --example ref_run -- 20 [psd] [rk45]` (rk45: the reference run
-//! with rk45 at rtol = atol = 1e-7 instead of rk4 at 0.01 s, as the rk45 bench).
+//! `cargo run --release --example ref_run -- 20 [psd] [rk45|adams|gear]` (rk45: the
+//! reference run with rk45 at rtol = atol = 1e-7 instead of rk4 at 0.01 s, as the rk45
+//! bench; adams, gear: those methods at the same tolerances, as `campaigns/integrators.toml`).
 use beaver_mc::integrate::{Method, Settings};
 use beaver_mc::sim::{simulate_from, RunSpec};
 fn main() {
@@ -14,12 +15,14 @@ fn main() {
         .nth(1)
         .and_then(|s| s.parse().ok())
         .unwrap_or(20);
-    let rk45 = std::env::args().any(|a| a == "rk45");
+    let adaptive = std::env::args()
+        .skip(2)
+        .find_map(|a| a.parse::<Method>().ok())
+        .filter(|m| !m.is_fixed_step());
     let spec = RunSpec {
-        integrator: if rk45 {
-            Settings::default()
-        } else {
-            Settings::fixed(Method::Rk4, 0.01)
+        integrator: match adaptive {
+            Some(m) => Settings::adaptive(m, 1e-7, 1e-7),
+            None => Settings::fixed(Method::Rk4, 0.01),
         },
         ..RunSpec::default()
     };
