@@ -616,6 +616,9 @@ pub fn write_report(a: &Analysis, out: &Path) -> Result<Vec<PathBuf>> {
             " (informative)"
         }
     ));
+    if !a.response_gated {
+        h.push_str("<p>The aircraft-response verdicts compare the nonlinear model with its linearisation at the trim; they are informative (not part of the overall verdict, <code>--gate-response</code> makes them count) because the nonlinear response departs from the linear one at second order in the turbulence: the excess power grows as σ² and shows first where a linear spectrum falls steeply (yaw rate at high frequency).</p>\n");
+    }
     h.push_str("<h2>Cells</h2>\n<table><tr><th>cell</th>");
     for (k, _) in &factors {
         h.push_str(&format!("<th>{}</th>", esc(k)));

@@ -444,6 +444,12 @@ fn report_writes_pictures_and_index() {
             "{stem} not linked"
         );
     }
+    // Ungated response verdicts say why they are informative.
+    assert!(
+        html.contains("Aircraft response vs linear model: PASS (informative)")
+            && html.contains("second order in the turbulence"),
+        "index.html lacks the informative-verdict explanation"
+    );
     for ch in ["ug_mps", "vg_mps", "wg_mps", "V_mps", "alpha_rad", "nz_g"] {
         assert_eq!(
             html.matches(&format!("<td class=l>{ch}</td>")).count(),
