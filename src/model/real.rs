@@ -280,7 +280,8 @@ impl From<[f64; LANES]> for F64x4Avx {
 
 /// Does this CPU have AVX (so that [`F64x4Avx`] code may run)? Decided once per process
 /// and cached. The environment variable `BEAVER_MC_NO_AVX` (any value) forces the
-/// portable SSE2 path, so that a machine with AVX can test what a machine without it runs.
+/// portable SSE2 path, so that a machine with AVX can test what a machine without it runs
+/// (a build that assumes AVX, e.g. `-C target-cpu=native`, has no such path and no switch).
 #[cfg(all(target_arch = "x86_64", not(target_feature = "avx")))]
 #[inline(always)]
 pub(crate) fn avx_available() -> bool {
