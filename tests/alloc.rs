@@ -3,7 +3,8 @@
 //! up front), for every integrator and noise mode. Own test binary, because a global
 //! allocator applies to the whole process. Allocations are counted per thread: the test
 //! harness's own threads allocate while a test runs (a process-wide count made this test
-//! fail at random, by 2–4 allocations, in CI).
+//! fail at random, by 2–4 allocations, in CI); `simulate_from` runs wholly on the
+//! calling thread, so nothing of the run escapes the count.
 
 use beaver_mc::integrate::{Method, Settings};
 use beaver_mc::sim::{simulate_from, NoiseMode, RunSpec, TurbulenceSpec};
