@@ -4,7 +4,7 @@
 use super::applicability::{
     gust_applicability, response_applicability, GustTheory, NoResponseTheory, NotApplicable,
 };
-use super::reference::{gust_reference, response_reference};
+use super::reference::{fixed_state_of, gust_reference, response_reference};
 use super::{AnalyzeOptions, ChannelResult, Frame, VerdictKind};
 use crate::campaign::expand::Cell;
 use crate::dataset::reader::RunSummary;
@@ -130,6 +130,11 @@ pub fn judge_cell(
             Some(axis) => judge_gust(frame, welch, opts, cell, data, a, axis, &series, &mut res)?,
             None => {
                 res.note = response_note.clone();
+                if let Some(state) = fixed_state_of(cell, ch) {
+                    res.note = format!("state {state} is fixed: a constant, no spectrum");
+                    results.push(res);
+                    continue;
+                }
                 let Some((rm, expected)) = response
                     .as_ref()
                     .and_then(|(rm, e)| e.get(*ch).map(|e| (rm, e)))
@@ -137,6 +142,11 @@ pub fn judge_cell(
                     results.push(res);
                     continue;
                 };
+                if rm.reaches(ch) == Some(false) {
+                    res.note = "no path from the turbulence to this channel with the cell's fixed states held: the linear theory predicts a constant".into();
+                    results.push(res);
+                    continue;
+                }
                 debug_assert!(is_response_channel(ch));
                 let reference = Reference {
                     r: None,

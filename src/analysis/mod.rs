@@ -19,12 +19,15 @@
 //! with the expected Welch estimate of the linear model's response
 //! ([`crate::stats::response`]), trim and start-up transient included. These verdicts are
 //! informative unless [`AnalyzeOptions::gate_response`] is set, except in a linear-model
-//! cell without fixed states, where they always count ([`response_always_gated`]).
+//! cell, where they always count ([`response_always_gated`]); a cell's fixed states are
+//! held at trim in its theory.
 
 pub mod applicability;
+pub mod departure;
 pub mod judge;
 pub mod reference;
 pub mod report;
+pub mod report_departure;
 pub mod report_per_step;
 
 use crate::campaign::Campaign;
@@ -150,6 +153,9 @@ pub struct Analysis {
     /// judged at all, or a cell whose theory applies lacks completed runs. No evidence
     /// is never a pass.
     pub lacking_evidence: Vec<String>,
+    /// Each nonlinear cell's departure from its linear twin per response channel
+    /// (informative; [`departure`]).
+    pub departures: Vec<departure::Departure>,
 }
 
 /// What every cell's judgement shares: the campaign's sampling and Welch set-up.
@@ -214,7 +220,10 @@ pub fn analyze(dir: &Path, opts: &AnalyzeOptions) -> Result<Analysis> {
     }
     let frame = Frame::new(c)?;
     let mut stat_channels: Vec<&str> = crate::sim::GUST_CHANNELS.to_vec();
-    stat_channels.push("V_mps");
+    stat_channels.extend(frame.theory.iter().filter(|c| is_response_channel(c)));
+    if !stat_channels.contains(&"V_mps") {
+        stat_channels.push("V_mps");
+    }
     let runs = ds.runs(&stat_channels)?;
     let psd = ds.psds(&frame.theory)?;
     let mut by = BTreeMap::new();
@@ -259,6 +268,17 @@ pub fn analyze(dir: &Path, opts: &AnalyzeOptions) -> Result<Analysis> {
         && all_pass(VerdictKind::Gust)
         && (pass_response || !opts.gate_response)
         && linear_response_passes(&c.cells, &results);
+    let departures = departure::departures(
+        &c.cells,
+        &departure::DepartureData {
+            runs: &runs,
+            psd: &psd,
+            channels: &frame.theory,
+            freqs: &frame.freqs,
+            n_cells: c.n_cells(),
+            common_random_numbers: c.spec.campaign.common_random_numbers,
+        },
+    );
     Ok(Analysis {
         name: c.spec.campaign.name.clone(),
         blocks: [ds.markers.len() as u64, c.n_blocks()],
@@ -270,13 +290,15 @@ pub fn analyze(dir: &Path, opts: &AnalyzeOptions) -> Result<Analysis> {
         pass_response,
         response_gated: opts.gate_response,
         lacking_evidence,
+        departures,
     })
 }
 
-/// Does `cell` have its response verdicts always gated? A linear-model cell without
-/// fixed states: there the linear theory is exact up to the integrator (docs/linear.md).
+/// Does `cell` have its response verdicts always gated? A linear-model cell, with or
+/// without fixed states: there the linear theory (with the fixed states held) is exact
+/// up to the integrator (docs/linear.md).
 pub fn response_always_gated(cell: &crate::campaign::expand::Cell) -> bool {
-    cell.model == crate::sim::ModelKind::Linear && cell.fix_states.is_empty()
+    cell.model == crate::sim::ModelKind::Linear
 }
 
 /// Every response verdict of the always-gated cells passes ([`response_always_gated`]).

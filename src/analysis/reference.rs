@@ -59,8 +59,16 @@ pub fn gust_reference(
     })
 }
 
+/// The fixed state of `cell` whose channel `channel` is, if it is one.
+pub fn fixed_state_of(cell: &Cell, channel: &str) -> Option<&'static str> {
+    (0..12)
+        .find(|&i| crate::model::STATE_NAMES[i] == channel && cell.fix_states.contains(i))
+        .map(|i| crate::fixed::SHORT_STATE_NAMES[i])
+}
+
 /// The linear response model of `cell` and the expected Welch estimate of each of its
-/// response `channels` (the runs as made: ZOH noise, trim start, the filters' start).
+/// response `channels` (the runs as made: ZOH noise, trim start, the filters' start,
+/// the cell's fixed states held at trim; their own channels are left out).
 pub fn response_reference(
     frame: &Frame,
     welch: &mut Welch,
@@ -80,11 +88,12 @@ pub fn response_reference(
         betadot_mode: cell.run.betadot_mode,
     };
     let lin = crate::linearize::linearize(&m, &trim_point.x.to_vector(), &trim_point.u.to_vector());
-    let rm = ResponseModel::new(&lin, params, cell.speed_mps);
+    let rm = ResponseModel::new(&lin, params, cell.speed_mps, cell.fix_states);
+    // A fixed state's channel is constant: it has no spectrum to judge.
     let chans: Vec<&str> = channels
         .iter()
         .copied()
-        .filter(|c| is_response_channel(c))
+        .filter(|c| is_response_channel(c) && fixed_state_of(cell, c).is_none())
         .collect();
     let e = rm
         .expected_welch(

@@ -7,7 +7,9 @@
 //! - `variance_vs_{factor}`: the gust mean square / σ² against every factor that varies
 //!   between cells (min_step, noise_dt, integrator, noise, filter …), one line per
 //!   combination of the other varying factors, with ±3.26·SE bars where theory applies;
-//! - `index.html`: the cells, the verdict table and the pictures.
+//! - `departure_cell{N}_vs_cell{M}`: a nonlinear cell's response PSDs drawn with its
+//!   linear twin's over the linear theory ([`super::report_departure`]);
+//! - `index.html`: the cells, the verdict table, the departures and the pictures.
 //!
 //! Every file is written atomically; the plots use an embedded DejaVu Sans, so they do
 //! not depend on the fonts of the machine.
@@ -78,7 +80,7 @@ pub(crate) fn encode_png(rgb: &[u8], w: u32, h: u32) -> Result<Vec<u8>> {
 }
 
 /// Unit of a PSD of `channel`, from its name's unit suffix.
-fn psd_unit(channel: &str) -> &'static str {
+pub(crate) fn psd_unit(channel: &str) -> &'static str {
     if channel.ends_with("_mps") {
         "(m/s)²/Hz"
     } else if channel.ends_with("_radps") {
@@ -605,6 +607,20 @@ pub fn write_report(a: &Analysis, out: &Path) -> Result<Vec<PathBuf>> {
             "per-step noise: gust mean square / σ² vs step or min_step, with the prediction and the nominal σ²".into(),
         ));
     }
+    for pair in super::report_departure::pairs(a) {
+        let stem = format!("departure_cell{}_vs_cell{}", pair.0, pair.1);
+        let rows = super::report_departure::of_pair(a, pair).len().div_ceil(3) as u32;
+        files.extend(render!(out, stem, (1350, 30 + 330 * rows), |area| {
+            super::report_departure::pair_grid(&area, a, pair, 3)
+        }));
+        pictures.push((
+            stem,
+            format!(
+                "nonlinear cell {} and its linear twin, cell {}: response PSDs over the linear theory",
+                pair.0, pair.1
+            ),
+        ));
+    }
     // index.html
     let mut h = String::new();
     h.push_str("<!doctype html>\n<html><head><meta charset=\"utf-8\">\n");
@@ -722,7 +738,11 @@ pub fn write_report(a: &Analysis, out: &Path) -> Result<Vec<PathBuf>> {
             )),
         }
     }
-    h.push_str("</table>\n<h2>Pictures</h2>\n");
+    h.push_str("</table>\n");
+    if !a.departures.is_empty() {
+        h.push_str(&super::report_departure::departure_table(a));
+    }
+    h.push_str("<h2>Pictures</h2>\n");
     for (stem, cap) in &pictures {
         h.push_str(&format!(
             "<h3>{}</h3>\n<a href=\"{stem}.png\"><img src=\"{stem}.svg\" alt=\"{}\"></a>\n",

@@ -12,6 +12,10 @@
 //!   rate, as turbulence enters the model (u_w = g, u̇_w = ġ = jω g):
 //!   b(jω) = B[:, uw] + jω B[:, u̇w] — the gust-to-response transfer function.
 //!
+//! Outputs are states of the model or outputs of the linear model's C and D (`nz`,
+//! `gamma`, `hdot`, …): y(jω) = C_s G(jω) + D b(jω) over the model's states s (states
+//! outside the block, and fixed ones, are zero in it).
+//!
 //! Magnitudes are of the output in SI units and radians per unit input (per rad of δe,
 //! per m/s of gust, per RPM, per inHg), in dB (20·log10|G|); phases in degrees,
 //! unwrapped along the frequency axis (no jump above 180° between neighbours) and
@@ -134,7 +138,9 @@ pub struct BodeRequest {
     pub input: String,
     /// The block of A.
     pub model: BodeModel,
-    /// Output states (short names); empty = every state of the model.
+    /// Outputs: states (short names) or outputs of the linear model's C and D
+    /// ([`OUTPUT_UNITS`]: `nz`, `gamma`, … or `nz_g`, …); empty = every state of the
+    /// model.
     pub outputs: Vec<String>,
     /// Fixed states (removed from the model).
     pub fixed: FixedStates,
@@ -164,8 +170,8 @@ pub struct Bode {
     pub model: &'static str,
     /// The frequencies [rad/s].
     pub frequency_radps: Vec<f64>,
-    /// Per output (short state name, FDC index): its response.
-    pub outputs: Vec<(String, usize, OutputResponse)>,
+    /// Per output (its short name, its unit): its response.
+    pub outputs: Vec<(String, &'static str, OutputResponse)>,
     /// The complex responses G(jω), per output then frequency.
     pub complex: Vec<Vec<Complex<f64>>>,
 }
@@ -220,6 +226,96 @@ pub fn frequency_response(
         .collect()
 }
 
+/// The outputs of C and D offered (as in [`crate::linearize::OUTPUT_NAMES`]) with
+/// their units.
+pub const OUTPUT_UNITS: [(&str, &str); crate::linearize::N_OUTPUTS] = [
+    ("gamma_rad", "rad"),
+    ("nx_g", "g"),
+    ("ny_g", "g"),
+    ("nz_g", "g"),
+    ("qdyn_pa", "Pa"),
+    ("power_kw", "kW"),
+    ("dpt", "1"),
+    ("mach", "1"),
+    ("ground_speed_mps", "m/s"),
+    ("hdot_mps", "m/s"),
+];
+
+/// Where an output's response comes from.
+enum OutputRow {
+    /// Row of the model's state vector.
+    State(usize),
+    /// Row of C and D.
+    Output(usize),
+}
+
+/// One requested output.
+struct Output {
+    name: String,
+    unit: &'static str,
+    row: OutputRow,
+}
+
+/// The short name of a C/D output: its name without the unit suffix (`nz_g` → `nz`).
+fn short_output_name(full: &str) -> &str {
+    ["_rad", "_g", "_pa", "_kw", "_mps"]
+        .iter()
+        .find_map(|u| full.strip_suffix(u))
+        .unwrap_or(full)
+}
+
+/// The output called `n`: a state of the request's model (`states`), or an output of
+/// C and D.
+fn output_of(n: &str, r: &BodeRequest, states: &[usize]) -> Result<Output> {
+    let k = OUTPUT_UNITS.iter().position(|(full, _)| {
+        full.eq_ignore_ascii_case(n.trim())
+            || short_output_name(full).eq_ignore_ascii_case(n.trim())
+    });
+    if let Some(k) = k {
+        debug_assert_eq!(OUTPUT_UNITS[k].0, crate::linearize::OUTPUT_NAMES[k]);
+        return Ok(Output {
+            name: short_output_name(OUTPUT_UNITS[k].0).to_string(),
+            unit: OUTPUT_UNITS[k].1,
+            row: OutputRow::Output(k),
+        });
+    }
+    let i = FixedStates::state_index("outputs", n).map_err(|_| {
+        Error::invalid(
+            "outputs",
+            format!(
+                "unknown output '{}', expected a state ({}) or an output ({})",
+                n.trim(),
+                SHORT_STATE_NAMES.join(", "),
+                OUTPUT_UNITS.map(|(f, _)| short_output_name(f)).join(", ")
+            ),
+        )
+    })?;
+    let row = states.iter().position(|&s| s == i).ok_or_else(|| {
+        Error::invalid(
+            "outputs",
+            format!(
+                "'{n}' is not a state of the {} model{} (its states: {})",
+                r.model.name(),
+                if r.fixed.contains(i) {
+                    " (it is fixed)"
+                } else {
+                    ""
+                },
+                states
+                    .iter()
+                    .map(|&s| SHORT_STATE_NAMES[s])
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
+        )
+    })?;
+    Ok(Output {
+        name: SHORT_STATE_NAMES[i].to_string(),
+        unit: STATE_UNITS[i],
+        row: OutputRow::State(row),
+    })
+}
+
 fn check_request(r: &BodeRequest) -> Result<()> {
     let ok = |x: f64| x.is_finite() && x > 0.0;
     if !ok(r.from_radps) || !ok(r.to_radps) || r.from_radps >= r.to_radps {
@@ -253,30 +349,10 @@ pub fn bode(lin: &LinearModel, r: &BodeRequest) -> Result<Bode> {
     } else {
         r.outputs.clone()
     };
-    let mut rows = Vec::new();
-    for n in &names {
-        let i = FixedStates::state_index("outputs", n)?;
-        let row = states.iter().position(|&s| s == i).ok_or_else(|| {
-            Error::invalid(
-                "outputs",
-                format!(
-                    "'{n}' is not a state of the {} model{} (its states: {})",
-                    r.model.name(),
-                    if r.fixed.contains(i) {
-                        " (it is fixed)"
-                    } else {
-                        ""
-                    },
-                    states
-                        .iter()
-                        .map(|&s| SHORT_STATE_NAMES[s])
-                        .collect::<Vec<_>>()
-                        .join(", ")
-                ),
-            )
-        })?;
-        rows.push((SHORT_STATE_NAMES[i].to_string(), i, row));
-    }
+    let rows = names
+        .iter()
+        .map(|n| output_of(n, r, &states))
+        .collect::<Result<Vec<_>>>()?;
     let a = lin.a_block(&states);
     let col = |j: usize| DVector::from_fn(states.len(), |i, _| lin.b[(states[i], j)]);
     let b: Box<dyn Fn(f64) -> DVector<Complex<f64>>> = match input {
@@ -301,19 +377,43 @@ pub fn bode(lin: &LinearModel, r: &BodeRequest) -> Result<Bode> {
         ));
     }
     let g: Vec<DVector<Complex<f64>>> = g.into_iter().flatten().collect();
+    // The input as it enters D: its column, or a gust's velocity and rate columns.
+    let d_in = |k: usize, om: f64| -> Complex<f64> {
+        match input {
+            BodeInput::Column(j) => Complex::new(lin.d[(k, j)], 0.0),
+            BodeInput::Gust(a) => {
+                Complex::new(lin.d[(k, iu::UW + a)], om * lin.d[(k, iu::UWDOT + a)])
+            }
+        }
+    };
     let complex: Vec<Vec<Complex<f64>>> = rows
         .iter()
-        .map(|&(_, _, row)| g.iter().map(|v| v[row]).collect())
+        .map(|o| match o.row {
+            OutputRow::State(row) => g.iter().map(|v| v[row]).collect(),
+            // y = C δx + D δu over the model's states (the others are zero in it).
+            OutputRow::Output(k) => g
+                .iter()
+                .zip(&w)
+                .map(|(v, &om)| {
+                    states
+                        .iter()
+                        .enumerate()
+                        .map(|(i, &s)| v[i] * lin.c[(k, s)])
+                        .sum::<Complex<f64>>()
+                        + d_in(k, om)
+                })
+                .collect(),
+        })
         .collect();
     let outputs = rows
         .iter()
         .zip(&complex)
-        .map(|((n, i, _), c)| {
+        .map(|(o, c)| {
             let resp = OutputResponse {
                 magnitude_db: c.iter().map(|z| 20.0 * z.norm().log10()).collect(),
                 phase_deg: unwrapped_phase_deg(c),
             };
-            (n.clone(), *i, resp)
+            (o.name.clone(), o.unit, resp)
         })
         .collect();
     Ok(Bode {

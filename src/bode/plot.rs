@@ -3,7 +3,7 @@
 //! SVG or PNG by the file's extension, with the embedded DejaVu Sans (as the report's
 //! pictures), written atomically.
 
-use super::{Bode, BodeInput, STATE_UNITS};
+use super::{Bode, BodeInput};
 use crate::analysis::report::{encode_png, plot_err, register_font, FONT};
 use crate::dataset::parquet::write_atomic;
 use crate::error::{Error, Result};
@@ -67,8 +67,8 @@ fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, b: &Bode, in_unit: &s
     let root = root.titled(&title, (FONT, 18)).map_err(plot_err)?;
     let cols = b.outputs.len().max(1);
     let areas = root.split_evenly((2, cols));
-    for (k, (name, ix, r)) in b.outputs.iter().enumerate() {
-        let unit = STATE_UNITS[*ix];
+    for (k, (name, unit, r)) in b.outputs.iter().enumerate() {
+        let unit = *unit;
         panel(
             &areas[k],
             &b.frequency_radps,

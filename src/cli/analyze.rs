@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 /// `analyze` and `report`).
 #[derive(Debug, Args)]
 pub struct StatsArgs {
-    /// Write the stats tables (verdicts.parquet, ensemble_psd.parquet) into this folder
+    /// Write the stats tables (verdicts.parquet, ensemble_psd.parquet, departures.parquet) into this folder
     /// instead of DIR/stats/ (e.g. for a read-only dataset).
     #[arg(long, conflicts_with = "no_stats")]
     stats_out: Option<PathBuf>,
@@ -181,6 +181,7 @@ fn print_table(an: &beaver_mc::analysis::Analysis, gate_response: bool, stats: O
             ),
         }
     }
+    print_departures(an);
     for why in &an.lacking_evidence {
         println!("not a pass: {why}");
     }
@@ -201,4 +202,50 @@ fn print_table(an: &beaver_mc::analysis::Analysis, gate_response: bool, stats: O
             (true, false, false) => "; response vs linear model: FAIL (informative)",
         },
     );
+}
+
+/// Each nonlinear cell's departure from its linear twin (informative).
+fn print_departures(an: &beaver_mc::analysis::Analysis) {
+    let Some(first) = an.departures.first() else {
+        return;
+    };
+    println!(
+        "nonlinear departure from the linear twin ({}; informative):",
+        if first.paired {
+            "replicates paired on common random numbers"
+        } else {
+            "independent cells"
+        }
+    );
+    println!(
+        "{:>4} {:>4} {:<9} {:>5} {:>16} {:>9} {:>22} {:>9} {:>9} {:>8}",
+        "nl",
+        "lin",
+        "channel",
+        "n",
+        "ln var ratio",
+        "var ratio",
+        "mean nl-lin",
+        "psd bias",
+        "psd max",
+        "at Hz"
+    );
+    for d in &an.departures {
+        println!(
+            "{:>4} {:>4} {:<9} {:>5} {:>+8.4} ± {:<6.4} {:>9.4} {:>+11.3e} ± {:<8.2e} {:>+9.4} {:>9.4} {:>8.3}{}",
+            d.nonlinear_cell,
+            d.linear_cell,
+            d.channel,
+            d.n,
+            d.log_variance_ratio,
+            d.log_variance_ratio_se,
+            d.log_variance_ratio.exp(),
+            d.mean_difference,
+            d.mean_difference_se,
+            d.psd_log_bias,
+            d.psd_max_abs_log_ratio,
+            d.psd_max_at_hz,
+            if d.significant { "  significant (99 %)" } else { "" }
+        );
+    }
 }

@@ -25,8 +25,10 @@ pub struct BodeArgs {
     /// Input (see below).
     #[arg(long)]
     input: String,
-    /// Output states, comma-separated (default: every state of the model, e.g. V,alpha,q,theta).
-    #[arg(long, value_name = "STATE[,STATE...]")]
+    /// Outputs, comma-separated: states of the model (default: all of them, e.g.
+    /// V,alpha,q,theta) and outputs of the linear model's C and D: gamma, nx, ny, nz
+    /// [g], qdyn [Pa], power [kW], dpt, mach, ground_speed, hdot [m/s].
+    #[arg(long, value_name = "NAME[,NAME...]")]
     outputs: Option<String>,
     /// Model: lon (decoupled [V alpha q theta]), lat ([beta p r phi]) or full (12 states).
     #[arg(long, default_value = "lon")]

@@ -1,5 +1,6 @@
 //! The `stats/` tables `analyze` writes: `verdicts.parquet` (one row per cell ×
-//! channel × statistic) and `ensemble_psd.parquet` (cell × channel × bin).
+//! channel × statistic), `ensemble_psd.parquet` (cell × channel × bin) and
+//! `departures.parquet` (nonlinear cell × its linear twin × response channel).
 
 use crate::analysis::Analysis;
 use crate::dataset::table::{Col, Table};
@@ -128,5 +129,58 @@ pub fn write_stats(stats_dir: &Path, a: &Analysis) -> Result<()> {
         &[batch],
         &[],
     )?;
+    write_departures(stats_dir, a)
+}
+
+/// `departures.parquet`: each nonlinear cell's departure from its linear twin per
+/// response channel ([`crate::analysis::departure`]; no rows without twins).
+fn write_departures(stats_dir: &Path, a: &Analysis) -> Result<()> {
+    let d = &a.departures;
+    let f = |g: fn(&crate::analysis::departure::Departure) -> f64| d.iter().map(g).collect();
+    let mut t = Table::default();
+    t.push(
+        "nonlinear_cell",
+        Col::U64(d.iter().map(|x| x.nonlinear_cell).collect()),
+    );
+    t.push(
+        "linear_cell",
+        Col::U64(d.iter().map(|x| x.linear_cell).collect()),
+    );
+    t.push(
+        "channel",
+        Col::Str(d.iter().map(|x| x.channel.clone()).collect()),
+    );
+    t.push(
+        "paired",
+        Col::Str(
+            d.iter()
+                .map(|x| if x.paired { "yes" } else { "no" }.to_string())
+                .collect(),
+        ),
+    );
+    t.push("n", Col::U64(d.iter().map(|x| x.n as u64).collect()));
+    t.push("log_variance_ratio", Col::F64(f(|x| x.log_variance_ratio)));
+    t.push(
+        "log_variance_ratio_se",
+        Col::F64(f(|x| x.log_variance_ratio_se)),
+    );
+    t.push("mean_difference", Col::F64(f(|x| x.mean_difference)));
+    t.push("mean_difference_se", Col::F64(f(|x| x.mean_difference_se)));
+    t.push("psd_log_bias", Col::F64(f(|x| x.psd_log_bias)));
+    t.push(
+        "psd_max_abs_log_ratio",
+        Col::F64(f(|x| x.psd_max_abs_log_ratio)),
+    );
+    t.push("psd_max_at_hz", Col::F64(f(|x| x.psd_max_at_hz)));
+    t.push(
+        "significant",
+        Col::Str(
+            d.iter()
+                .map(|x| if x.significant { "yes" } else { "no" }.to_string())
+                .collect(),
+        ),
+    );
+    let (schema, batch) = t.batch()?;
+    super::parquet::write_batches(&stats_dir.join("departures.parquet"), schema, &[batch], &[])?;
     Ok(())
 }

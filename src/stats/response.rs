@@ -25,6 +25,7 @@
 //!   compared with.
 
 use super::Welch;
+use crate::fixed::FixedStates;
 use crate::linearize::LinearModel;
 use crate::model::state::{iu, ix};
 use crate::turbulence::dryden::{coeffs_u, coeffs_vw, stationary_u, stationary_vw};
@@ -86,8 +87,14 @@ pub struct ResponseModel {
 
 impl ResponseModel {
     /// Build from the linear model `lin` (about the trim) and the turbulence `params`
-    /// at airspeed `v_mps`.
-    pub fn new(lin: &LinearModel, params: &DrydenParams, v_mps: f64) -> Self {
+    /// at airspeed `v_mps`, with the states in `fixed` held at their trim values.
+    ///
+    /// A fixed state's row becomes δẋᵢ = −δxᵢ rather than 0 (its couplings and its
+    /// noise input removed): from δxᵢ(0) = 0 with no input it stays exactly zero — the
+    /// run's held state (docs/linear.md) — without adding a zero eigenvalue to F (its
+    /// −1 is that of no mode), so [`ResponseModel::continuous_psd`] stays defined at
+    /// ω = 0 unless the held states leave a neutral mode of their own (θ with q held).
+    pub fn new(lin: &LinearModel, params: &DrydenParams, v_mps: f64, fixed: FixedStates) -> Self {
         let s = params.sigma();
         let l = params.length();
         let cu = coeffs_u(s[0], l[0], v_mps);
@@ -131,6 +138,13 @@ impl ResponseModel {
                 for k in 0..3 {
                     g[(r, k)] += bwd * kn[(a, k)];
                 }
+            }
+        }
+        for (r, &xi) in RESPONSE_STATES.iter().enumerate() {
+            if fixed.contains(xi) {
+                f.set_row(r, &SMatrix::<f64, 1, NA>::zeros());
+                f[(r, r)] = -1.0;
+                g.set_row(r, &SMatrix::<f64, 1, 3>::zeros());
             }
         }
         let mut h = SMatrix::<f64, 12, NA>::zeros();
@@ -180,6 +194,28 @@ impl ResponseModel {
         let hr = self.h.row(row).map(|x| Complex::new(x, 0.0));
         let y = hr * x;
         Some(2.0 * y.iter().map(|c| c.norm_sqr()).sum::<f64>())
+    }
+
+    /// Does the turbulence reach `channel` at all? A path in the structure of F from a
+    /// state the noise drives (G ≠ 0) to one the channel's output row reads (H ≠ 0),
+    /// along entries that are exactly non-zero. Fixed states can cut every path (θ with
+    /// q fixed at a wings-level trim, where θ̇ = q cos φ − r sin φ): the channel is then
+    /// a constant, its theory zero, and it has no spectrum to judge.
+    pub fn reaches(&self, channel: &str) -> Option<bool> {
+        let row = Self::row(channel)?;
+        let mut on: Vec<bool> = (0..NA)
+            .map(|i| (0..3).any(|k| self.g[(i, k)] != 0.0))
+            .collect();
+        loop {
+            let next: Vec<bool> = (0..NA)
+                .map(|i| on[i] || (0..NA).any(|j| on[j] && i != j && self.f[(i, j)] != 0.0))
+                .collect();
+            if next == on {
+                break;
+            }
+            on = next;
+        }
+        Some((0..NA).any(|j| on[j] && self.h[(row, j)] != 0.0))
     }
 
     /// Eigenvalues of F (the 8 aircraft modes and the 5 filter poles).
@@ -311,7 +347,7 @@ mod tests {
         let (x, u) = (t.x.to_vector(), t.u.to_vector());
         let lin = crate::linearize::linearize(&b, &x, &u);
         (
-            ResponseModel::new(&lin, &DrydenParams::OLOOP2, x[ix::V]),
+            ResponseModel::new(&lin, &DrydenParams::OLOOP2, x[ix::V], FixedStates::NONE),
             x[ix::V],
         )
     }
@@ -366,6 +402,34 @@ mod tests {
             assert_eq!(THEORY_CHANNELS[3 + k], crate::model::STATE_NAMES[xi]);
         }
         assert_eq!(THEORY_CHANNELS[11], "nz_g");
+    }
+
+    /// Fixed states are held: their rows carry only −1 on the diagonal (no coupling, no
+    /// noise), every channel is reached without fixed states, and q fixed at a
+    /// wings-level trim cuts θ off (θ̇ = q cos φ − r sin φ) but not α; the continuous
+    /// PSD of the fixed channel is zero.
+    #[test]
+    fn fixed_states_are_held_and_cut_channels_off() {
+        let b = Beaver::default();
+        let t = trim(&b, &TrimSpec::default()).unwrap();
+        let (x, u) = (t.x.to_vector(), t.u.to_vector());
+        let lin = crate::linearize::linearize(&b, &x, &u);
+        let free = ResponseModel::new(&lin, &DrydenParams::OLOOP2, x[ix::V], FixedStates::NONE);
+        assert!(THEORY_CHANNELS
+            .iter()
+            .all(|c| free.reaches(c) == Some(true)));
+        let q = FixedStates::from_indices(&[ix::Q]);
+        let m = ResponseModel::new(&lin, &DrydenParams::OLOOP2, x[ix::V], q);
+        let r = RESPONSE_STATES.iter().position(|&s| s == ix::Q).unwrap();
+        assert_eq!(m.f[(r, r)], -1.0);
+        assert!((0..NA).all(|j| j == r || m.f[(r, j)] == 0.0));
+        assert!((0..3).all(|k| m.g[(r, k)] == 0.0));
+        assert_eq!(m.reaches("theta_rad"), Some(false));
+        assert_eq!(m.reaches("alpha_rad"), Some(true));
+        for f in [0.01, 0.3] {
+            assert_eq!(m.continuous_psd("q_radps", f), Some(0.0));
+            assert!(m.continuous_psd("alpha_rad", f).unwrap() > 0.0);
+        }
     }
 
     /// The 8-state reduction keeps the aircraft's stable modes; the filters add their

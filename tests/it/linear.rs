@@ -249,6 +249,80 @@ fn theory_val_bode_matches_faddeev_leverrier_transfer_function() {
     }
 }
 
+/// Outputs of C and D (issue 19): `nz` of the lon model against C·G + D·b with G by
+/// Faddeev–LeVerrier (1e-8 dB), and the kinematic identity of the full model — the
+/// output ḣ is the derivative of the state H, so G_ḣ(jω) = jω·G_H(jω) for every input
+/// (1e-9 relative). Defects tried: D dropped (nz to δe is off by 26 dB: δe acts on
+/// nz directly), C indexed by block row instead of state (0.22 dB): both fail.
+#[test]
+fn theory_val_bode_outputs_of_c_and_d() {
+    use beaver_mc::bode::{bode, BodeModel};
+    let (m, tp) = trimmed();
+    let lin = linearize(&m, &tp.x.to_vector(), &tp.u.to_vector());
+    let nz = beaver_mc::linearize::OUTPUT_NAMES
+        .iter()
+        .position(|n| *n == "nz_g")
+        .unwrap();
+    for (input, j, jd) in [("elevator", 0usize, usize::MAX), ("wg", 8, 11)] {
+        let mut rq = request(input, BodeModel::Lon);
+        rq.outputs = vec!["nz".into()];
+        let b = bode(&lin, &rq).unwrap();
+        assert_eq!(b.outputs[0].0, "nz");
+        assert_eq!(b.outputs[0].1, "g");
+        let a = lin.a_block(&LONG_STATES);
+        let col = |k: usize, w: f64| {
+            let d = if jd == usize::MAX {
+                0.0
+            } else {
+                lin.d[(nz, jd)]
+            };
+            Complex::new(lin.d[(nz, k)], w * d)
+        };
+        let reference = |_: usize, w: f64| {
+            let bv = DVector::from_fn(4, |i, _| {
+                let bd = if jd == usize::MAX {
+                    0.0
+                } else {
+                    lin.b[(LONG_STATES[i], jd)]
+                };
+                Complex::new(lin.b[(LONG_STATES[i], j)], w * bd)
+            });
+            let g = faddeev_leverrier(&a, &bv, w);
+            (0..4)
+                .map(|i| g[i] * lin.c[(nz, LONG_STATES[i])])
+                .sum::<Complex<f64>>()
+                + col(j, w)
+        };
+        let (db, deg) = bode_dev(&b, &reference);
+        eprintln!("bode {input} -> nz: {db:.2e} dB, {deg:.2e} deg");
+        assert!(db < 1e-8 && deg < 1e-7, "{input}: {db} dB {deg} deg");
+    }
+    for input in ["elevator", "wg", "ug", "rpm"] {
+        let mut rq = request(input, BodeModel::Full);
+        rq.outputs = vec!["H".into(), "hdot".into()];
+        let b = bode(&lin, &rq).unwrap();
+        let worst = b
+            .frequency_radps
+            .iter()
+            .enumerate()
+            .map(|(k, &w)| {
+                let (h, hd) = (b.complex[0][k], b.complex[1][k]);
+                let want = Complex::new(0.0, w) * h;
+                (hd - want).norm() / want.norm()
+            })
+            .fold(0.0, f64::max);
+        eprintln!("bode {input}: hdot vs jw H {worst:.2e}");
+        assert!(worst < 1e-9, "{input}: {worst}");
+    }
+    let mut rq = request("elevator", BodeModel::Lon);
+    rq.outputs = vec!["nzz".into()];
+    let e = bode(&lin, &rq).unwrap_err().to_string();
+    assert!(
+        e.contains("unknown output 'nzz'") && e.contains("nz"),
+        "{e}"
+    );
+}
+
 /// `bode --json` has exactly the contract keys; the SVG and PNG are written; bad
 /// requests are one-line errors with status 2.
 #[test]
@@ -709,48 +783,4 @@ fn theory_val_linear_run_near_nonlinear_for_small_inputs() {
     );
     assert!(small < 0.02, "{small}");
     assert!(large > 5.0 * small, "{large} vs {small}");
-}
-
-/// `analyze` gates a linear cell's response verdicts (the linear theory is exact there
-/// up to the integrator): a nonlinear/linear campaign on common random numbers passes
-/// with every linear-cell response verdict passing, and the gate is what decides — a
-/// linear-cell response verdict turned to fail makes the gate fail.
-#[test]
-fn theory_val_analyze_gates_the_linear_cells_response() {
-    use beaver_mc::analysis::{
-        analyze, linear_response_passes, response_always_gated, AnalyzeOptions, VerdictKind,
-    };
-    use beaver_mc::campaign::Campaign;
-    let spec = r#"
-        [campaign]
-        name = "gate"
-        replicates = 16
-        duration = 60.0
-        [operating_point]
-        model = ["nonlinear", "linear"]
-        [integrator]
-        method = "rk4"
-        step = 0.01
-    "#;
-    let c = Campaign::parse(spec, "gate.toml").unwrap();
-    let dir = std::env::temp_dir().join(format!("beaver-gate-{}", std::process::id()));
-    assert_eq!(super::common::run_fresh(&c, &dir).failed(), 0);
-    let an = analyze(&dir, &AnalyzeOptions::default()).unwrap();
-    assert!(an.pass);
-    assert!(!response_always_gated(&an.cells[0]) && response_always_gated(&an.cells[1]));
-    let lin: Vec<_> = an
-        .results
-        .iter()
-        .filter(|r| r.cell_index == 1 && r.kind == VerdictKind::Response && r.verdict.is_some())
-        .collect();
-    assert!(lin.len() >= 5 && lin.iter().all(|r| r.verdict.as_ref().unwrap().pass));
-    assert!(linear_response_passes(&an.cells, &an.results));
-    let mut bad = an.results.clone();
-    let k = bad
-        .iter()
-        .position(|r| r.cell_index == 1 && r.kind == VerdictKind::Response && r.verdict.is_some())
-        .unwrap();
-    bad[k].verdict.as_mut().unwrap().pass = false;
-    assert!(!linear_response_passes(&an.cells, &bad));
-    let _ = std::fs::remove_dir_all(&dir);
 }

@@ -5,6 +5,7 @@ mod batch;
 mod campaign;
 mod cli;
 mod common;
+mod departure;
 mod fdc_reference;
 mod hostile;
 mod integrators;
