@@ -16,7 +16,8 @@
 //! - `psd_log_bias` and `psd_max_abs_log_ratio`: ln of the ratio of the two
 //!   ensemble-mean PSDs, averaged over, and at its largest on, the bins drawn in the
 //!   report (2 … N/2 − 1: DC, the bin the mean leaks into and Nyquist left out);
-//! - `significant`: |log_variance_ratio| above 2.576 standard errors (99 %, two-sided).
+//! - `significant`: |log_variance_ratio| or |mean_difference| above 2.576 of its
+//!   standard errors (99 %, two-sided).
 //!
 //! Informative: a departure is what the study measures, never a verdict.
 
@@ -58,7 +59,7 @@ pub struct Departure {
     pub psd_max_abs_log_ratio: f64,
     /// Frequency of that largest ratio [Hz].
     pub psd_max_at_hz: f64,
-    /// |log_variance_ratio| > 2.576 standard errors.
+    /// |log_variance_ratio| or |mean_difference| > 2.576 of its standard errors.
     pub significant: bool,
     /// Ensemble-mean PSD of the nonlinear cell.
     #[serde(skip)]
@@ -232,7 +233,7 @@ fn departure(d: &DepartureData, nl: u64, lin: u64, ch: &str) -> Option<Departure
         psd_log_bias,
         psd_max_abs_log_ratio: max.map_or(f64::NAN, |m| m.1.abs()),
         psd_max_at_hz: max.map_or(f64::NAN, |m| d.freqs[m.0]),
-        significant: lvr.abs() > Z99 * lvr_se,
+        significant: lvr.abs() > Z99 * lvr_se || md.abs() > Z99 * md_se,
         psd_nonlinear: pn,
         psd_linear: pl,
     })
