@@ -136,6 +136,13 @@ def stats_psd_pl(folder: str | Path) -> pl.DataFrame:
     return scan(folder, "stats/ensemble_psd.parquet").collect()
 
 
+def departures_pl(folder: str | Path) -> pl.DataFrame:
+    """stats/departures.parquet: each nonlinear cell's departure from its linear twin
+    per response channel (paired ln-variance ratio, mean difference, PSD ln ratio;
+    docs/linear.md). No rows when the campaign has no linear twins."""
+    return scan(folder, "stats/departures.parquet").collect()
+
+
 # --- theory (independent of the Rust code) -------------------------------------------
 
 def dryden_psd(axis: str, f_hz, sigma: float, length_m: float, v_mps: float):
