@@ -6,6 +6,7 @@ pub mod dryden;
 pub mod noise;
 pub mod per_step;
 pub mod spectra;
+pub mod von_karman;
 
 pub use dryden::{DrydenParams, LengthConvention, Preset, Severity};
 pub use noise::{NoiseStream, Stream};
