@@ -72,11 +72,12 @@ macro_rules! named {
 }
 
 use crate::integrate::{Method, MinStepPolicy};
-use crate::sim::{FilterStart, FilterVariant, ModelKind, NoiseMode};
+use crate::sim::{FilterStart, FilterVariant, ModelKind, NoiseMode, Spectrum};
 use crate::turbulence::{LengthConvention, Preset, Severity};
 
 named!(FilterVariant, "filter" { Constant => "constant", Varying => "varying", Discrete => "discrete" });
 named!(NoiseMode, "noise" { Held => "held", PerStep => "per-step", PerStepScaled => "per-step-scaled" });
+named!(Spectrum, "spectrum" { Dryden => "dryden", VonKarman => "von-karman" });
 named!(ModelKind, "model" { Nonlinear => "nonlinear", Linear => "linear" });
 named!(FilterStart, "start" { Stationary => "stationary", Zero => "zero" });
 named!(MinStepPolicy, "min_step_policy" { Accept => "accept", Fail => "fail" });

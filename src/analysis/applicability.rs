@@ -166,6 +166,8 @@ pub enum NoResponseTheory {
     NotTurbulenceAlone,
     /// The cell's trim failed.
     TrimFailed(String),
+    /// von Kármán filters (the response model holds the Dryden filters).
+    VonKarman,
 }
 
 impl std::fmt::Display for NoResponseTheory {
@@ -180,6 +182,10 @@ impl std::fmt::Display for NoResponseTheory {
                 "control inputs or discrete gusts: the response is not turbulence alone"
             ),
             NoResponseTheory::TrimFailed(e) => write!(f, "trim failed: {e}"),
+            NoResponseTheory::VonKarman => write!(
+                f,
+                "von Kármán filters: the linear-response theory holds the Dryden filters only"
+            ),
         }
     }
 }
@@ -192,6 +198,9 @@ pub fn response_applicability(cell: &Cell) -> Result<(), NoResponseTheory> {
     }
     if !cell.run.inputs.is_empty() || !cell.run.gusts.is_empty() {
         return Err(NoResponseTheory::NotTurbulenceAlone);
+    }
+    if t.is_some_and(|t| !t.spectrum.is_dryden()) {
+        return Err(NoResponseTheory::VonKarman);
     }
     Ok(())
 }

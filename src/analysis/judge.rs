@@ -65,6 +65,7 @@ pub fn judge_cell(
             v_theory_mps: f64::NAN,
             variance_ratio_observed: f64::NAN,
             variance_ratio_predicted: f64::NAN,
+            spectrum_fit_max_abs_log: f64::NAN,
             informative: false,
             verdict: None,
             lacks_runs: matches!(applies, Err(NotApplicable::TooFewRuns)),
@@ -206,7 +207,17 @@ fn judge_gust(
             } else {
                 cell.speed_mps
             };
-            let gr = gust_reference(frame, welch, &params, axis, v, t.noise_dt_s, applies)?;
+            let gr = gust_reference(
+                frame,
+                welch,
+                &params,
+                axis,
+                v,
+                t.noise_dt_s,
+                applies,
+                t.spectrum,
+            )?;
+            res.spectrum_fit_max_abs_log = gr.fit_max_abs_log;
             let reference = Reference {
                 r: Some(&gr.r),
                 expected: &gr.expected,

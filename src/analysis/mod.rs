@@ -114,6 +114,10 @@ pub struct ChannelResult {
     /// "effective σ² ratio" of the set-up (how far the turbulence flown is from the
     /// nominal Dryden intensity); NaN otherwise.
     pub variance_ratio_predicted: f64,
+    /// von Kármán cells: the largest |ln(filter/exact)| of the realised filter's
+    /// spectrum over the drawn bins, informative (the verdict judges the filters as
+    /// simulated); NaN otherwise.
+    pub spectrum_fit_max_abs_log: f64,
     /// A gust verdict reported but not gating (per-step noise with variable steps).
     pub informative: bool,
     /// The comparison (when applicable).

@@ -6,11 +6,13 @@ use super::applicability::Applies;
 use super::Frame;
 use crate::campaign::expand::Cell;
 use crate::error::{Error, Result};
+use crate::sim::Spectrum;
 use crate::sim::{FilterStart, FilterVariant};
 use crate::stats::response::{is_response_channel, ResponseModel};
 use crate::stats::Welch;
 use crate::trim::TrimPoint;
 use crate::turbulence::spectra::{psd_per_hz, sampled_autocovariance};
+use crate::turbulence::von_karman::{self, ModalFilter};
 use crate::turbulence::{Axis, DrydenParams};
 use std::collections::BTreeMap;
 
@@ -24,9 +26,15 @@ pub struct GustReference {
     pub continuous: Vec<f64>,
     /// Airspeed the theory is evaluated at [m/s].
     pub v_mps: f64,
+    /// von Kármán: the largest |ln(filter/exact)| of the realised filter's continuous
+    /// spectrum over the drawn bins (how far the rational fit is from the exact
+    /// spectrum there); NaN for Dryden, whose filters are exact.
+    pub fit_max_abs_log: f64,
 }
 
-/// The gust reference of `axis` with parameters `params` at airspeed `v_mps`.
+/// The gust reference of `axis` with parameters `params` at airspeed `v_mps`, for the
+/// cell's `spectrum` (von Kármán: its filters as simulated, [`ModalFilter`]).
+#[allow(clippy::too_many_arguments)]
 pub fn gust_reference(
     frame: &Frame,
     welch: &mut Welch,
@@ -35,27 +43,38 @@ pub fn gust_reference(
     v_mps: f64,
     noise_dt_s: f64,
     applies: Applies,
+    spectrum: Spectrum,
 ) -> Result<GustReference> {
-    let r_fine = sampled_autocovariance(
-        params,
-        axis,
-        v_mps,
-        noise_dt_s,
-        applies.model,
-        frame.cfg.nperseg.max(frame.n_samples) * applies.mstep,
-    );
+    let count = frame.cfg.nperseg.max(frame.n_samples) * applies.mstep;
+    let vk = (spectrum == Spectrum::VonKarman).then(|| ModalFilter::new(params, axis, v_mps));
+    let r_fine = match &vk {
+        None => sampled_autocovariance(params, axis, v_mps, noise_dt_s, applies.model, count),
+        // The filters as simulated (their own expected Welch estimate), not the exact
+        // spectrum: the fit's deviation is reported beside the verdict.
+        Some(f) => f.sampled_autocovariance(noise_dt_s, applies.model, count),
+    };
     let r: Vec<f64> = r_fine.iter().step_by(applies.mstep).copied().collect();
     let expected = welch.expected(&r, frame.fs_hz)?;
-    let continuous = frame
+    let continuous: Vec<f64> = frame
         .freqs
         .iter()
-        .map(|&f| psd_per_hz(params, axis, f, v_mps))
+        .map(|&f| match spectrum {
+            Spectrum::Dryden => psd_per_hz(params, axis, f, v_mps),
+            Spectrum::VonKarman => von_karman::psd_per_hz(params, axis, f, v_mps),
+        })
         .collect();
+    let fit_max_abs_log = vk.map_or(f64::NAN, |f| {
+        let nb = frame.freqs.len().saturating_sub(1);
+        (2..nb)
+            .map(|j| (f.psd_per_hz(frame.freqs[j]) / continuous[j]).ln().abs())
+            .fold(0.0, f64::max)
+    });
     Ok(GustReference {
         r,
         expected,
         continuous,
         v_mps,
+        fit_max_abs_log,
     })
 }
 

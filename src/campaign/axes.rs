@@ -7,7 +7,7 @@ use super::spec::{IntegratorSection, OperatingPoint, TurbulenceSection};
 use crate::error::{Error, Result};
 use crate::fixed::FixedStates;
 use crate::integrate::{Method, MinStepPolicy};
-use crate::sim::{FilterVariant, InitialCondition, ModelKind, NoiseMode, StartSetting};
+use crate::sim::{FilterVariant, InitialCondition, ModelKind, NoiseMode, Spectrum, StartSetting};
 use crate::turbulence::{LengthConvention, Preset};
 
 /// What a numeric grid value must be.
@@ -34,6 +34,7 @@ pub(super) struct Combo {
     pub(super) noise: Option<NoiseMode>,
     pub(super) noise_dt: f64,
     pub(super) start: Option<StartSetting>,
+    pub(super) spectrum: Option<Spectrum>,
     pub(super) method: Option<Method>,
     pub(super) rtol: f64,
     pub(super) atol: f64,
@@ -189,6 +190,7 @@ pub(super) fn axes(
             values: vec![super::initial::load(file, prefix, op)?],
             set: |c, v| c.initial = v,
         }),
+        e!("turbulence.spectrum", tu.spectrum, |c, v| c.spectrum = Some(v)),
         e!("turbulence.preset", tu.preset, |c, v| c.preset = Some(v)),
         f!("turbulence.sigma_u", tu.sigma_u, NonNegative, |c, v| c.sigma[0] = v),
         f!("turbulence.sigma_v", tu.sigma_v, NonNegative, |c, v| c.sigma[1] = v),

@@ -13,7 +13,9 @@ use super::spec::{CampaignSpec, IntegratorSection, OperatingPoint, TurbulenceSec
 use crate::error::{Error, Result};
 use crate::fixed::FixedStates;
 use crate::integrate::{Method, MinStepPolicy, Settings};
-use crate::sim::{FilterStart, FilterVariant, ModelKind, NoiseMode, RunSpec, TurbulenceSpec};
+use crate::sim::{
+    FilterStart, FilterVariant, ModelKind, NoiseMode, RunSpec, Spectrum, TurbulenceSpec,
+};
 use crate::trim::{TrimSpec, Vertical};
 use crate::turbulence::{DrydenParams, LengthConvention, Preset};
 use serde::Serialize;
@@ -62,6 +64,12 @@ pub struct Cell {
     /// Filter start.
     #[serde(serialize_with = "crate::names::serialize_name")]
     pub start: FilterStart,
+    /// Spectrum (Dryden: not serialised, so manifests of earlier campaigns are unchanged).
+    #[serde(
+        serialize_with = "crate::names::serialize_name",
+        skip_serializing_if = "Spectrum::is_dryden"
+    )]
+    pub spectrum: Spectrum,
     /// Integrator.
     #[serde(serialize_with = "crate::names::serialize_name")]
     pub integrator: Method,
@@ -543,6 +551,7 @@ fn resolve(
             noise,
             noise_dt_s: combo.noise_dt,
             start,
+            spectrum: combo.spectrum.expect(need),
         }),
         seed: c.seed,
         fix_states: combo.fix,
@@ -559,7 +568,8 @@ fn resolve(
                 | "integrator.rtol"
                 | "integrator.atol"
                 | "turbulence.noise"
-                | "turbulence.start") => k,
+                | "turbulence.start"
+                | "turbulence.spectrum") => k,
                 _ => "integrator.method",
             };
             spec_err(file, &at(key), why)
@@ -587,6 +597,7 @@ fn resolve(
         noise,
         noise_dt_s: combo.noise_dt,
         start,
+        spectrum: combo.spectrum.expect(need),
         integrator: method,
         rtol: combo.rtol,
         atol: combo.atol,

@@ -29,7 +29,15 @@ pub fn startup_samples(c: &Campaign, cell: u64) -> Option<[usize; 3]> {
     let t = cl.run.turbulence.as_ref()?;
     let fs = c.spec.campaign.output_rate;
     Some(crate::turbulence::Axis::ALL.map(|a| {
-        let w = crate::turbulence::spectra::startup_window_s(&t.params, a, cl.speed_mps);
+        let w = match t.spectrum {
+            crate::sim::Spectrum::Dryden => {
+                crate::turbulence::spectra::startup_window_s(&t.params, a, cl.speed_mps)
+            }
+            crate::sim::Spectrum::VonKarman => {
+                crate::turbulence::von_karman::ModalFilter::new(&t.params, a, cl.speed_mps)
+                    .startup_window_s()
+            }
+        };
         ((w * fs).round() as usize).max(1)
     }))
 }

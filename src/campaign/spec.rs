@@ -372,6 +372,16 @@ pub struct TurbulenceSection {
     /// `stationary` or `zero`.
     #[serde(default = "d11")]
     pub start: OneOrMany<String>,
+    /// `dryden` (default) or `von-karman`, a grid axis.
+    #[serde(default = "d_spectrum", skip_serializing_if = "is_d_spectrum")]
+    pub spectrum: OneOrMany<String>,
+}
+
+fn d_spectrum() -> OneOrMany<String> {
+    OneOrMany::One("dryden".to_string())
+}
+fn is_d_spectrum(v: &OneOrMany<String>) -> bool {
+    *v == d_spectrum()
 }
 
 impl Default for TurbulenceSection {

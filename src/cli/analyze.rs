@@ -151,6 +151,11 @@ fn print_table(an: &beaver_mc::analysis::Analysis, gate_response: bool, stats: O
                             ""
                         }
                     )
+                } else if r.spectrum_fit_max_abs_log.is_finite() {
+                    format!(
+                        " [von Karman: filters' max |ln| vs the exact spectrum {:.4}]",
+                        r.spectrum_fit_max_abs_log
+                    )
                 } else {
                     String::new()
                 };

@@ -81,6 +81,11 @@ pub struct SimArgs {
     /// Noise sample time [s] (held noise and the discrete filter).
     #[arg(long, default_value_t = 0.01, allow_negative_numbers = true)]
     noise_dt: f64,
+    /// Spectrum: dryden, or von-karman (MIL-F-8785C, realised by an order-5 rational
+    /// fit within 1.5 % of the exact spectrum for Omega L 0.01..1000; held noise through
+    /// constant filters only, for now; docs/turbulence-von-karman.md).
+    #[arg(long, default_value = "dryden")]
+    spectrum: String,
     /// Filter initial state: auto (the stationary state of the process as made: of the
     /// held noise, or of the per-step noise at a fixed step; zero for per-step noise with
     /// adaptive steps, which has no stationary state), stationary or zero.
@@ -180,6 +185,7 @@ pub fn run_spec(a: &SimArgs) -> Result<RunSpec> {
                 noise_dt_s: a.noise_dt,
                 start: parse::<StartSetting>(&a.start)?
                     .resolve(parse::<NoiseMode>(&a.noise)?, a.step.is_some()),
+                spectrum: parse::<beaver_mc::sim::Spectrum>(&a.spectrum)?,
             })
         })
         .transpose()?;

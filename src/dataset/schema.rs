@@ -145,6 +145,10 @@ fn runs_table(c: &Campaign, rows: &[RunRecord]) -> Table {
     if c.cells.iter().any(|cell| !cell.model.is_nonlinear()) {
         scol!("model" => model);
     }
+    // Issue 20's spectrum: likewise only where a cell is not Dryden.
+    if c.cells.iter().any(|cell| !cell.spectrum.is_dryden()) {
+        scol!("spectrum" => spectrum);
+    }
     if c.cells.iter().any(|cell| !cell.fix_states.is_empty()) {
         t.push(
             "fix_states",

@@ -63,6 +63,8 @@ pub fn write_stats(stats_dir: &Path, a: &Analysis) -> Result<()> {
                     "effective_sigma2_ratio_predicted",
                     r.variance_ratio_predicted,
                 ),
+                // von Kármán: the rational fit's largest |ln(filter/exact)| on the bins.
+                ("spectrum_fit_max_abs_log", r.spectrum_fit_max_abs_log),
             ];
             for (n, value) in info.into_iter().filter(|(_, v)| v.is_finite()) {
                 cell.push(r.cell_index);

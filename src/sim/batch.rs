@@ -39,13 +39,18 @@ pub const NB: usize = NZ * LANES;
 type ZB = SVector<f64, NB>;
 
 /// Can runs of `spec` be made in lanes? Fixed-step euler or rk4; no turbulence, or held
-/// noise through constant-coefficient filters.
+/// noise through constant-coefficient Dryden filters (the von Kármán filters are
+/// evaluated per run in closed form, [`super::turb`]).
 pub fn batchable(spec: &RunSpec) -> bool {
     let fixed = matches!(spec.integrator.method, Method::Euler | Method::Rk4)
         && spec.integrator.step.is_some();
     let turb_ok = match &spec.turbulence {
         None => true,
-        Some(t) => t.noise == NoiseMode::Held && t.filter == FilterVariant::Constant,
+        Some(t) => {
+            t.noise == NoiseMode::Held
+                && t.filter == FilterVariant::Constant
+                && t.spectrum.is_dryden()
+        }
     };
     fixed && turb_ok && !spec.is_variant()
 }

@@ -44,7 +44,8 @@ pub use driver::{simulate, simulate_from, RunOutput};
 pub use initial::InitialCondition;
 pub use signals::{Control, ControlInput, DiscreteGust, Shape};
 pub use spec::{
-    Envelope, FilterStart, FilterVariant, NoiseMode, RunSpec, StartSetting, Status, TurbulenceSpec,
+    Envelope, FilterStart, FilterVariant, NoiseMode, RunSpec, Spectrum, StartSetting, Status,
+    TurbulenceSpec,
 };
 pub use variant::ModelKind;
 

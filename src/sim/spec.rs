@@ -27,6 +27,27 @@ pub enum FilterVariant {
     Discrete,
 }
 
+/// The turbulence spectrum the filters realise.
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, Default, serde::Serialize, serde::Deserialize,
+)]
+#[serde(rename_all = "kebab-case")]
+pub enum Spectrum {
+    /// Dryden (rational; FDC's filters).
+    #[default]
+    Dryden,
+    /// von Kármán, realised by the order-5 rational fit of
+    /// [`crate::turbulence::von_karman`] (docs/turbulence-von-karman.md).
+    VonKarman,
+}
+
+impl Spectrum {
+    /// Is it Dryden (the default, not written into specs)?
+    pub fn is_dryden(&self) -> bool {
+        *self == Spectrum::Dryden
+    }
+}
+
 /// How the white noise meets the integrator.
 #[derive(
     Debug, Clone, Copy, PartialEq, Eq, Hash, Default, serde::Serialize, serde::Deserialize,
@@ -111,6 +132,9 @@ pub struct TurbulenceSpec {
     pub noise_dt_s: f64,
     /// Filter initial state.
     pub start: FilterStart,
+    /// Spectrum (Dryden: not serialised, so specs written before it read the same).
+    #[serde(default, skip_serializing_if = "Spectrum::is_dryden")]
+    pub spectrum: Spectrum,
 }
 
 impl TurbulenceSpec {
@@ -124,6 +148,7 @@ impl TurbulenceSpec {
             noise: NoiseMode::Held,
             noise_dt_s: 0.01,
             start: FilterStart::Stationary,
+            spectrum: Spectrum::Dryden,
         }
     }
 }
@@ -285,6 +310,19 @@ impl RunSpec {
                 return Err(Error::invalid(
                     "turbulence.start",
                     "'stationary' with per-step noise needs a fixed step: with adaptive steps the hold of every sample varies and the process has no stationary state; use start = zero (or auto)",
+                ));
+            }
+            if t.spectrum == Spectrum::VonKarman
+                && (t.noise != NoiseMode::Held || t.filter != FilterVariant::Constant)
+            {
+                let (key, got) = if t.noise != NoiseMode::Held {
+                    ("turbulence.noise", format!("noise '{}'", t.noise.name()))
+                } else {
+                    ("turbulence.filter", format!("filter '{}'", t.filter.name()))
+                };
+                return Err(Error::invalid(
+                    key,
+                    format!("spectrum 'von-karman' is implemented for held noise through constant filters (noise = held, filter = constant) so far, got {got}"),
                 ));
             }
             if t.filter == FilterVariant::Discrete && t.noise != NoiseMode::Held {

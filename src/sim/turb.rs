@@ -1,7 +1,11 @@
 //! The turbulence coupling of a run: the three Dryden filters (continuous, in the
 //! integrated state z[12..17], or exactly discretised outside it), their noise streams
 //! and initial state, and how the noise of each mode is fed to them
-//! (module [`super`] says how noise meets the integrator).
+//! (module [`super`] says how noise meets the integrator). The von Kármán filters
+//! (held noise) are evaluated in closed form between noise samples instead
+//! ([`VonKarman`]).
+
+use crate::turbulence::von_karman::{ModalFilter, MAX_STATES};
 
 use super::spec::{FilterStart, FilterVariant, NoiseMode, TurbulenceSpec};
 use super::{ix, Z};
@@ -34,6 +38,48 @@ pub(super) struct Turb {
     /// The run's fixed step, if it has one.
     fixed_step: Option<f64>,
     v0: f64,
+    /// von Kármán spectrum: its modal filters (in place of the Dryden ones).
+    vk: Option<VonKarman>,
+}
+
+/// The von Kármán filters of a run in modal form ([`ModalFilter`]), evaluated in closed
+/// form: with the noise w held over a segment from t₀, each state is
+/// ξ_i(t₀ + τ) = w + (ξ_i(t₀) − w) e^(−ω_i τ), exact at any τ. Integrating them instead
+/// would make an explicit integrator unstable (the fastest pole is ≈ 1 260 V/L).
+struct VonKarman {
+    f: [ModalFilter; 3],
+    /// States at the start of the segment in force.
+    xi: [[f64; MAX_STATES]; 3],
+    /// Start of the segment in force [s].
+    t0: f64,
+}
+
+impl VonKarman {
+    /// Gust and gust rate of axis `a` at time `t`, noise `w` in force.
+    #[inline(always)]
+    fn eval(&self, a: usize, t: f64, w: f64) -> (f64, f64) {
+        let (f, x0) = (&self.f[a], &self.xi[a]);
+        let tau = t - self.t0;
+        let (mut g, mut gd) = (0.0, 0.0);
+        for i in 0..f.n {
+            let d = (x0[i] - w) * (-f.omega[i] * tau).exp();
+            g += f.c[i] * (w + d);
+            gd -= f.c[i] * f.omega[i] * d;
+        }
+        (g, gd)
+    }
+
+    /// Advance every state to `t` under the noise `w` in force.
+    fn advance(&mut self, t: f64, w: [f64; 3]) {
+        let tau = t - self.t0;
+        for a in 0..3 {
+            let f = &self.f[a];
+            for i in 0..f.n {
+                self.xi[a][i] = w[a] + (self.xi[a][i] - w[a]) * (-f.omega[i] * tau).exp();
+            }
+        }
+        self.t0 = t;
+    }
 }
 
 impl Turb {
@@ -62,7 +108,13 @@ impl Turb {
                 Discrete2::vw(&c0[2], spec.noise_dt_s),
             ]
         });
+        let vk = (spec.spectrum == super::spec::Spectrum::VonKarman).then(|| VonKarman {
+            f: Axis::ALL.map(|a| ModalFilter::new(p, a, v0)),
+            xi: [[0.0; MAX_STATES]; 3],
+            t0: 0.0,
+        });
         Turb {
+            vk,
             spec: spec.clone(),
             c0,
             streams,
@@ -117,6 +169,26 @@ impl Turb {
             NoiseStream::new(seed, replicate, Stream::InitV),
             NoiseStream::new(seed, replicate, Stream::InitW),
         ];
+        if let Some(vk) = self.vk.as_mut() {
+            // The stationary state at the sample instants of the noise as made (held over
+            // noise_dt): x = Q √Λ n with P = Q Λ Qᵀ, one draw per state.
+            vk.t0 = 0.0;
+            vk.xi = [[0.0; MAX_STATES]; 3];
+            if stationary {
+                for (a, f) in vk.f.iter().enumerate() {
+                    let e = f.stationary_zoh(self.spec.noise_dt_s).symmetric_eigen();
+                    let n: Vec<f64> = (0..f.n).map(|_| init[a].next()).collect();
+                    for i in 0..f.n {
+                        vk.xi[a][i] = (0..f.n)
+                            .map(|k| {
+                                e.eigenvectors[(i, k)] * e.eigenvalues[k].max(0.0).sqrt() * n[k]
+                            })
+                            .sum();
+                    }
+                }
+            }
+            return;
+        }
         let mut x0 = [Vector2::zeros(); 3];
         let p0 = if stationary {
             self.stationary_covariances()
@@ -177,6 +249,9 @@ impl Turb {
             }
             self.t_k = t;
         } else {
+            if let Some(vk) = self.vk.as_mut() {
+                vk.advance(t, self.w);
+            }
             let s = 1.0 / self.spec.noise_dt_s.sqrt();
             for a in 0..3 {
                 // Sample k of the axis stream; sequential access needs no seek (a seek
@@ -220,6 +295,17 @@ impl Turb {
                 let g1 = d[a].c.dot(&self.dx_next[a]);
                 gd[a] = (g1 - g0) / dt;
                 g[a] = g0 + gd[a] * (t - self.t_k);
+            }
+            return (g, gd);
+        }
+        if let Some(vk) = &self.vk {
+            let mut g = [0.0; 3];
+            let mut gd = [0.0; 3];
+            for a in 0..3 {
+                (g[a], gd[a]) = vk.eval(a, t, self.w[a]);
+            }
+            for d in dz.iter_mut().skip(12).take(5) {
+                *d = 0.0;
             }
             return (g, gd);
         }

@@ -193,6 +193,24 @@ impl ModalFilter {
         self.quadratic(&p, 0.0)
     }
 
+    /// Start-up window T/N_eff = 2∫₀^∞ ρ²(τ) dτ [s] of the output (docs/design/turbulence.md
+    /// §3.1 test 7), in closed form: R(τ) = Σ α_i e^(−ω_i τ) with α_i = c_i Σ_j c_j P_ij,
+    /// so ∫R² = Σ α_i α_k/(ω_i + ω_k).
+    pub fn startup_window_s(&self) -> f64 {
+        let p = self.stationary_continuous();
+        let alpha: Vec<f64> = (0..self.n)
+            .map(|i| self.c[i] * (0..self.n).map(|j| self.c[j] * p[(i, j)]).sum::<f64>())
+            .collect();
+        let r0: f64 = alpha.iter().sum();
+        let mut i2 = 0.0;
+        for i in 0..self.n {
+            for k in 0..self.n {
+                i2 += alpha[i] * alpha[k] / (self.omega[i] + self.omega[k]);
+            }
+        }
+        2.0 * i2 / (r0 * r0)
+    }
+
     /// Σ c_i c_j e^(−ω_i τ) P_ij: the autocovariance at lag τ ≥ 0 of a stationary
     /// output whose state covariance is P.
     fn quadratic(&self, p: &DMatrix<f64>, tau_s: f64) -> f64 {
@@ -287,9 +305,13 @@ mod tests {
             // Tail above hi: Φ ∝ ω^(−5/3), ∫ = Φ(hi)·hi·3/2.
             var += phi_omega(&p, axis, hi, v) * hi * 1.5;
             // Γ(1/3), √π, Γ(5/6) to 16 digits.
-            let a0 = GAMMA_THIRD / (PI.sqrt() * 1.128_787_029_908_125_9);
+            let a0 = GAMMA_THIRD / (PI.sqrt() * 1.128_787_029_908_126);
             let want = a0 / A_VK;
-            assert!((var / s2 - want).abs() < 1e-6, "{axis:?}: {} vs {want}", var / s2);
+            assert!(
+                (var / s2 - want).abs() < 1e-6,
+                "{axis:?}: {} vs {want}",
+                var / s2
+            );
             assert_eq!(autocovariance(&p, axis, 0.0, v), s2);
             for tau in [0.05, 0.5, 2.0, 10.0] {
                 let mut r = 0.0;
@@ -299,7 +321,10 @@ mod tests {
                     r += wt * phi_omega(&p, axis, w, v) * (w * tau).cos() * w * dl;
                 }
                 let want = autocovariance(&p, axis, tau, v);
-                assert!((r - want).abs() < 1e-4 * s2, "{axis:?} τ {tau}: {r} vs {want}");
+                assert!(
+                    (r - want).abs() < 1e-4 * s2,
+                    "{axis:?} τ {tau}: {r} vs {want}"
+                );
             }
         }
     }

@@ -16,3 +16,4 @@ mod per_step;
 mod python;
 mod slurm;
 mod turbulence;
+mod von_karman;

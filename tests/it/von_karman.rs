@@ -1,0 +1,168 @@
+//! von Kármán turbulence in the engine (issue 20): runs through the rational shaping
+//! filters judged against the filters' own expected Welch estimate, the fit's distance
+//! from the exact spectrum reported, wrong intensities caught, Dryden untouched.
+
+use crate::common::run_fresh;
+use beaver_mc::analysis::{analyze, AnalyzeOptions, VerdictKind};
+use beaver_mc::campaign::Campaign;
+use beaver_mc::turbulence::DrydenParams;
+
+fn spec(spectrum: &str, replicates: u64) -> String {
+    format!(
+        r#"
+[campaign]
+name = "vk"
+seed = 2020
+replicates = {replicates}
+duration = 120.0
+output_rate = 50.0
+block_size = 16
+[campaign.psd]
+nperseg = 512
+channels = ["ug_mps", "vg_mps", "wg_mps", "q_radps"]
+[turbulence]
+spectrum = {spectrum}
+[integrator]
+method = "rk4"
+step = 0.01
+"#
+    )
+}
+
+/// `spectrum = ["dryden", "von-karman"]`, 32 replicates × 120 s of OLOOP2 intensity and
+/// length (L = 150 m, V = 45 m/s): every gust verdict of both cells passes, the von
+/// Kármán cell's against its filters' expected Welch estimate (ZOH noise, 0.01 s) with
+/// the fit's distance from the exact spectrum reported (≤ 0.0146, the fit's bound), its
+/// response verdicts not applicable (named), and σ × 1.1 in the theory caught on every
+/// axis. The runs/ table has a `spectrum` column here, none in a Dryden-only campaign,
+/// and the Dryden cell's gust statistics equal those of the Dryden-only campaign bit for
+/// bit (common random numbers; `spectrum = dryden` changes nothing).
+///
+/// Defects tried: the von Kármán cell judged against the Dryden reference (u log-bias
+/// +1.16: FAIL); the v, w filters without their (1 + √(8/3)τ)/(1 + τ) factor — the
+/// verdicts still pass, simulation and theory sharing the filter, but the reported fit
+/// deviation is 0.99 and the bound assertion fails (why the deviation from the exact
+/// spectrum is reported at all). Not caught: the stationary start drawn from the
+/// continuous covariance instead of the ZOH one (the difference lives in modes that
+/// decay within a few milliseconds, below what a start-up window of L/V can see).
+#[test]
+fn theory_val_von_karman_campaign_against_its_filters() {
+    let c = Campaign::parse(&spec(r#"["dryden", "von-karman"]"#, 32), "vk.toml").unwrap();
+    let out = std::env::temp_dir().join(format!("beaver-it-vk-{}", std::process::id()));
+    assert_eq!(run_fresh(&c, &out).failed(), 0);
+    let a = analyze(&out, &AnalyzeOptions::default()).unwrap();
+    for r in a.results.iter().filter(|r| r.kind == VerdictKind::Gust) {
+        let v = r
+            .verdict
+            .as_ref()
+            .unwrap_or_else(|| panic!("{}: {}", r.channel, r.note));
+        let bad: Vec<_> = v.checks.iter().filter(|c| !c.pass).collect();
+        eprintln!(
+            "cell {} {}: {} (fit {:.4}) {:?}",
+            r.cell_index,
+            r.channel,
+            if v.pass { "PASS" } else { "FAIL" },
+            r.spectrum_fit_max_abs_log,
+            bad
+        );
+        assert!(v.pass, "cell {} {}", r.cell_index, r.channel);
+        let fit = r.spectrum_fit_max_abs_log;
+        if r.cell_index == 1 {
+            assert!(fit > 0.0 && fit <= 0.0146, "{fit}");
+        } else {
+            assert!(fit.is_nan());
+        }
+    }
+    assert!(a.pass, "{:?}", a.lacking_evidence);
+    let q = a
+        .results
+        .iter()
+        .find(|r| r.cell_index == 1 && r.channel == "q_radps")
+        .unwrap();
+    assert!(
+        q.verdict.is_none() && q.note.contains("von K"),
+        "{}",
+        q.note
+    );
+    let wrong = analyze(
+        &out,
+        &AnalyzeOptions {
+            theory_override: Some(
+                DrydenParams::new([1.1; 3], [150.0; 3], Default::default()).unwrap(),
+            ),
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    for r in wrong
+        .results
+        .iter()
+        .filter(|r| r.cell_index == 1 && r.kind == VerdictKind::Gust)
+    {
+        assert!(
+            !r.verdict.as_ref().unwrap().pass,
+            "{} σ × 1.1 passed",
+            r.channel
+        );
+    }
+    // Columns, and Dryden unchanged.
+    use beaver_mc::dataset::parquet::{f64_column, read_parquet};
+    let read = |dir: &std::path::Path| {
+        let mut parts: Vec<_> = std::fs::read_dir(dir.join("runs"))
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .collect();
+        parts.sort();
+        parts
+            .iter()
+            .flat_map(|p| read_parquet(p).unwrap().0)
+            .collect::<Vec<_>>()
+    };
+    let mixed = read(&out);
+    assert!(mixed[0].column_by_name("spectrum").is_some());
+    let c0 = Campaign::parse(&spec(r#""dryden""#, 32), "vk0.toml").unwrap();
+    let out0 = std::env::temp_dir().join(format!("beaver-it-vk0-{}", std::process::id()));
+    assert_eq!(run_fresh(&c0, &out0).failed(), 0);
+    let plain = read(&out0);
+    assert!(plain[0].column_by_name("spectrum").is_none());
+    for ch in ["ug_mps_var", "wg_mps_var", "q_radps_max"] {
+        let (m, p) = (
+            f64_column(&mixed, ch).unwrap(),
+            f64_column(&plain, ch).unwrap(),
+        );
+        // Mixed: run 2r is the Dryden cell of replicate r.
+        for r in 0..32 {
+            assert_eq!(m[2 * r].to_bits(), p[r].to_bits(), "{ch} replicate {r}");
+        }
+    }
+    let _ = std::fs::remove_dir_all(&out);
+    let _ = std::fs::remove_dir_all(&out0);
+}
+
+/// A von Kármán spectrum with per-step noise or the varying filter is a one-line error
+/// naming the key (not a silently wrong run).
+#[test]
+fn cli_von_karman_refuses_what_it_does_not_support() {
+    use crate::cli::beaver;
+    let (code, _, err) = beaver(&[
+        "simulate",
+        "--spectrum",
+        "von-karman",
+        "--noise",
+        "per-step",
+    ]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("von-karman") && err.contains("noise"), "{err}");
+    let (code, _, err) = beaver(&[
+        "simulate",
+        "--spectrum",
+        "von-karman",
+        "--filter",
+        "varying",
+    ]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("filter"), "{err}");
+    let (code, _, err) = beaver(&["simulate", "--spectrum", "kolmogorov"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("dryden, von-karman"), "{err}");
+}
