@@ -72,7 +72,8 @@ macro_rules! named {
 }
 
 use crate::integrate::{Method, MinStepPolicy};
-use crate::sim::{FilterStart, FilterVariant, ModelKind, NoiseMode, Spectrum};
+use crate::sim::{FilterStart, FilterVariant, ModelKind, NoiseMode};
+use crate::turbulence::Spectrum;
 use crate::turbulence::{LengthConvention, Preset, Severity};
 
 named!(FilterVariant, "filter" { Constant => "constant", Varying => "varying", Discrete => "discrete" });

@@ -502,7 +502,13 @@ fn resolve(
         other => spec_err(file, &at(key), other),
     };
     let resolved = preset
-        .resolve(sigma, length, convention, op[1])
+        .resolve(
+            sigma,
+            length,
+            convention,
+            op[1],
+            combo.spectrum.expect(need),
+        )
         .map_err(|e| {
             let key = if preset == Preset::Custom {
                 "turbulence.sigma_u"

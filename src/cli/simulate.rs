@@ -174,6 +174,7 @@ pub fn run_spec(a: &SimArgs) -> Result<RunSpec> {
             [a.length_u, a.length_v, a.length_w],
             convention,
             initial.map_or(a.op.altitude, |ic| ic.x[11]),
+            parse::<beaver_mc::sim::Spectrum>(&a.spectrum)?,
         )?
         .map(|(params, convention, source)| -> Result<TurbulenceSpec> {
             Ok(TurbulenceSpec {

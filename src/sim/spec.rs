@@ -10,6 +10,7 @@ use crate::fixed::FixedStates;
 use crate::integrate::Settings;
 use crate::model::BetaDotMode;
 use crate::trim::TrimSpec;
+pub use crate::turbulence::Spectrum;
 use crate::turbulence::{DrydenParams, LengthConvention};
 
 /// Dryden filter variant.
@@ -25,27 +26,6 @@ pub enum FilterVariant {
     Varying,
     /// Exact (Van Loan) discretisation at `noise_dt`, outside the integrator.
     Discrete,
-}
-
-/// The turbulence spectrum the filters realise.
-#[derive(
-    Debug, Clone, Copy, PartialEq, Eq, Hash, Default, serde::Serialize, serde::Deserialize,
-)]
-#[serde(rename_all = "kebab-case")]
-pub enum Spectrum {
-    /// Dryden (rational; FDC's filters).
-    #[default]
-    Dryden,
-    /// von Kármán, realised by the order-5 rational fit of
-    /// [`crate::turbulence::von_karman`] (docs/turbulence-von-karman.md).
-    VonKarman,
-}
-
-impl Spectrum {
-    /// Is it Dryden (the default, not written into specs)?
-    pub fn is_dryden(&self) -> bool {
-        *self == Spectrum::Dryden
-    }
 }
 
 /// How the white noise meets the integrator.

@@ -157,6 +157,17 @@ impl DrydenParams {
     /// as tabulated in JSBSim `FGWinds.cpp`). In between: linear interpolation of L
     /// and σ (JSBSim's rule).
     pub fn mil_8785c(h_m: f64, severity: Severity) -> Result<Self> {
+        Self::mil_8785c_for(h_m, severity, super::Spectrum::Dryden)
+    }
+
+    /// MIL-F-8785C preset for `spectrum`: as [`DrydenParams::mil_8785c`], but above
+    /// 2000 ft L = 2500 ft for von Kármán (1750 ft for Dryden; 8785C §3.7.2.3), and
+    /// between 1000 and 2000 ft interpolated to that.
+    pub fn mil_8785c_for(h_m: f64, severity: Severity, spectrum: super::Spectrum) -> Result<Self> {
+        let l_high_ft = match spectrum {
+            super::Spectrum::Dryden => 1750.0,
+            super::Spectrum::VonKarman => 2500.0,
+        };
         if !(h_m.is_finite() && h_m >= 0.0) {
             return Err(Error::invalid(
                 "altitude",
@@ -176,7 +187,7 @@ impl DrydenParams {
             sv = su;
         } else if h <= 2000.0 {
             let f = (h - 1000.0) / 1000.0;
-            lu = 1000.0 + f * 750.0;
+            lu = 1000.0 + f * (l_high_ft - 1000.0);
             lv = lu;
             lw = lu;
             let s = 0.1 * w20 + f * (poe_sigma_fps(severity, h) * FT_M - 0.1 * w20);
@@ -184,7 +195,7 @@ impl DrydenParams {
             sv = s;
             sw = s;
         } else {
-            lu = 1750.0;
+            lu = l_high_ft;
             lv = lu;
             lw = lu;
             let s = poe_sigma_fps(severity, h) * FT_M;
@@ -464,14 +475,15 @@ impl Preset {
 
     /// The parameters, the convention their lengths are labelled in, and the source
     /// label (`oloop2`, `custom`, `mil-f-8785c/moderate`) — `None` for calm air.
-    /// `sigma`, `length_m` and `convention` are used by `Custom`, `altitude_m` by the
-    /// severities.
+    /// `sigma`, `length_m` and `convention` are used by `Custom`, `altitude_m` and
+    /// `spectrum` by the severities (von Kármán's high-altitude length is 2500 ft).
     pub fn resolve(
         self,
         sigma: [f64; 3],
         length_m: [f64; 3],
         convention: LengthConvention,
         altitude_m: f64,
+        spectrum: super::Spectrum,
     ) -> Result<Option<(DrydenParams, LengthConvention, String)>> {
         Ok(match self {
             Preset::None => None,
@@ -488,7 +500,7 @@ impl Preset {
             p => {
                 let sev = p.severity().expect("a severity preset");
                 Some((
-                    DrydenParams::mil_8785c(altitude_m, sev)?,
+                    DrydenParams::mil_8785c_for(altitude_m, sev, spectrum)?,
                     LengthConvention::Mil8785c,
                     format!("mil-f-8785c/{}", sev.name()),
                 ))

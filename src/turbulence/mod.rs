@@ -1,6 +1,7 @@
 //! Dryden turbulence: seeded white noise, FDC-form forming filters (constant and
 //! airspeed-varying coefficients, exact discretisation), MIL-F-8785C presets and the
-//! theoretical spectra the statistics compare against.
+//! theoretical spectra the statistics compare against; von Kármán spectra and their
+//! rational shaping filters ([`von_karman`]).
 
 pub mod dryden;
 pub mod noise;
@@ -11,3 +12,24 @@ pub mod von_karman;
 pub use dryden::{DrydenParams, LengthConvention, Preset, Severity};
 pub use noise::{NoiseStream, Stream};
 pub use spectra::Axis;
+
+/// The turbulence spectrum the filters realise.
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, Default, serde::Serialize, serde::Deserialize,
+)]
+#[serde(rename_all = "kebab-case")]
+pub enum Spectrum {
+    /// Dryden (rational; FDC's filters).
+    #[default]
+    Dryden,
+    /// von Kármán, realised by the order-5 rational fit of
+    /// [`crate::turbulence::von_karman`] (docs/turbulence-von-karman.md).
+    VonKarman,
+}
+
+impl Spectrum {
+    /// Is it Dryden (the default, not written into specs)?
+    pub fn is_dryden(&self) -> bool {
+        *self == Spectrum::Dryden
+    }
+}

@@ -329,6 +329,74 @@ mod tests {
         }
     }
 
+    /// The MIL-F-8785C presets for von Kármán: L = 2500 ft above 2000 ft (Dryden: 1750),
+    /// halfway at 1500 ft, the same low-altitude lengths and every σ unchanged.
+    #[test]
+    fn spec_val_presets_use_the_von_karman_lengths() {
+        use crate::turbulence::{Severity, Spectrum};
+        let ft = 0.3048;
+        for (h_ft, l_vk, l_dr) in [(6000.0, 2500.0, 1750.0), (1500.0, 1750.0, 1375.0)] {
+            let vk =
+                DrydenParams::mil_8785c_for(h_ft * ft, Severity::Moderate, Spectrum::VonKarman)
+                    .unwrap();
+            let dr = DrydenParams::mil_8785c(h_ft * ft, Severity::Moderate).unwrap();
+            for a in 0..3 {
+                assert!(
+                    (vk.length()[a] / ft - l_vk).abs() < 1e-9,
+                    "{h_ft}: {:?}",
+                    vk.length()
+                );
+                assert!(
+                    (dr.length()[a] / ft - l_dr).abs() < 1e-9,
+                    "{h_ft}: {:?}",
+                    dr.length()
+                );
+                assert_eq!(vk.sigma()[a], dr.sigma()[a]);
+            }
+        }
+        let low = |s| DrydenParams::mil_8785c_for(200.0, Severity::Light, s).unwrap();
+        assert_eq!(low(Spectrum::VonKarman), low(Spectrum::Dryden));
+    }
+
+    /// The MIL-HDBK-1797 second/third-order forms (as MATLAB's von Kármán blocks
+    /// document them: H_u = (1 + 0.25 T s)/(1 + 1.357 T s + 0.1987 T² s²), T = Lu/V;
+    /// H_v = (1 + 2.7478 T s + 0.3398 T² s²)/(1 + 2.9958 T s + 1.9754 T² s² + 0.1539 T³ s³),
+    /// T = 2Lv/V), normalised at DC, against the exact spectrum at L = 150 m,
+    /// V = 45 m/s: they fall 10–46 % below it at 1–5 Hz (u 0.90 → 0.55, v 0.95 → 0.63),
+    /// where this engine's filters stay within the fit's 1.5 %.
+    #[test]
+    fn theory_val_mil_hdbk_1797_forms_fall_below_exact() {
+        let p = params();
+        let (l, v) = (150.0, 45.0);
+        let t = l / v;
+        let hu = |s: Complex<f64>| {
+            (1.0 + 0.25 * t * s) / (1.0 + 1.357 * t * s + 0.1987 * (t * s).powi(2))
+        };
+        let hv = |s: Complex<f64>| {
+            (1.0 + 2.7478 * t * s + 0.3398 * (t * s).powi(2))
+                / (1.0 + 2.9958 * t * s + 1.9754 * (t * s).powi(2) + 0.1539 * (t * s).powi(3))
+        };
+        let mut worst_hdbk = [1.0f64; 2];
+        for fhz in [1.0, 2.0, 3.0, 5.0] {
+            let s = Complex::new(0.0, 2.0 * PI * fhz);
+            for (k, (axis, h)) in [(Axis::U, &hu as &dyn Fn(_) -> _), (Axis::V, &hv)]
+                .into_iter()
+                .enumerate()
+            {
+                let exact = psd_per_hz(&p, axis, fhz, v) / psd_per_hz(&p, axis, 0.0, v);
+                let hdbk = h(s).norm_sqr() / exact;
+                worst_hdbk[k] = worst_hdbk[k].min(hdbk);
+                let f = ModalFilter::new(&p, axis, v);
+                let ours = f.psd_per_hz(fhz) / psd_per_hz(&p, axis, fhz, v);
+                assert!(ours.ln().abs() <= 0.0146, "{axis:?} {fhz} Hz: {ours}");
+            }
+        }
+        assert!(
+            worst_hdbk[0] < 0.56 && worst_hdbk[1] < 0.64,
+            "{worst_hdbk:?}"
+        );
+    }
+
     /// The filter's variance is σ² to within the fit (the f⁻² tail above Ω L = 1000
     /// carries less power than f^(−5/3)); the ZOH-driven stationary covariance tends to
     /// the continuous one as dt → 0.
