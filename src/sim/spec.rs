@@ -293,7 +293,7 @@ impl RunSpec {
                 ));
             }
             if t.spectrum == Spectrum::VonKarman
-                && (t.noise != NoiseMode::Held || t.filter != FilterVariant::Constant)
+                && (t.noise != NoiseMode::Held || t.filter == FilterVariant::Varying)
             {
                 let (key, got) = if t.noise != NoiseMode::Held {
                     ("turbulence.noise", format!("noise '{}'", t.noise.name()))
@@ -302,7 +302,7 @@ impl RunSpec {
                 };
                 return Err(Error::invalid(
                     key,
-                    format!("spectrum 'von-karman' is implemented for held noise through constant filters (noise = held, filter = constant) so far, got {got}"),
+                    format!("spectrum 'von-karman' is implemented for held noise through the constant or the discrete filter so far (noise = held, filter = constant or discrete), got {got}"),
                 ));
             }
             if t.filter == FilterVariant::Discrete && t.noise != NoiseMode::Held {

@@ -5,7 +5,8 @@
 //! (held noise) are evaluated in closed form between noise samples instead
 //! ([`VonKarman`]).
 
-use crate::turbulence::von_karman::{ModalFilter, MAX_STATES};
+use crate::turbulence::von_karman::{sqrt_psd, ModalFilter, MAX_STATES};
+use nalgebra::DMatrix;
 
 use super::spec::{FilterStart, FilterVariant, NoiseMode, TurbulenceSpec};
 use super::{ix, Z};
@@ -52,6 +53,46 @@ struct VonKarman {
     xi: [[f64; MAX_STATES]; 3],
     /// Start of the segment in force [s].
     t0: f64,
+    /// The discrete variant: exact samples of the continuous process every noise_dt,
+    /// the gust interpolated linearly between them (as the Dryden discrete filter).
+    disc: Option<VkDiscrete>,
+}
+
+/// Exact discretisation of the von Kármán filters ([`ModalFilter::exact_discrete`]).
+struct VkDiscrete {
+    phi: [[f64; MAX_STATES]; 3],
+    /// Square roots of the per-sample noise covariances.
+    s: [DMatrix<f64>; 3],
+    /// States at the next sample.
+    xi_next: [[f64; MAX_STATES]; 3],
+    dt: f64,
+}
+
+impl VkDiscrete {
+    /// The states one sample after `xi`, drawing one N(0, 1) per state from each axis
+    /// stream.
+    fn step(
+        &self,
+        f: &[ModalFilter; 3],
+        xi: &[[f64; MAX_STATES]; 3],
+        streams: &mut [NoiseStream; 3],
+    ) -> [[f64; MAX_STATES]; 3] {
+        let mut out = [[0.0; MAX_STATES]; 3];
+        for a in 0..3 {
+            let n = f[a].n;
+            let eta: Vec<f64> = (0..n).map(|_| streams[a].next()).collect();
+            for i in 0..n {
+                out[a][i] = self.phi[a][i] * xi[a][i]
+                    + (0..n).map(|k| self.s[a][(i, k)] * eta[k]).sum::<f64>();
+            }
+        }
+        out
+    }
+}
+
+/// The gust of a modal filter with states `xi`.
+fn output(f: &ModalFilter, xi: &[f64; MAX_STATES]) -> f64 {
+    (0..f.n).map(|i| f.c[i] * xi[i]).sum()
 }
 
 impl VonKarman {
@@ -59,6 +100,11 @@ impl VonKarman {
     #[inline(always)]
     fn eval(&self, a: usize, t: f64, w: f64) -> (f64, f64) {
         let (f, x0) = (&self.f[a], &self.xi[a]);
+        if let Some(d) = &self.disc {
+            let g0 = output(f, x0);
+            let gd = (output(f, &d.xi_next[a]) - g0) / d.dt;
+            return (g0 + gd * (t - self.t0), gd);
+        }
         let tau = t - self.t0;
         let (mut g, mut gd) = (0.0, 0.0);
         for i in 0..f.n {
@@ -101,17 +147,31 @@ impl Turb {
             NoiseStream::new(seed, replicate, Stream::TurbV),
             NoiseStream::new(seed, replicate, Stream::TurbW),
         ];
-        let disc = (spec.filter == FilterVariant::Discrete).then(|| {
-            [
-                Discrete2::u(&c0[0], spec.noise_dt_s),
-                Discrete2::vw(&c0[1], spec.noise_dt_s),
-                Discrete2::vw(&c0[2], spec.noise_dt_s),
-            ]
-        });
-        let vk = (spec.spectrum == super::spec::Spectrum::VonKarman).then(|| VonKarman {
-            f: Axis::ALL.map(|a| ModalFilter::new(p, a, v0)),
-            xi: [[0.0; MAX_STATES]; 3],
-            t0: 0.0,
+        let disc =
+            (spec.filter == FilterVariant::Discrete && spec.spectrum.is_dryden()).then(|| {
+                [
+                    Discrete2::u(&c0[0], spec.noise_dt_s),
+                    Discrete2::vw(&c0[1], spec.noise_dt_s),
+                    Discrete2::vw(&c0[2], spec.noise_dt_s),
+                ]
+            });
+        let vk = (spec.spectrum == super::spec::Spectrum::VonKarman).then(|| {
+            let f = Axis::ALL.map(|a| ModalFilter::new(p, a, v0));
+            let disc = (spec.filter == FilterVariant::Discrete).then(|| {
+                let d = f.map(|f| f.exact_discrete(spec.noise_dt_s));
+                VkDiscrete {
+                    phi: std::array::from_fn(|a| d[a].0),
+                    s: d.map(|d| d.1),
+                    xi_next: [[0.0; MAX_STATES]; 3],
+                    dt: spec.noise_dt_s,
+                }
+            });
+            VonKarman {
+                f,
+                xi: [[0.0; MAX_STATES]; 3],
+                t0: 0.0,
+                disc,
+            }
         });
         Turb {
             vk,
@@ -170,22 +230,28 @@ impl Turb {
             NoiseStream::new(seed, replicate, Stream::InitW),
         ];
         if let Some(vk) = self.vk.as_mut() {
-            // The stationary state at the sample instants of the noise as made (held over
-            // noise_dt): x = Q √Λ n with P = Q Λ Qᵀ, one draw per state.
+            // The stationary state at the sample instants of the process as made: of the
+            // filters driven by noise held over noise_dt, or (discrete) of the continuous
+            // process; x = S n with S Sᵀ = P, one draw per state.
             vk.t0 = 0.0;
             vk.xi = [[0.0; MAX_STATES]; 3];
             if stationary {
                 for (a, f) in vk.f.iter().enumerate() {
-                    let e = f.stationary_zoh(self.spec.noise_dt_s).symmetric_eigen();
+                    let p = if vk.disc.is_some() {
+                        f.stationary_continuous()
+                    } else {
+                        f.stationary_zoh(self.spec.noise_dt_s)
+                    };
+                    let s = sqrt_psd(&p);
                     let n: Vec<f64> = (0..f.n).map(|_| init[a].next()).collect();
                     for i in 0..f.n {
-                        vk.xi[a][i] = (0..f.n)
-                            .map(|k| {
-                                e.eigenvectors[(i, k)] * e.eigenvalues[k].max(0.0).sqrt() * n[k]
-                            })
-                            .sum();
+                        vk.xi[a][i] = (0..f.n).map(|k| s[(i, k)] * n[k]).sum();
                     }
                 }
+            }
+            if let Some(d) = vk.disc.as_ref() {
+                let next = d.step(&vk.f, &vk.xi, &mut self.streams);
+                vk.disc.as_mut().expect("discrete").xi_next = next;
             }
             return;
         }
@@ -250,6 +316,15 @@ impl Turb {
             self.t_k = t;
         } else {
             if let Some(vk) = self.vk.as_mut() {
+                if let Some(d) = vk.disc.as_ref() {
+                    if k > 0 {
+                        vk.xi = d.xi_next;
+                        let next = d.step(&vk.f, &vk.xi, &mut self.streams);
+                        vk.disc.as_mut().expect("discrete").xi_next = next;
+                    }
+                    vk.t0 = t;
+                    return;
+                }
                 vk.advance(t, self.w);
             }
             let s = 1.0 / self.spec.noise_dt_s.sqrt();

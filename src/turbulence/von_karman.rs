@@ -187,6 +187,23 @@ impl ModalFilter {
         })
     }
 
+    /// Exact discretisation over `dt_s` (samples of the continuous process):
+    /// ξ_{k+1} = Φ ξ_k + e_k, Φ = diag(e^(−ω dt)), e_k ~ N(0, Q) with
+    /// Q_ij = ω_i ω_j (1 − e^(−(ω_i+ω_j) dt))/(ω_i + ω_j) (Van Loan's integral, in closed
+    /// form for a diagonal system). Returns (φ_i, a square root S of Q, S Sᵀ = Q, by the
+    /// eigen-decomposition: Q is nearly singular where poles are close).
+    pub fn exact_discrete(&self, dt_s: f64) -> ([f64; MAX_STATES], DMatrix<f64>) {
+        let w = &self.omega;
+        let mut phi = [0.0; MAX_STATES];
+        for i in 0..self.n {
+            phi[i] = (-w[i] * dt_s).exp();
+        }
+        let q = DMatrix::from_fn(self.n, self.n, |i, j| {
+            w[i] * w[j] * (1.0 - phi[i] * phi[j]) / (w[i] + w[j])
+        });
+        (phi, sqrt_psd(&q))
+    }
+
     /// Variance of the output under continuous white noise, cᵀ P c [(m/s)²].
     pub fn variance(&self) -> f64 {
         let p = self.stationary_continuous();
@@ -236,6 +253,16 @@ impl ModalFilter {
             .map(|k| self.quadratic(&p, k as f64 * ts_s))
             .collect()
     }
+}
+
+/// A square root S of a symmetric positive semi-definite `p` (S Sᵀ = P): Q √Λ from its
+/// eigen-decomposition, negative round-off eigenvalues clipped to zero.
+pub fn sqrt_psd(p: &DMatrix<f64>) -> DMatrix<f64> {
+    let e = p.clone().symmetric_eigen();
+    let n = p.nrows();
+    DMatrix::from_fn(n, n, |i, k| {
+        e.eigenvectors[(i, k)] * e.eigenvalues[k].max(0.0).sqrt()
+    })
 }
 
 #[cfg(test)]

@@ -8,6 +8,10 @@ use beaver_mc::campaign::Campaign;
 use beaver_mc::turbulence::DrydenParams;
 
 fn spec(spectrum: &str, replicates: u64) -> String {
+    spec_with(spectrum, replicates, "constant")
+}
+
+fn spec_with(spectrum: &str, replicates: u64, filter: &str) -> String {
     format!(
         r#"
 [campaign]
@@ -22,6 +26,7 @@ nperseg = 512
 channels = ["ug_mps", "vg_mps", "wg_mps", "q_radps"]
 [turbulence]
 spectrum = {spectrum}
+filter = "{filter}"
 [integrator]
 method = "rk4"
 step = 0.01
@@ -137,6 +142,60 @@ fn theory_val_von_karman_campaign_against_its_filters() {
     }
     let _ = std::fs::remove_dir_all(&out);
     let _ = std::fs::remove_dir_all(&out0);
+}
+
+/// The discrete filter with von Kármán: exact samples of the continuous process (the
+/// modal filters discretised in closed form, Van Loan's integral for a diagonal
+/// system), judged against the exact sampled autocovariance of the filters: 32 × 120 s
+/// pass on every axis, σ × 1.1 fails on every axis. Defects tried: the filters
+/// discretised over twice noise_dt (FAIL). Not caught: the per-sample noise covariance
+/// of the held-noise (ZOH) form instead of the exact one — at L = 150 m, V = 45 m/s and
+/// 0.01 s the two sampled processes differ by less than 32 runs resolve.
+#[test]
+fn theory_val_von_karman_discrete_filter() {
+    let c = Campaign::parse(&spec_with(r#""von-karman""#, 32, "discrete"), "vkd.toml").unwrap();
+    let out = std::env::temp_dir().join(format!("beaver-it-vkd-{}", std::process::id()));
+    assert_eq!(run_fresh(&c, &out).failed(), 0);
+    let a = analyze(&out, &AnalyzeOptions::default()).unwrap();
+    assert!(a.pass, "{:?}", a.lacking_evidence);
+    let gusts: Vec<_> = a
+        .results
+        .iter()
+        .filter(|r| r.kind == VerdictKind::Gust)
+        .collect();
+    assert_eq!(gusts.len(), 3);
+    for r in &gusts {
+        let v = r.verdict.as_ref().unwrap();
+        eprintln!(
+            "discrete {}: {:?}",
+            r.channel,
+            v.checks
+                .iter()
+                .map(|c| (c.name.as_str(), c.value))
+                .collect::<Vec<_>>()
+        );
+        assert!(
+            v.pass && r.spectrum_fit_max_abs_log <= 0.0146,
+            "{}",
+            r.channel
+        );
+    }
+    let wrong = analyze(
+        &out,
+        &AnalyzeOptions {
+            theory_override: Some(
+                DrydenParams::new([1.1; 3], [150.0; 3], Default::default()).unwrap(),
+            ),
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    assert!(wrong
+        .results
+        .iter()
+        .filter(|r| r.kind == VerdictKind::Gust)
+        .all(|r| !r.verdict.as_ref().unwrap().pass));
+    let _ = std::fs::remove_dir_all(&out);
 }
 
 /// A von Kármán spectrum with per-step noise or the varying filter is a one-line error
