@@ -20,6 +20,7 @@
 //! | the dataset | [`dataset`] | the on-disk format: runs/, psd/, timeseries/, stats/, markers, manifest |
 //! | analysis | [`analysis`] | ensemble verdicts against theory, `stats/` tables, the report |
 //! | statistics | [`stats`] | Welch PSD, ensemble tests, linear response theory |
+//! | foreign records | [`check_series`] | records made elsewhere judged by the same statistics |
 //!
 //! Design notes: `docs/design/` (model, turbulence, architecture, style); the dataset
 //! contract: `docs/dataset.md`; determinism and numerics: `docs/numerics.md`.
@@ -84,6 +85,7 @@
 pub mod analysis;
 pub mod bode;
 pub mod campaign;
+pub mod check_series;
 pub mod dataset;
 pub mod error;
 pub mod fixed;

@@ -47,6 +47,11 @@ enum Command {
     /// block's marker, the numerics version, uncommitted parts among the committed ones.
     /// Exit status 0 intact, 1 damaged (each problem named), 2 not a dataset.
     Verify(cli::verify::VerifyArgs),
+    /// Judge turbulence records made elsewhere (Parquet or CSV, one row per sample, a
+    /// run column) against the expected Welch estimate of sampled Dryden theory, with
+    /// the statistics of `analyze`. Exit status 0 when every verdict passes, 1
+    /// otherwise, 2 on bad input.
+    CheckSeries(Box<cli::check_series::CheckSeriesArgs>),
 }
 
 /// A closed standard output (`beaver-mc analyze DIR | head -1`) ends the program
@@ -118,6 +123,7 @@ fn main() -> ExitCode {
         Command::Slurm(a) => cli::slurm::run_slurm(a),
         Command::Verify(a) => cli::verify::run_verify(a),
         Command::Bode(a) => cli::bode::run_bode(a).map(|_| 0),
+        Command::CheckSeries(a) => cli::check_series::run_check_series(a),
     };
     match result {
         Ok(code) => ExitCode::from(code),

@@ -15,7 +15,7 @@
 use super::{Analysis, ChannelResult, VerdictKind};
 use crate::dataset::parquet::write_atomic;
 use crate::error::{Error, Result};
-use crate::stats::ensemble::Z_ACCEPT;
+use crate::stats::ensemble::{CellVerdict, Z_ACCEPT};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::collections::BTreeMap;
@@ -92,17 +92,47 @@ fn psd_unit(channel: &str) -> &'static str {
     }
 }
 
+/// What one PSD panel draws: a judged channel's ensemble-mean PSD, its theory and band.
+pub(crate) struct PsdPanel<'a> {
+    /// Channel name (its unit suffix gives the axis unit).
+    pub channel: &'a str,
+    /// Gust or response (in the caption and the legend).
+    pub kind: VerdictKind,
+    /// Runs in the ensemble.
+    pub n_runs: usize,
+    /// The comparison: ensemble-mean PSD, 99 % band factors, test band, pass.
+    pub verdict: &'a CellVerdict,
+    /// Expected Welch estimate per bin.
+    pub expected: &'a [f64],
+    /// Continuous theory per bin (drawn dashed; empty: not drawn).
+    pub continuous: &'a [f64],
+    /// A failure is informative (does not gate).
+    pub informative: bool,
+}
+
+impl<'a> PsdPanel<'a> {
+    /// The panel of a judged result (none without a verdict).
+    fn of(r: &'a ChannelResult, informative: bool) -> Option<Self> {
+        r.verdict.as_ref().map(|verdict| PsdPanel {
+            channel: &r.channel,
+            kind: r.kind,
+            n_runs: r.n_runs,
+            verdict,
+            expected: &r.expected,
+            continuous: &r.continuous,
+            informative,
+        })
+    }
+}
+
 /// One log–log PSD panel.
 fn psd_panel<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     freqs: &[f64],
-    r: &ChannelResult,
+    r: &PsdPanel,
     legend: bool,
-    informative: bool,
 ) -> Result<()> {
-    let Some(v) = &r.verdict else {
-        return Ok(());
-    };
+    let (v, informative) = (r.verdict, r.informative);
     // Bins 2 … N/2 − 1: DC, the bin the (undetrended) mean leaks into through the Hann
     // window and the Nyquist bin (not doubled in a one-sided estimate) are left out.
     let n = freqs.len().min(r.expected.len()).min(v.psd_mean.len()) - 1;
@@ -144,7 +174,7 @@ fn psd_panel<DB: DrawingBackend>(
     chart
         .configure_mesh()
         .x_desc("f [Hz]")
-        .y_desc(psd_unit(&r.channel))
+        .y_desc(psd_unit(r.channel))
         .x_labels(5)
         .max_light_lines(1)
         .x_label_formatter(&|x| format!("{x:.2}"))
@@ -242,9 +272,8 @@ fn psd_grid<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     title: &str,
     freqs: &[f64],
-    rs: &[&ChannelResult],
+    panels: &[PsdPanel],
     cols: usize,
-    gated: bool,
 ) -> Result<()> {
     root.fill(&WHITE).map_err(plot_err)?;
     let (top, body) = root.split_vertically(30);
@@ -254,18 +283,32 @@ fn psd_grid<DB: DrawingBackend>(
         (FONT, 17).into_font(),
     ))
     .map_err(plot_err)?;
-    let rows = rs.len().div_ceil(cols);
+    let rows = panels.len().div_ceil(cols);
     let areas = body.split_evenly((rows, cols));
-    for (i, (r, a)) in rs.iter().zip(areas.iter()).enumerate() {
-        psd_panel(
-            a,
-            freqs,
-            r,
-            i == 0,
-            r.kind == VerdictKind::Response && !gated,
-        )?;
+    for (i, (p, a)) in panels.iter().zip(areas.iter()).enumerate() {
+        psd_panel(a, freqs, p, i == 0)?;
     }
     Ok(())
+}
+
+/// A titled grid of PSD panels, `cols` wide, as `dir/stem.svg` and `dir/stem.png` (the
+/// picture `report` draws of a cell; `check-series --report` draws its series with it).
+pub(crate) fn write_psd_grid(
+    dir: &Path,
+    stem: &str,
+    title: &str,
+    freqs: &[f64],
+    panels: &[PsdPanel],
+    cols: usize,
+) -> Result<Vec<PathBuf>> {
+    register_font();
+    let rows = panels.len().div_ceil(cols) as u32;
+    Ok(render!(
+        dir,
+        stem,
+        (1350, 30 + 330 * rows),
+        |area| psd_grid(&area, title, freqs, panels, cols)
+    ))
 }
 
 /// Settings that differ between cells: key → value per cell (as text).
@@ -542,7 +585,6 @@ pub fn write_report(a: &Analysis, out: &Path) -> Result<Vec<PathBuf>> {
                 continue;
             }
             let stem = format!("psd_cell{ci}_{what}");
-            let rows = rs.len().div_ceil(cols) as u32;
             let title = format!(
                 "{} cell {ci} ({}): {} PSD vs {}",
                 a.name,
@@ -554,19 +596,20 @@ pub fn write_report(a: &Analysis, out: &Path) -> Result<Vec<PathBuf>> {
                     "linear-model prediction"
                 }
             );
-            files.extend(render!(
+            let panels: Vec<PsdPanel> = rs
+                .iter()
+                .filter_map(|r| {
+                    PsdPanel::of(r, r.kind == VerdictKind::Response && !a.response_gated)
+                })
+                .collect();
+            files.extend(write_psd_grid(
                 out,
-                stem,
-                (1350, 30 + 330 * rows),
-                |area| psd_grid(
-                    &area,
-                    &title,
-                    &a.frequencies_hz,
-                    &rs,
-                    cols,
-                    a.response_gated
-                )
-            ));
+                &stem,
+                &title,
+                &a.frequencies_hz,
+                &panels,
+                cols,
+            )?);
             pictures.push((stem, title));
         }
     }

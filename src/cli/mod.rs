@@ -2,6 +2,7 @@
 
 pub mod analyze;
 pub mod bode;
+pub mod check_series;
 pub mod oppoint;
 pub mod report;
 pub mod run;
