@@ -4,8 +4,8 @@ use anyhow::Result;
 use beaver_mc::check_series::{
     check_series, plot::write_report, CheckOptions, Sampling, SeriesCheck, SeriesSpec, Spectrum,
 };
-use beaver_mc::turbulence::{Axis, LengthConvention};
 use beaver_mc::names::Named;
+use beaver_mc::turbulence::{Axis, LengthConvention};
 use beaver_mc::Error;
 use clap::{Args, ValueEnum};
 use std::path::PathBuf;

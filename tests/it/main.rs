@@ -3,6 +3,7 @@
 mod analyze;
 mod batch;
 mod campaign;
+mod check_series;
 mod cli;
 mod common;
 mod fdc_reference;

@@ -1,0 +1,536 @@
+//! `beaver-mc check-series` against records made by generators written here, not by the
+//! engine: exact Dryden samples by circulant embedding of the closed-form
+//! autocovariance (Davies & Harte 1987; Dietrich & Newsam 1997), and a Dryden filter in
+//! cascade form driven by held noise, integrated by RK4 (docs/check-series.md). Correct
+//! records pass (exit 0); records with σ × 1.1, L × 0.7 or a first-order filter for w
+//! fail (exit 1); bad files are refused with one line (exit 2).
+
+use crate::cli::beaver;
+use beaver_mc::dataset::parquet::write_batches;
+use beaver_mc::dataset::table::{Col, Table};
+use rand_chacha::ChaCha8Rng;
+use rand_core::{RngCore, SeedableRng};
+use realfft::num_complex::Complex;
+use realfft::RealFftPlanner;
+use std::path::{Path, PathBuf};
+
+const FS_HZ: f64 = 50.0;
+const V_MPS: f64 = 45.0;
+const L_M: f64 = 150.0;
+const N_SAMPLES: usize = 3000; // 60 s at 50 Hz
+const N_RECORDS: usize = 40;
+/// Noise hold of the ZOH generator: two holds per output sample.
+const NOISE_DT_S: f64 = 0.01;
+
+/// The spectral form of a generated record.
+#[derive(Clone, Copy, PartialEq)]
+enum Form {
+    /// Dryden u: R = σ²e^(−x) (first order).
+    First,
+    /// Dryden v, w: R = σ²e^(−x)(1 − x/2) (second order).
+    Second,
+}
+
+/// Closed-form Dryden autocovariance, x = V|τ|/L (MIL-F-8785C; docs/design/turbulence.md §1.1).
+fn dryden_r(form: Form, sigma: f64, l_m: f64, tau_s: f64) -> f64 {
+    let x = V_MPS * tau_s.abs() / l_m;
+    match form {
+        Form::First => sigma * sigma * (-x).exp(),
+        Form::Second => sigma * sigma * (-x).exp() * (1.0 - 0.5 * x),
+    }
+}
+
+/// Standard normal by Box–Muller.
+fn normal(rng: &mut ChaCha8Rng) -> f64 {
+    let u = |r: &mut ChaCha8Rng| ((r.next_u64() >> 11) as f64 + 0.5) / (1u64 << 53) as f64;
+    let (u1, u2) = (u(rng), u(rng));
+    (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+}
+
+/// `m` exact records of N_SAMPLES samples of the stationary Gaussian process with the
+/// Dryden autocovariance, by circulant embedding: the circulant of size M = 2(N − 1)
+/// whose first row is R(0), …, R(N−1), R(N−2), …, R(1) has the real eigenvalues
+/// λ_k = DFT(row); x_j = Σ_k Y_k e^(2πijk/M) with Hermitian Y_k of variance λ_k/M has
+/// exactly that covariance, and its first N values are the record.
+fn exact_records(form: Form, sigma: f64, l_m: f64, m: usize, seed: u64) -> Vec<Vec<f64>> {
+    let n = N_SAMPLES;
+    let big_m = 2 * (n - 1);
+    let mut row: Vec<f64> = (0..big_m)
+        .map(|j| dryden_r(form, sigma, l_m, j.min(big_m - j) as f64 / FS_HZ))
+        .collect();
+    let mut planner = RealFftPlanner::<f64>::new();
+    let fwd = planner.plan_fft_forward(big_m);
+    let inv = planner.plan_fft_inverse(big_m);
+    let mut lambda = fwd.make_output_vec();
+    fwd.process(&mut row, &mut lambda).unwrap();
+    let max = lambda.iter().map(|c| c.re).fold(0.0, f64::max);
+    let lam: Vec<f64> = lambda
+        .iter()
+        .map(|c| {
+            assert!(c.re > -1e-9 * max, "embedding not non-negative: {}", c.re);
+            c.re.max(0.0)
+        })
+        .collect();
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    (0..m)
+        .map(|_| {
+            let last = lam.len() - 1;
+            let mut y: Vec<Complex<f64>> = lam
+                .iter()
+                .enumerate()
+                .map(|(k, &l)| {
+                    let s = (l / big_m as f64).sqrt();
+                    if k == 0 || k == last {
+                        Complex::new(s * normal(&mut rng), 0.0)
+                    } else {
+                        let h = std::f64::consts::FRAC_1_SQRT_2;
+                        Complex::new(s * h * normal(&mut rng), s * h * normal(&mut rng))
+                    }
+                })
+                .collect();
+            let mut x = inv.make_output_vec();
+            inv.process(&mut y, &mut x).unwrap();
+            x.truncate(n);
+            x
+        })
+        .collect()
+}
+
+/// `m` records of the Dryden filter driven by unit-intensity white noise held for
+/// NOISE_DT_S (variance 1/noise_dt), sampled every 1/FS_HZ, after a 40-s warm-up from
+/// rest (12 time constants). The filter in cascade form, not the engine's companion
+/// form: z₁ = n/(1 + τs), z₂ = z₁/(1 + τs), τ = L/V;
+/// second order: g = σ√(L/V)(z₂ + √3τ ż₂) = σ√(L/V)(z₂ + √3(z₁ − z₂)), which is
+/// H = σ√(L/V)(1 + √3τs)/(1 + τs)²; first order: g = σ√(2L/V)·z₁.
+/// RK4 at noise_dt/10 within each hold (exact up to (h/τ)⁴ ≈ 1e-14).
+fn zoh_records(form: Form, sigma: f64, l_m: f64, m: usize, seed: u64) -> Vec<Vec<f64>> {
+    let tau = l_m / V_MPS;
+    let mstep = (1.0 / FS_HZ / NOISE_DT_S).round() as usize;
+    let sub = 10;
+    let h = NOISE_DT_S / sub as f64;
+    let warm = (40.0 / NOISE_DT_S) as usize;
+    let f = |z: [f64; 2], w: f64| [(w - z[0]) / tau, (z[0] - z[1]) / tau];
+    let out = |z: [f64; 2]| match form {
+        Form::First => sigma * (2.0 * l_m / V_MPS).sqrt() * z[0],
+        Form::Second => sigma * (l_m / V_MPS).sqrt() * (z[1] + 3f64.sqrt() * (z[0] - z[1])),
+    };
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    (0..m)
+        .map(|_| {
+            let mut z = [0.0; 2];
+            let mut rec = Vec::with_capacity(N_SAMPLES);
+            for k in 0..warm + N_SAMPLES * mstep {
+                if k >= warm && (k - warm) % mstep == 0 {
+                    rec.push(out(z));
+                }
+                let w = normal(&mut rng) / NOISE_DT_S.sqrt();
+                for _ in 0..sub {
+                    let add = |a: [f64; 2], b: [f64; 2], s: f64| [a[0] + s * b[0], a[1] + s * b[1]];
+                    let k1 = f(z, w);
+                    let k2 = f(add(z, k1, h / 2.0), w);
+                    let k3 = f(add(z, k2, h / 2.0), w);
+                    let k4 = f(add(z, k3, h), w);
+                    for i in 0..2 {
+                        z[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+                    }
+                }
+            }
+            rec
+        })
+        .collect()
+}
+
+fn temp_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("beaver-mc-it-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// Long form: run_index (u64) and one column per series, records one after another.
+fn write_parquet(path: &Path, cols: &[(&str, &[Vec<f64>])]) {
+    let runs: Vec<u64> = cols[0]
+        .1
+        .iter()
+        .enumerate()
+        .flat_map(|(i, r)| std::iter::repeat_n(i as u64, r.len()))
+        .collect();
+    let mut t = Table::default();
+    t.push("run_index", Col::U64(runs));
+    for (name, recs) in cols {
+        t.push(*name, Col::F64(recs.concat()));
+    }
+    let (schema, batch) = t.batch().unwrap();
+    write_batches(path, schema, &[batch], &[]).unwrap();
+}
+
+/// Long-form CSV of one series (a blank field where a value is NaN).
+fn write_csv(path: &Path, name: &str, recs: &[Vec<f64>]) {
+    let mut s = format!("run_index,time_s,{name}\n");
+    for (i, r) in recs.iter().enumerate() {
+        for (k, x) in r.iter().enumerate() {
+            let x = if x.is_nan() {
+                String::new()
+            } else {
+                x.to_string()
+            };
+            s.push_str(&format!("{i},{},{x}\n", k as f64 / FS_HZ));
+        }
+    }
+    std::fs::write(path, s).unwrap();
+}
+
+/// Run check-series with `--json` and `extra`, with `--fs` and `--speed` at FS_HZ and
+/// V_MPS unless `extra` gives them; (status, parsed JSON or Null, stderr).
+fn check_json(file: &Path, extra: &[&str]) -> (i32, serde_json::Value, String) {
+    let fs = FS_HZ.to_string();
+    let v = V_MPS.to_string();
+    let mut args = vec!["check-series", file.to_str().unwrap(), "--json"];
+    for (flag, value) in [("--fs", &fs), ("--speed", &v)] {
+        if !extra.contains(&flag) {
+            args.extend_from_slice(&[flag, value]);
+        }
+    }
+    args.extend_from_slice(extra);
+    let (code, out, err) = beaver(&args);
+    let j = serde_json::from_str(&out).unwrap_or(serde_json::Value::Null);
+    (code, j, err)
+}
+
+/// Result `i` as one line: every check's value / limit and pass (printed by the tests
+/// for the record; `cargo test -- --nocapture` shows them).
+fn summary(j: &serde_json::Value, i: usize) -> String {
+    let r = &j["results"][i];
+    let checks: Vec<String> = r["verdict"]["checks"]
+        .as_array()
+        .map(|a| {
+            a.iter()
+                .map(|c| {
+                    let mark = if c["pass"] == true { "" } else { " FAIL" };
+                    format!(
+                        "{} {:.4}/{:.4}{mark}",
+                        c["name"].as_str().unwrap_or("?"),
+                        c["value"].as_f64().unwrap_or(f64::NAN),
+                        c["limit"].as_f64().unwrap_or(f64::NAN)
+                    )
+                })
+                .collect()
+        })
+        .unwrap_or_default();
+    format!("{}: {}", r["column"], checks.join(", "))
+}
+
+/// Names of the failed checks of result `i`.
+fn failed(j: &serde_json::Value, i: usize) -> Vec<String> {
+    j["results"][i]["verdict"]["checks"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|c| c["pass"] == false)
+        .map(|c| c["name"].as_str().unwrap().to_string())
+        .collect()
+}
+
+const W_FLAGS: [&str; 8] = [
+    "--column",
+    "wg_mps",
+    "--component",
+    "w",
+    "--length",
+    "150",
+    "--sigma",
+    "1",
+];
+
+/// Exact samples (circulant embedding) pass: u and w in one file and one call, v with
+/// its own σ and L, and v again read as a MIL-HDBK-1797 length (half the 8785C one).
+/// The same w records claimed as MIL-F-8785C with the 1797 length fail. Also the text
+/// table and `--report`.
+#[test]
+fn theory_val_check_series_exact_dryden_samples_pass() {
+    let dir = temp_dir("cs-exact");
+    let u = exact_records(Form::First, 1.0, L_M, N_RECORDS, 2101);
+    let v = exact_records(Form::Second, 2.0, 300.0, N_RECORDS, 2102);
+    let w = exact_records(Form::Second, 1.0, L_M, N_RECORDS, 2103);
+    let file = dir.join("exact.parquet");
+    write_parquet(&file, &[("ug_mps", &u), ("vg_mps", &v), ("wg_mps", &w)]);
+    let (code, j, err) = check_json(
+        &file,
+        &[
+            "--column",
+            "ug_mps",
+            "--component",
+            "u",
+            "--column",
+            "vg_mps",
+            "--component",
+            "v",
+            "--column",
+            "wg_mps",
+            "--component",
+            "w",
+            "--sigma",
+            "1",
+            "--sigma",
+            "2",
+            "--sigma",
+            "1",
+            "--length",
+            "150",
+            "--length",
+            "300",
+            "--length",
+            "150",
+        ],
+    );
+    assert_eq!(code, 0, "{err}\n{j:#}");
+    for i in 0..3 {
+        println!("exact: {}", summary(&j, i));
+        assert!(failed(&j, i).is_empty(), "{i}: {:?}", failed(&j, i));
+        assert_eq!(j["results"][i]["n_records"], N_RECORDS);
+        assert_eq!(
+            j["results"][i]["verdict"]["checks"]
+                .as_array()
+                .unwrap()
+                .len(),
+            9
+        );
+    }
+    let v1797 = [
+        "--column",
+        "vg_mps",
+        "--component",
+        "v",
+        "--sigma",
+        "2",
+        "--length",
+        "150",
+    ];
+    let (code, j, err) = check_json(
+        &file,
+        &[&v1797[..], &["--length-convention", "mil-hdbk-1797"]].concat(),
+    );
+    assert_eq!(code, 0, "{err}\n{j:#}");
+    println!("exact, 1797 length: {}", summary(&j, 0));
+    assert_eq!(j["results"][0]["length_8785c_m"], 300.0);
+    let (code, j, _) = check_json(&file, &v1797);
+    println!("exact, 1797 length read as 8785C: {}", summary(&j, 0));
+    assert_eq!(code, 1, "a 1797 length read as 8785C must fail");
+    assert!(!failed(&j, 0).is_empty());
+    // Text table and the report.
+    let rep = dir.join("report");
+    let fs = FS_HZ.to_string();
+    let vs = V_MPS.to_string();
+    let mut args = vec![
+        "check-series",
+        file.to_str().unwrap(),
+        "--fs",
+        &fs,
+        "--speed",
+        &vs,
+    ];
+    args.extend_from_slice(&W_FLAGS);
+    args.extend_from_slice(&["--report", rep.to_str().unwrap()]);
+    let (code, out, err) = beaver(&args);
+    assert_eq!(code, 0, "{out}{err}");
+    assert!(
+        out.contains("wg_mps") && out.contains("PASS") && out.contains("overall: PASS"),
+        "{out}"
+    );
+    for f in ["psd_series.svg", "psd_series.png", "check.json"] {
+        assert!(rep.join(f).metadata().unwrap().len() > 100, "{f}");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// The held-noise filter passes against the ZOH theory at its noise_dt (CSV input).
+#[test]
+fn theory_val_check_series_zoh_filter_passes() {
+    let dir = temp_dir("cs-zoh");
+    let w = zoh_records(Form::Second, 1.0, L_M, N_RECORDS, 2111);
+    let file = dir.join("zoh.csv");
+    write_csv(&file, "wg_mps", &w);
+    let zoh = ["--sampling", "zoh", "--noise-dt", "0.01"];
+    let (code, j, err) = check_json(&file, &[&W_FLAGS[..], &zoh].concat());
+    println!("zoh: {}", summary(&j, 0));
+    assert_eq!(code, 0, "{err}\n{j:#}");
+    assert!(failed(&j, 0).is_empty());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// Records of the wrong process fail, for both generators: σ × 1.1 (variance and band
+/// power), L × 0.7 (the spectrum's level and shape at the same variance), and the
+/// first-order (u) form used for w (the shape).
+#[test]
+fn theory_val_check_series_wrong_records_fail() {
+    let dir = temp_dir("cs-wrong");
+    let cases: [(&str, Form, f64, f64); 3] = [
+        ("sigma x 1.1", Form::Second, 1.1, L_M),
+        ("L x 0.7", Form::Second, 1.0, 0.7 * L_M),
+        ("first-order w", Form::First, 1.0, L_M),
+    ];
+    for (i, (what, form, sigma, l)) in cases.into_iter().enumerate() {
+        for zoh in [false, true] {
+            let seed = 2120 + i as u64;
+            let recs = if zoh {
+                zoh_records(form, sigma, l, N_RECORDS, seed)
+            } else {
+                exact_records(form, sigma, l, N_RECORDS, seed)
+            };
+            let file = dir.join(format!("wrong{i}{zoh}.parquet"));
+            write_parquet(&file, &[("wg_mps", &recs)]);
+            let extra: Vec<&str> = if zoh {
+                vec!["--sampling", "zoh", "--noise-dt", "0.01"]
+            } else {
+                vec![]
+            };
+            let (code, j, err) = check_json(&file, &[&W_FLAGS[..], &extra].concat());
+            println!("{what} (zoh {zoh}): {}", summary(&j, 0));
+            assert_eq!(code, 1, "{what} (zoh {zoh}) must fail: {err}\n{j:#}");
+            let f = failed(&j, 0);
+            if sigma != 1.0 {
+                assert!(f.contains(&"variance_ratio".to_string()), "{what}: {f:?}");
+            } else {
+                assert!(
+                    f.iter()
+                        .any(|c| c.starts_with("log_bias") || c == "band_power"),
+                    "{what}: {f:?}"
+                );
+            }
+        }
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// Bad input: exit status 2 and one line naming the problem, never a panic.
+#[test]
+fn check_series_bad_input_is_refused_with_one_line() {
+    let dir = temp_dir("cs-bad");
+    let mut rng = ChaCha8Rng::seed_from_u64(2130);
+    let mut recs = |m: usize, n: usize| -> Vec<Vec<f64>> {
+        (0..m)
+            .map(|_| (0..n).map(|_| normal(&mut rng)).collect())
+            .collect()
+    };
+    let good = dir.join("good.csv");
+    write_csv(&good, "wg_mps", &recs(3, 600));
+    let mut nan = recs(3, 600);
+    nan[1][17] = f64::NAN;
+    let nan_file = dir.join("nan.csv");
+    write_csv(&nan_file, "wg_mps", &nan);
+    let one = dir.join("one.csv");
+    write_csv(&one, "wg_mps", &recs(1, 600));
+    let short = dir.join("short.parquet");
+    write_parquet(&short, &[("wg_mps", &recs(3, 100))]);
+    let mut uneven = recs(3, 600);
+    uneven[2].truncate(550);
+    let uneven_file = dir.join("uneven.csv");
+    write_csv(&uneven_file, "wg_mps", &uneven);
+    let text = dir.join("text.csv");
+    std::fs::write(&text, "run_index,wg_mps\n0,1.0\n0,gusty\n").unwrap();
+    let strings = dir.join("strings.parquet");
+    let mut t = Table::default();
+    t.push("run_index", Col::U64(vec![0, 1]));
+    t.push("wg_mps", Col::Str(vec!["a".into(), "b".into()]));
+    let (schema, batch) = t.batch().unwrap();
+    write_batches(&strings, schema, &[batch], &[]).unwrap();
+    let garbage = dir.join("garbage.parquet");
+    std::fs::write(&garbage, b"PAR1 this is not parquet").unwrap();
+    let absent = dir.join("absent.csv");
+    let w = &W_FLAGS[..];
+    let cases: Vec<(&Path, Vec<&str>, &str)> = vec![
+        (
+            &good,
+            vec![
+                "--column",
+                "gust",
+                "--component",
+                "w",
+                "--length",
+                "150",
+                "--sigma",
+                "1",
+            ],
+            "no column 'gust'",
+        ),
+        (
+            &good,
+            [w, &["--run-column", "run"]].concat(),
+            "no column 'run'",
+        ),
+        (&nan_file, w.to_vec(), "run 1 sample 17"),
+        (&one, w.to_vec(), "at least 2"),
+        (&short, w.to_vec(), "shorter than one Welch segment"),
+        (&uneven_file, w.to_vec(), "different lengths"),
+        (&text, w.to_vec(), "not a number"),
+        (&strings, w.to_vec(), "not numeric"),
+        (&garbage, w.to_vec(), "Parquet"),
+        (&absent, w.to_vec(), "absent.csv"),
+        (&good, [w, &["--fs", "0"]].concat(), "fs"),
+        (&good, [w, &["--fs", "-50"]].concat(), "fs"),
+        (&good, [w, &["--speed", "0"]].concat(), "speed"),
+        (
+            &good,
+            [w, &["--spectrum", "von-karman"]].concat(),
+            "not implemented",
+        ),
+        (
+            &good,
+            [w, &["--sampling", "zoh", "--noise-dt", "0.015"]].concat(),
+            "whole multiple",
+        ),
+        (&good, [w, &["--sampling", "zoh"]].concat(), "noise-dt"),
+        (&good, [w, &["--noise-dt", "0.01"]].concat(), "zoh only"),
+        (
+            &good,
+            [w, &["--column", "wg_mps"]].concat(),
+            "one --component per --column",
+        ),
+        (
+            &good,
+            vec![
+                "--column",
+                "wg_mps",
+                "--component",
+                "w",
+                "--length",
+                "150",
+                "--sigma",
+                "0",
+            ],
+            "sigma",
+        ),
+        (
+            &good,
+            vec![
+                "--column",
+                "wg_mps",
+                "--component",
+                "w",
+                "--length",
+                "-1",
+                "--sigma",
+                "1",
+            ],
+            "length",
+        ),
+        (&good, [w, &["--nperseg", "8"]].concat(), "nperseg"),
+        (
+            &good,
+            [w, &["--length-convention", "mil-std"]].concat(),
+            "length-convention",
+        ),
+    ];
+    for (file, extra, want) in cases {
+        let (code, _, err) = check_json(file, &extra);
+        let line = err.trim();
+        assert_eq!(code, 2, "{extra:?}: {err}");
+        assert!(!err.contains("panicked"), "{extra:?}: {err}");
+        assert_eq!(line.lines().count(), 1, "{extra:?}: {err}");
+        assert!(
+            line.starts_with("error:") && line.contains(want),
+            "{extra:?}: want '{want}' in {err}"
+        );
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
