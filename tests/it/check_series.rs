@@ -21,6 +21,8 @@ const N_SAMPLES: usize = 3000; // 60 s at 50 Hz
 const N_RECORDS: usize = 40;
 /// Noise hold of the ZOH generator: two holds per output sample.
 const NOISE_DT_S: f64 = 0.01;
+/// A hold of one output interval.
+const NOISE_DT_LONG_S: f64 = 0.02;
 
 /// The spectral form of a generated record.
 #[derive(Clone, Copy, PartialEq)]
@@ -96,26 +98,26 @@ fn exact_records(form: Form, sigma: f64, l_m: f64, m: usize, seed: u64) -> Vec<V
         .collect()
 }
 
-/// `m` records of the Dryden filter driven by unit-intensity white noise held for
-/// NOISE_DT_S (variance 1/noise_dt), sampled every 1/FS_HZ, after a 40-s warm-up from
+/// N_RECORDS records of the Dryden filter driven by unit-intensity white noise held for
+/// `noise_dt_s` (variance 1/noise_dt), sampled every 1/FS_HZ, after a 40-s warm-up from
 /// rest (12 time constants). The filter in cascade form, not the engine's companion
 /// form: z₁ = n/(1 + τs), z₂ = z₁/(1 + τs), τ = L/V;
 /// second order: g = σ√(L/V)(z₂ + √3τ ż₂) = σ√(L/V)(z₂ + √3(z₁ − z₂)), which is
 /// H = σ√(L/V)(1 + √3τs)/(1 + τs)²; first order: g = σ√(2L/V)·z₁.
 /// RK4 at noise_dt/10 within each hold (exact up to (h/τ)⁴ ≈ 1e-14).
-fn zoh_records(form: Form, sigma: f64, l_m: f64, m: usize, seed: u64) -> Vec<Vec<f64>> {
+fn zoh_records(form: Form, sigma: f64, l_m: f64, noise_dt_s: f64, seed: u64) -> Vec<Vec<f64>> {
     let tau = l_m / V_MPS;
-    let mstep = (1.0 / FS_HZ / NOISE_DT_S).round() as usize;
+    let mstep = (1.0 / FS_HZ / noise_dt_s).round() as usize;
     let sub = 10;
-    let h = NOISE_DT_S / sub as f64;
-    let warm = (40.0 / NOISE_DT_S) as usize;
+    let h = noise_dt_s / sub as f64;
+    let warm = (40.0 / noise_dt_s).round() as usize;
     let f = |z: [f64; 2], w: f64| [(w - z[0]) / tau, (z[0] - z[1]) / tau];
     let out = |z: [f64; 2]| match form {
         Form::First => sigma * (2.0 * l_m / V_MPS).sqrt() * z[0],
         Form::Second => sigma * (l_m / V_MPS).sqrt() * (z[1] + 3f64.sqrt() * (z[0] - z[1])),
     };
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    (0..m)
+    (0..N_RECORDS)
         .map(|_| {
             let mut z = [0.0; 2];
             let mut rec = Vec::with_capacity(N_SAMPLES);
@@ -123,7 +125,7 @@ fn zoh_records(form: Form, sigma: f64, l_m: f64, m: usize, seed: u64) -> Vec<Vec
                 if k >= warm && (k - warm) % mstep == 0 {
                     rec.push(out(z));
                 }
-                let w = normal(&mut rng) / NOISE_DT_S.sqrt();
+                let w = normal(&mut rng) / noise_dt_s.sqrt();
                 for _ in 0..sub {
                     let add = |a: [f64; 2], b: [f64; 2], s: f64| [a[0] + s * b[0], a[1] + s * b[1]];
                     let k1 = f(z, w);
@@ -343,18 +345,24 @@ fn theory_val_check_series_exact_dryden_samples_pass() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
-/// The held-noise filter passes against the ZOH theory at its noise_dt (CSV input).
+/// The held-noise filter passes against the ZOH theory at its noise_dt (CSV input), with
+/// two holds per output sample and with one. (Sampled at the hold instants, held noise
+/// changes R only at O((h/τ)²) here, h/τ ≈ 0.005: the exact theory would pass these
+/// records too; what the ZOH path must get right is the lag step, noise_dt × mstep.)
 #[test]
 fn theory_val_check_series_zoh_filter_passes() {
     let dir = temp_dir("cs-zoh");
-    let w = zoh_records(Form::Second, 1.0, L_M, N_RECORDS, 2111);
-    let file = dir.join("zoh.csv");
-    write_csv(&file, "wg_mps", &w);
-    let zoh = ["--sampling", "zoh", "--noise-dt", "0.01"];
-    let (code, j, err) = check_json(&file, &[&W_FLAGS[..], &zoh].concat());
-    println!("zoh: {}", summary(&j, 0));
-    assert_eq!(code, 0, "{err}\n{j:#}");
-    assert!(failed(&j, 0).is_empty());
+    for (dt, seed) in [(NOISE_DT_S, 2111), (NOISE_DT_LONG_S, 2112)] {
+        let w = zoh_records(Form::Second, 1.0, L_M, dt, seed);
+        let file = dir.join(format!("zoh{seed}.csv"));
+        write_csv(&file, "wg_mps", &w);
+        let dts = dt.to_string();
+        let zoh = ["--sampling", "zoh", "--noise-dt", &dts];
+        let (code, j, err) = check_json(&file, &[&W_FLAGS[..], &zoh].concat());
+        println!("zoh {dt} s: {}", summary(&j, 0));
+        assert_eq!(code, 0, "{err}\n{j:#}");
+        assert!(failed(&j, 0).is_empty());
+    }
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
@@ -373,7 +381,7 @@ fn theory_val_check_series_wrong_records_fail() {
         for zoh in [false, true] {
             let seed = 2120 + i as u64;
             let recs = if zoh {
-                zoh_records(form, sigma, l, N_RECORDS, seed)
+                zoh_records(form, sigma, l, NOISE_DT_S, seed)
             } else {
                 exact_records(form, sigma, l, N_RECORDS, seed)
             };
