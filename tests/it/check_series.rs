@@ -285,9 +285,11 @@ fn theory_val_check_series_exact_dryden_samples_pass() {
             "150",
         ],
     );
-    assert_eq!(code, 0, "{err}\n{j:#}");
     for i in 0..3 {
         println!("exact: {}", summary(&j, i));
+    }
+    assert_eq!(code, 0, "{err}\n{j:#}");
+    for i in 0..3 {
         assert!(failed(&j, i).is_empty(), "{i}: {:?}", failed(&j, i));
         assert_eq!(j["results"][i]["n_records"], N_RECORDS);
         assert_eq!(
@@ -312,8 +314,8 @@ fn theory_val_check_series_exact_dryden_samples_pass() {
         &file,
         &[&v1797[..], &["--length-convention", "mil-hdbk-1797"]].concat(),
     );
-    assert_eq!(code, 0, "{err}\n{j:#}");
     println!("exact, 1797 length: {}", summary(&j, 0));
+    assert_eq!(code, 0, "{err}\n{j:#}");
     assert_eq!(j["results"][0]["length_8785c_m"], 300.0);
     let (code, j, _) = check_json(&file, &v1797);
     println!("exact, 1797 length read as 8785C: {}", summary(&j, 0));
