@@ -122,7 +122,7 @@ fn zoh_records(form: Form, sigma: f64, l_m: f64, noise_dt_s: f64, seed: u64) -> 
             let mut z = [0.0; 2];
             let mut rec = Vec::with_capacity(N_SAMPLES);
             for k in 0..warm + N_SAMPLES * mstep {
-                if k >= warm && (k - warm) % mstep == 0 {
+                if k >= warm && (k - warm).is_multiple_of(mstep) {
                     rec.push(out(z));
                 }
                 let w = normal(&mut rng) / noise_dt_s.sqrt();
@@ -541,6 +541,75 @@ fn check_series_bad_input_is_refused_with_one_line() {
             line.starts_with("error:") && line.contains(want),
             "{extra:?}: want '{want}' in {err}"
         );
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// On the engine's own records (a campaign's time series, held noise at 0.01 s) the
+/// check's statistics are those of `analyze` on the same runs, to round-off: the same
+/// theory, Welch estimates and acceptance rule (start-up test aside, which needs the
+/// filters' start).
+#[test]
+fn check_series_agrees_with_analyze_on_engine_records() {
+    use beaver_mc::check_series::{check_series, CheckOptions, Sampling, SeriesSpec, Spectrum};
+    use beaver_mc::turbulence::{Axis, LengthConvention};
+    let dir = temp_dir("cs-engine");
+    let spec = r#"
+        [campaign]
+        name = "cs-engine"
+        replicates = 8
+        duration = 30.0
+        timeseries = { decimate = 1, channels = ["ug_mps", "wg_mps"] }
+        [campaign.psd]
+        nperseg = 256
+        channels = ["ug_mps", "wg_mps"]
+        [integrator]
+        method = "rk4"
+        step = 0.01
+    "#;
+    let c = beaver_mc::campaign::Campaign::parse(spec, "cs-engine.toml").unwrap();
+    let out = dir.join("ds");
+    assert_eq!(crate::common::run_fresh(&c, &out).failed(), 0);
+    let an = beaver_mc::analysis::analyze(&out, &Default::default()).unwrap();
+    let specs: Vec<SeriesSpec> = [("ug_mps", Axis::U), ("wg_mps", Axis::W)]
+        .into_iter()
+        .map(|(column, axis)| SeriesSpec {
+            column: column.into(),
+            axis,
+            sigma_mps: 1.0,
+            length_m: 150.0,
+        })
+        .collect();
+    let opts = CheckOptions {
+        fs_hz: 50.0,
+        speed_mps: an.results[0].v_theory_mps,
+        spectrum: Spectrum::Dryden,
+        sampling: Sampling::Zoh { noise_dt_s: 0.01 },
+        length_convention: LengthConvention::Mil8785c,
+        run_column: "run_index".into(),
+        nperseg: Some(256),
+    };
+    let ts = out.join("timeseries/part-000000.parquet");
+    let check = check_series(&ts, &specs, &opts).unwrap();
+    for (s, col) in check.results.iter().zip(["ug_mps", "wg_mps"]) {
+        let a = an.results.iter().find(|r| r.channel == col).unwrap();
+        let av = a.verdict.as_ref().unwrap();
+        let mut compared = 0;
+        for c in &s.verdict.checks {
+            let ac = av.checks.iter().find(|x| x.name == c.name).unwrap();
+            let tol = 1e-9 * (1.0 + ac.value.abs());
+            assert!(
+                (c.value - ac.value).abs() < tol,
+                "{col} {}: {} vs analyze {}",
+                c.name,
+                c.value,
+                ac.value
+            );
+            assert_eq!(c.pass, ac.pass, "{col} {}", c.name);
+            compared += 1;
+        }
+        assert_eq!(compared, 9, "{col}");
+        assert_eq!(s.n_samples, c.samples_after_warmup());
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }
