@@ -211,6 +211,10 @@ fn run_labels(path: &Path, b: &RecordBatch, name: &str, out: &mut Vec<String>) -
         out.extend((0..s.len()).map(|i| s.value(i).to_string()));
         return Ok(());
     }
+    if let Some(s) = col.as_any().downcast_ref::<arrow_array::LargeStringArray>() {
+        out.extend((0..s.len()).map(|i| s.value(i).to_string()));
+        return Ok(());
+    }
     with_numeric!(
         col,
         |a| {

@@ -34,7 +34,7 @@ pub use input::{read_records, Records};
 pub enum Spectrum {
     /// Dryden (MIL-F-8785C form, docs/design/turbulence.md §1.1).
     Dryden,
-    /// Von Kármán: not implemented yet ([`theory_autocovariance`] refuses it).
+    /// Von Kármán: not implemented yet ([`spectrum_theory`] refuses it).
     VonKarman,
 }
 
@@ -166,6 +166,12 @@ pub fn default_welch_config(nperseg: Option<usize>) -> WelchConfig {
 
 /// Smallest segment with a test band of at least two bins (3·df … fs/4).
 pub const MIN_NPERSEG: usize = 16;
+/// Largest segment: the expected Welch estimate costs nperseg² operations (about a
+/// second at this bound), so a larger one would look like a hang.
+pub const MAX_NPERSEG: usize = 32_768;
+/// Most autocovariance lags the theory computes (record length × noise holds per
+/// sample; 400 MB of f64): beyond it a one-line error instead of exhausting memory.
+pub const MAX_THEORY_LAGS: usize = 50_000_000;
 
 impl CheckOptions {
     /// Check the settings; returns the Welch settings and the theory's
@@ -174,11 +180,11 @@ impl CheckOptions {
         require_positive("fs", self.fs_hz)?;
         require_positive("speed", self.speed_mps)?;
         let cfg = default_welch_config(self.nperseg);
-        if cfg.nperseg < MIN_NPERSEG {
+        if !(MIN_NPERSEG..=MAX_NPERSEG).contains(&cfg.nperseg) {
             return Err(Error::invalid(
                 "nperseg",
                 format!(
-                    "must be >= {MIN_NPERSEG} (a test band 3·df … fs/4 of two bins or more), got {}",
+                    "must be {MIN_NPERSEG} … {MAX_NPERSEG} (a test band 3·df … fs/4 of two bins or more; the expected estimate costs nperseg²), got {}",
                     cfg.nperseg
                 ),
             ));
@@ -206,22 +212,29 @@ impl CheckOptions {
     }
 }
 
-/// The autocovariance R[k], k = 0..n, of the sampled process at the output rate: the
-/// one place a spectrum enters the theory (von Kármán hooks in here).
-pub fn theory_autocovariance(
+/// The theory of one series: the autocovariance R[k], k = 0..n, of the sampled process
+/// at the output rate, and the continuous one-sided PSD at `freqs_hz` (drawn, never
+/// judged). The one place a spectrum enters the check: von Kármán hooks in here.
+pub fn spectrum_theory(
     spectrum: Spectrum,
     params: &DrydenParams,
     axis: Axis,
     v_mps: f64,
     (model, noise_dt_s, mstep): (SampledModel, f64, usize),
     n: usize,
-) -> Result<Vec<f64>> {
+    freqs_hz: &[f64],
+) -> Result<(Vec<f64>, Vec<f64>)> {
     match spectrum {
         Spectrum::Dryden => {
             // As analysis::reference::gust_reference: at the noise step, then every
             // mstep-th lag (the output samples).
             let fine = sampled_autocovariance(params, axis, v_mps, noise_dt_s, model, n * mstep);
-            Ok(fine.iter().step_by(mstep).copied().collect())
+            let r = fine.iter().step_by(mstep).copied().collect();
+            let continuous = freqs_hz
+                .iter()
+                .map(|&f| psd_per_hz(params, axis, f, v_mps))
+                .collect();
+            Ok((r, continuous))
         }
         Spectrum::VonKarman => Err(Error::invalid(
             "spectrum",
@@ -348,20 +361,20 @@ fn judge_series(
     let params = spec.params(opts.length_convention)?;
     let cfg = *welch.config();
     let v = opts.speed_mps;
-    let r = theory_autocovariance(
-        opts.spectrum,
-        &params,
-        spec.axis,
-        v,
-        model,
-        cfg.nperseg.max(n),
-    )?;
-    let expected = welch.expected(&r, opts.fs_hz)?;
+    let lags = cfg.nperseg.max(n);
+    if lags.saturating_mul(model.2) > MAX_THEORY_LAGS {
+        return Err(Error::invalid(
+            "noise-dt",
+            format!(
+                "{lags} samples × {} noise holds per sample need more than {MAX_THEORY_LAGS} theory lags; cut the records or check --noise-dt",
+                model.2
+            ),
+        ));
+    }
     let freqs = cfg.frequencies(opts.fs_hz);
-    let continuous = freqs
-        .iter()
-        .map(|&f| psd_per_hz(&params, spec.axis, f, v))
-        .collect();
+    let (r, continuous) =
+        spectrum_theory(opts.spectrum, &params, spec.axis, v, model, lags, &freqs)?;
+    let expected = welch.expected(&r, opts.fs_hz)?;
     let nf = n as f64;
     let means: Vec<f64> = series.iter().map(|s| s.iter().sum::<f64>() / nf).collect();
     let mean_squares: Vec<f64> = series

@@ -525,6 +525,7 @@ fn check_series_bad_input_is_refused_with_one_line() {
             "length",
         ),
         (&good, [w, &["--nperseg", "8"]].concat(), "nperseg"),
+        (&good, [w, &["--nperseg", "65536"]].concat(), "nperseg"),
         (
             &good,
             [w, &["--length-convention", "mil-std"]].concat(),
