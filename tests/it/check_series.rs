@@ -412,135 +412,101 @@ fn theory_val_check_series_wrong_records_fail() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
-/// Bad input: exit status 2 and one line naming the problem, never a panic.
-#[test]
-fn check_series_bad_input_is_refused_with_one_line() {
-    let dir = temp_dir("cs-bad");
+/// The bad files of `check_series_bad_input_is_refused_with_one_line`, in `dir`: a good
+/// CSV and one file per defect, named after it.
+fn write_bad_files(dir: &Path) {
     let mut rng = ChaCha8Rng::seed_from_u64(2130);
     let mut recs = |m: usize, n: usize| -> Vec<Vec<f64>> {
         (0..m)
             .map(|_| (0..n).map(|_| normal(&mut rng)).collect())
             .collect()
     };
-    let good = dir.join("good.csv");
-    write_csv(&good, "wg_mps", &recs(3, 600));
+    write_csv(&dir.join("good.csv"), "wg_mps", &recs(3, 600));
     let mut nan = recs(3, 600);
     nan[1][17] = f64::NAN;
-    let nan_file = dir.join("nan.csv");
-    write_csv(&nan_file, "wg_mps", &nan);
-    let one = dir.join("one.csv");
-    write_csv(&one, "wg_mps", &recs(1, 600));
-    let short = dir.join("short.parquet");
-    write_parquet(&short, &[("wg_mps", &recs(3, 100))]);
+    write_csv(&dir.join("nan.csv"), "wg_mps", &nan);
+    write_csv(&dir.join("one.csv"), "wg_mps", &recs(1, 600));
+    write_parquet(&dir.join("short.parquet"), &[("wg_mps", &recs(3, 100))]);
     let mut uneven = recs(3, 600);
     uneven[2].truncate(550);
-    let uneven_file = dir.join("uneven.csv");
-    write_csv(&uneven_file, "wg_mps", &uneven);
-    let text = dir.join("text.csv");
-    std::fs::write(&text, "run_index,wg_mps\n0,1.0\n0,gusty\n").unwrap();
-    let strings = dir.join("strings.parquet");
+    write_csv(&dir.join("uneven.csv"), "wg_mps", &uneven);
+    std::fs::write(dir.join("text.csv"), "run_index,wg_mps\n0,1.0\n0,gusty\n").unwrap();
     let mut t = Table::default();
     t.push("run_index", Col::U64(vec![0, 1]));
     t.push("wg_mps", Col::Str(vec!["a".into(), "b".into()]));
     let (schema, batch) = t.batch().unwrap();
-    write_batches(&strings, schema, &[batch], &[]).unwrap();
-    let garbage = dir.join("garbage.parquet");
-    std::fs::write(&garbage, b"PAR1 this is not parquet").unwrap();
-    let absent = dir.join("absent.csv");
-    let w = &W_FLAGS[..];
-    let cases: Vec<(&Path, Vec<&str>, &str)> = vec![
+    write_batches(&dir.join("strings.parquet"), schema, &[batch], &[]).unwrap();
+    std::fs::write(dir.join("garbage.parquet"), b"PAR1 this is not parquet").unwrap();
+}
+
+/// Bad input: exit status 2 and one line naming the problem, never a panic.
+#[test]
+fn check_series_bad_input_is_refused_with_one_line() {
+    let dir = temp_dir("cs-bad");
+    write_bad_files(&dir);
+    // (file, flags after the file, text the message must hold); "W" stands for W_FLAGS.
+    let cases = [
         (
-            &good,
-            vec![
-                "--column",
-                "gust",
-                "--component",
-                "w",
-                "--length",
-                "150",
-                "--sigma",
-                "1",
-            ],
+            "good.csv",
+            "--column gust --component w --length 150 --sigma 1",
             "no column 'gust'",
         ),
+        ("good.csv", "W --run-column run", "no column 'run'"),
+        ("nan.csv", "W", "run 1 sample 17"),
+        ("one.csv", "W", "at least 2"),
+        ("short.parquet", "W", "shorter than one Welch segment"),
+        ("uneven.csv", "W", "different lengths"),
+        ("text.csv", "W", "not a number"),
+        ("strings.parquet", "W", "not numeric"),
+        ("garbage.parquet", "W", "Parquet"),
+        ("absent.csv", "W", "absent.csv"),
+        ("good.csv", "W --fs 0", "fs"),
+        ("good.csv", "W --fs -50", "fs"),
+        ("good.csv", "W --speed 0", "speed"),
+        ("good.csv", "W --spectrum von-karman", "not implemented"),
         (
-            &good,
-            [w, &["--run-column", "run"]].concat(),
-            "no column 'run'",
-        ),
-        (&nan_file, w.to_vec(), "run 1 sample 17"),
-        (&one, w.to_vec(), "at least 2"),
-        (&short, w.to_vec(), "shorter than one Welch segment"),
-        (&uneven_file, w.to_vec(), "different lengths"),
-        (&text, w.to_vec(), "not a number"),
-        (&strings, w.to_vec(), "not numeric"),
-        (&garbage, w.to_vec(), "Parquet"),
-        (&absent, w.to_vec(), "absent.csv"),
-        (&good, [w, &["--fs", "0"]].concat(), "fs"),
-        (&good, [w, &["--fs", "-50"]].concat(), "fs"),
-        (&good, [w, &["--speed", "0"]].concat(), "speed"),
-        (
-            &good,
-            [w, &["--spectrum", "von-karman"]].concat(),
-            "not implemented",
-        ),
-        (
-            &good,
-            [w, &["--sampling", "zoh", "--noise-dt", "0.015"]].concat(),
+            "good.csv",
+            "W --sampling zoh --noise-dt 0.015",
             "whole multiple",
         ),
-        (&good, [w, &["--sampling", "zoh"]].concat(), "noise-dt"),
-        (&good, [w, &["--noise-dt", "0.01"]].concat(), "zoh only"),
+        ("good.csv", "W --sampling zoh", "noise-dt"),
+        ("good.csv", "W --noise-dt 0.01", "zoh only"),
         (
-            &good,
-            [w, &["--column", "wg_mps"]].concat(),
+            "good.csv",
+            "W --column wg_mps",
             "one --component per --column",
         ),
         (
-            &good,
-            vec![
-                "--column",
-                "wg_mps",
-                "--component",
-                "w",
-                "--length",
-                "150",
-                "--sigma",
-                "0",
-            ],
+            "good.csv",
+            "--column wg_mps --component w --length 150 --sigma 0",
             "sigma",
         ),
         (
-            &good,
-            vec![
-                "--column",
-                "wg_mps",
-                "--component",
-                "w",
-                "--length",
-                "-1",
-                "--sigma",
-                "1",
-            ],
+            "good.csv",
+            "--column wg_mps --component w --length -1 --sigma 1",
             "length",
         ),
-        (&good, [w, &["--nperseg", "8"]].concat(), "nperseg"),
-        (&good, [w, &["--nperseg", "65536"]].concat(), "nperseg"),
+        ("good.csv", "W --nperseg 8", "nperseg"),
+        ("good.csv", "W --nperseg 65536", "nperseg"),
         (
-            &good,
-            [w, &["--length-convention", "mil-std"]].concat(),
+            "good.csv",
+            "W --length-convention mil-std",
             "length-convention",
         ),
     ];
-    for (file, extra, want) in cases {
-        let (code, _, err) = check_json(file, &extra);
+    for (file, flags, want) in cases {
+        let extra: Vec<&str> = flags
+            .split_whitespace()
+            .flat_map(|t| if t == "W" { W_FLAGS.to_vec() } else { vec![t] })
+            .collect();
+        let (code, _, err) = check_json(&dir.join(file), &extra);
         let line = err.trim();
-        assert_eq!(code, 2, "{extra:?}: {err}");
-        assert!(!err.contains("panicked"), "{extra:?}: {err}");
-        assert_eq!(line.lines().count(), 1, "{extra:?}: {err}");
+        assert_eq!(code, 2, "{file} {flags}: {err}");
+        assert!(!err.contains("panicked"), "{file} {flags}: {err}");
+        assert_eq!(line.lines().count(), 1, "{file} {flags}: {err}");
         assert!(
             line.starts_with("error:") && line.contains(want),
-            "{extra:?}: want '{want}' in {err}"
+            "{file} {flags}: want '{want}' in {err}"
         );
     }
     std::fs::remove_dir_all(&dir).unwrap();
