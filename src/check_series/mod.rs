@@ -1,5 +1,5 @@
 //! `check-series`: judge turbulence records made elsewhere (a Simulink log, JSBSim, a
-//! flight test, a script) against Dryden theory with the statistics and the acceptance
+//! flight test, a script) against Dryden or von Kármán theory with the statistics and the acceptance
 //! rule of `analyze` ([`crate::stats::ensemble::compare`], docs/design/turbulence.md §3).
 //!
 //! The records are the runs of a long-form table ([`input`]); every record is one run of
@@ -23,20 +23,14 @@ use crate::error::{require_positive, Error, Result};
 use crate::stats::ensemble::{compare, CellSeries, CellVerdict, Reference, Tolerances};
 use crate::stats::{Welch, WelchConfig};
 use crate::turbulence::spectra::{psd_per_hz, sampled_autocovariance, SampledModel};
-use crate::turbulence::{Axis, DrydenParams, LengthConvention};
+use crate::turbulence::{von_karman, Axis, DrydenParams, LengthConvention};
 use std::path::Path;
 
 pub use input::{read_records, Records};
 
-/// The spectrum the records are judged against.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum Spectrum {
-    /// Dryden (MIL-F-8785C form, docs/design/turbulence.md §1.1).
-    Dryden,
-    /// Von Kármán: not implemented yet ([`spectrum_theory`] refuses it).
-    VonKarman,
-}
+/// The spectrum the records are judged against (Dryden, or von Kármán:
+/// docs/turbulence-von-karman.md).
+pub use crate::turbulence::Spectrum;
 
 /// How the records were sampled (which sampled process the theory describes).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
@@ -236,10 +230,25 @@ pub fn spectrum_theory(
                 .collect();
             Ok((r, continuous))
         }
-        Spectrum::VonKarman => Err(Error::invalid(
-            "spectrum",
-            "von Kármán is not implemented yet (only dryden)",
-        )),
+        Spectrum::VonKarman => {
+            // Exact samples: the exact von Kármán autocovariance (Bessel-K form) at the
+            // lags. Held noise: the exact spectrum has no finite filter to hold noise
+            // through, so the engine's rational filters stand in for it (within their
+            // 1.5 % fit, docs/turbulence-von-karman.md).
+            let fine: Vec<f64> = match model {
+                SampledModel::Exact => (0..n * mstep)
+                    .map(|k| von_karman::autocovariance(params, axis, k as f64 * noise_dt_s, v_mps))
+                    .collect(),
+                SampledModel::Zoh => von_karman::ModalFilter::new(params, axis, v_mps)
+                    .sampled_autocovariance(noise_dt_s, SampledModel::Zoh, n * mstep),
+            };
+            let r = fine.iter().step_by(mstep).copied().collect();
+            let continuous = freqs_hz
+                .iter()
+                .map(|&f| von_karman::psd_per_hz(params, axis, f, v_mps))
+                .collect();
+            Ok((r, continuous))
+        }
     }
 }
 

@@ -26,7 +26,8 @@ enum Component {
 enum SpectrumArg {
     /// Dryden, MIL-F-8785C form.
     Dryden,
-    /// Von Kármán (not implemented yet: refused).
+    /// Von Kármán, MIL-F-8785C form (exact samples: the exact Bessel-K autocovariance;
+    /// held noise: through the engine's rational filters, within their 1.5 % fit).
     VonKarman,
 }
 

@@ -55,10 +55,35 @@ fn normal(rng: &mut ChaCha8Rng) -> f64 {
 /// λ_k = DFT(row); x_j = Σ_k Y_k e^(2πijk/M) with Hermitian Y_k of variance λ_k/M has
 /// exactly that covariance, and its first N values are the record.
 fn exact_records(form: Form, sigma: f64, l_m: f64, m: usize, seed: u64) -> Vec<Vec<f64>> {
+    exact_records_of(&|tau| dryden_r(form, sigma, l_m, tau), m, seed)
+}
+
+/// The exact von Kármán autocovariance (MIL-HDBK-1797 App. A), written here from the
+/// standard, not taken from the library: ζ = V|τ|/(1.339 L), c = 2^(2/3)/Γ(1/3);
+/// u: σ² c ζ^(1/3) K_{1/3}(ζ); v, w: σ² c ζ^(1/3) [K_{1/3}(ζ) − (ζ/2) K_{2/3}(ζ)].
+fn von_karman_r(form: Form, sigma: f64, l_m: f64, tau_s: f64) -> f64 {
+    let z = V_MPS * tau_s.abs() / (1.339 * l_m);
+    if z == 0.0 {
+        return sigma * sigma;
+    }
+    let c = 2f64.powf(2.0 / 3.0) / 2.678_938_534_707_747_6 * z.powf(1.0 / 3.0);
+    let k = |nu: f64| puruspe::besselik(nu, z).1;
+    sigma
+        * sigma
+        * c
+        * match form {
+            Form::First => k(1.0 / 3.0),
+            Form::Second => k(1.0 / 3.0) - 0.5 * z * k(2.0 / 3.0),
+        }
+}
+
+/// `m` records with the autocovariance `r` (of the lag in seconds), by circulant
+/// embedding (see [`exact_records`]).
+fn exact_records_of(r: &dyn Fn(f64) -> f64, m: usize, seed: u64) -> Vec<Vec<f64>> {
     let n = N_SAMPLES;
     let big_m = 2 * (n - 1);
     let mut row: Vec<f64> = (0..big_m)
-        .map(|j| dryden_r(form, sigma, l_m, j.min(big_m - j) as f64 / FS_HZ))
+        .map(|j| r(j.min(big_m - j) as f64 / FS_HZ))
         .collect();
     let mut planner = RealFftPlanner::<f64>::new();
     let fwd = planner.plan_fft_forward(big_m);
@@ -248,6 +273,55 @@ const W_FLAGS: [&str; 8] = [
 /// its own σ and L, and v again read as a MIL-HDBK-1797 length (half the 8785C one).
 /// The same w records claimed as MIL-F-8785C with the 1797 length fail. Also the text
 /// table and `--report`.
+/// Exact von Kármán samples (circulant embedding of the Bessel-K autocovariance written
+/// in this file): u and w pass `--spectrum von-karman`; judged as Dryden, or with
+/// σ × 1.1, they fail. Defect tried: the library's lateral form with ζ in place of ζ/2
+/// (w fails).
+#[test]
+fn theory_val_check_series_von_karman_exact_samples() {
+    let dir = temp_dir("cs-vk");
+    let u = exact_records_of(&|t| von_karman_r(Form::First, 1.0, L_M, t), N_RECORDS, 2201);
+    let w = exact_records_of(
+        &|t| von_karman_r(Form::Second, 1.0, L_M, t),
+        N_RECORDS,
+        2202,
+    );
+    let file = dir.join("vk.parquet");
+    write_parquet(&file, &[("ug_mps", &u), ("wg_mps", &w)]);
+    let args = |spectrum: &'static str, sigma: &'static str| {
+        vec![
+            "--column",
+            "ug_mps",
+            "--component",
+            "u",
+            "--column",
+            "wg_mps",
+            "--component",
+            "w",
+            "--sigma",
+            sigma,
+            "--length",
+            "150",
+            "--spectrum",
+            spectrum,
+        ]
+    };
+    let (code, j, err) = check_json(&file, &args("von-karman", "1"));
+    for i in 0..2 {
+        println!("von Karman: {}", summary(&j, i));
+    }
+    assert_eq!(code, 0, "{err}\n{j:#}");
+    for (spectrum, sigma) in [("dryden", "1"), ("von-karman", "1.1")] {
+        let (code, j, err) = check_json(&file, &args(spectrum, sigma));
+        for i in 0..2 {
+            println!("{spectrum} sigma {sigma}: {}", summary(&j, i));
+            assert!(!failed(&j, i).is_empty(), "{spectrum} {sigma}: {i} passed");
+        }
+        assert_eq!(code, 1, "{err}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 #[test]
 fn theory_val_check_series_exact_dryden_samples_pass() {
     let dir = temp_dir("cs-exact");
@@ -463,7 +537,6 @@ fn check_series_bad_input_is_refused_with_one_line() {
         ("good.csv", "W --fs 0", "fs"),
         ("good.csv", "W --fs -50", "fs"),
         ("good.csv", "W --speed 0", "speed"),
-        ("good.csv", "W --spectrum von-karman", "not implemented"),
         (
             "good.csv",
             "W --sampling zoh --noise-dt 0.015",
