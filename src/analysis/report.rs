@@ -592,8 +592,10 @@ pub fn write_report(a: &Analysis, out: &Path) -> Result<Vec<PathBuf>> {
                 a.name,
                 label_of(i),
                 what,
-                if kind == VerdictKind::Gust {
+                if kind == VerdictKind::Gust && cell.spectrum.is_dryden() {
                     "Dryden theory"
+                } else if kind == VerdictKind::Gust {
+                    "its von Kármán filters (dashed: the exact spectrum)"
                 } else {
                     "linear-model prediction"
                 }
