@@ -522,3 +522,41 @@ fn scipy_val_welch_matches_scipy() {
         assert!(worst <= 1e-10, "{cfg:?}: {worst}");
     }
 }
+
+/// scipy_val: the von Kármán autocovariances of [`beaver_mc::turbulence::von_karman`]
+/// (Bessel K by the `puruspe` crate) equal the same forms evaluated with
+/// `scipy.special.kv` (tests/data/von_karman_golden.json) to 1e-12 relative, over
+/// lags from 1e-4 s to 100 s (ζ from 2e-5 to 22). Defect tried: K_{1/3} taken as
+/// K_{2/3} in the u form (relative deviation 0.5).
+#[test]
+fn scipy_val_von_karman_autocovariance_matches_scipy() {
+    use beaver_mc::turbulence::von_karman::autocovariance;
+    use beaver_mc::turbulence::{Axis, DrydenParams};
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/data/von_karman_golden.json"
+    );
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    let num = |k: &str| v[k].as_f64().unwrap();
+    let (s, l, speed) = (num("sigma"), num("length_m"), num("v_mps"));
+    let p = DrydenParams::new([s; 3], [l; 3], Default::default()).unwrap();
+    let arr = |k: &str| -> Vec<f64> {
+        v[k].as_array()
+            .unwrap()
+            .iter()
+            .map(|a| a.as_f64().unwrap())
+            .collect()
+    };
+    let taus = arr("tau_s");
+    let mut worst = 0.0f64;
+    for (axis, key) in [(Axis::U, "u"), (Axis::W, "w"), (Axis::V, "w")] {
+        for (tau, want) in taus.iter().zip(arr(key)) {
+            let got = autocovariance(&p, axis, *tau, speed);
+            let d = ((got - want) / want).abs();
+            worst = worst.max(d);
+            assert!(d <= 1e-12, "{axis:?} τ {tau}: {got} vs scipy {want}");
+        }
+    }
+    println!("von Kármán autocovariance vs scipy.special.kv: worst relative {worst:.2e}");
+}
