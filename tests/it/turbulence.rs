@@ -527,7 +527,7 @@ fn scipy_val_welch_matches_scipy() {
 /// (Bessel K by the `puruspe` crate) equal the same forms evaluated with
 /// `scipy.special.kv` (tests/data/von_karman_golden.json) to 1e-12 relative, over
 /// lags from 1e-4 s to 100 s (ζ from 2e-5 to 22). Defect tried: K_{1/3} taken as
-/// K_{2/3} in the u form (relative deviation 0.5).
+/// K_{2/3} in the u form (38.2 against scipy's 1.69 at τ = 1e-4 s).
 #[test]
 fn scipy_val_von_karman_autocovariance_matches_scipy() {
     use beaver_mc::turbulence::von_karman::autocovariance;
