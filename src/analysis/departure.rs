@@ -6,8 +6,8 @@
 //! (docs/linear.md, "Linear versus nonlinear Monte Carlo").
 //!
 //! Per response channel (not a fixed state) that both cells have PSDs of, and that
-//! varies in every run of both (a channel the fixed states cut off from the turbulence
-//! is constant in the linear cell and has no departure ratio):
+//! varies beyond round-off in every run of both (a channel the fixed states cut off
+//! from the turbulence is constant in the linear cell and has no departure ratio):
 //! - `log_variance_ratio`: mean over replicate pairs of ln(var_nl / var_lin) — paired
 //!   on common random numbers, so the turbulence's own scatter cancels and the standard
 //!   error is that of the differences; without common random numbers the two cells are
@@ -16,8 +16,10 @@
 //! - `psd_log_bias` and `psd_max_abs_log_ratio`: ln of the ratio of the two
 //!   ensemble-mean PSDs, averaged over, and at its largest on, the bins drawn in the
 //!   report (2 … N/2 − 1: DC, the bin the mean leaks into and Nyquist left out);
-//! - `significant`: |log_variance_ratio| or |mean_difference| above 2.576 of its
-//!   standard errors (99 %, two-sided).
+//! - `significant`: |log_variance_ratio| or |mean_difference| above the two-sided 99 %
+//!   quantile of Student's t with n − 1 degrees of freedom times its standard error
+//!   (never with fewer than 4 pairs). Per statistic: over many channels and pairs some
+//!   are expected by chance (1 in 100 per statistic when nothing departs).
 //!
 //! Informative: a departure is what the study measures, never a verdict.
 
@@ -59,7 +61,7 @@ pub struct Departure {
     pub psd_max_abs_log_ratio: f64,
     /// Frequency of that largest ratio [Hz].
     pub psd_max_at_hz: f64,
-    /// |log_variance_ratio| or |mean_difference| > 2.576 of its standard errors.
+    /// |log_variance_ratio| or |mean_difference| above t₉₉(n − 1) of its standard errors.
     pub significant: bool,
     /// Ensemble-mean PSD of the nonlinear cell.
     #[serde(skip)]
@@ -105,6 +107,8 @@ pub struct DepartureData<'a> {
     pub n_cells: u64,
     /// Common random numbers: replicate r of every cell flies the same turbulence.
     pub common_random_numbers: bool,
+    /// Samples each run's statistics are over (for the round-off floor of a constant).
+    pub n_samples: usize,
 }
 
 /// Every twin pair's departures.
@@ -133,9 +137,30 @@ fn completed_by_replicate<'a>(d: &DepartureData<'a>, cell: u64) -> BTreeMap<u64,
         .collect()
 }
 
-/// A variance a ln-ratio can be taken of (a channel held constant has none).
-fn varies(var: f64) -> bool {
-    var.is_finite() && var > 0.0
+/// Does a channel of variance `var` and mean `mean` over `n` samples vary beyond
+/// round-off? A channel held constant has a computed variance of up to (n ε |mean|)²
+/// (the summation error of its mean), not 0, and no ln-ratio can be taken of that.
+fn varies(var: f64, mean: f64, n: usize) -> bool {
+    let floor = n as f64 * f64::EPSILON * mean.abs();
+    var.is_finite() && var > floor * floor && var > 0.0
+}
+
+/// Two-sided 99 % quantile of Student's t with `nu` degrees of freedom, by the
+/// Cornish–Fisher expansion about the normal quantile (Abramowitz & Stegun 26.7.5;
+/// better than 1e-3 relative for ν ≥ 5, 2 % at ν = 3); NaN for ν < 3.
+pub fn t99(nu: f64) -> f64 {
+    if nu < 3.0 {
+        return f64::NAN;
+    }
+    let z = Z99;
+    let g1 = (z.powi(3) + z) / 4.0;
+    let g2 = (5.0 * z.powi(5) + 16.0 * z.powi(3) + 3.0 * z) / 96.0;
+    let g3 = (3.0 * z.powi(7) + 19.0 * z.powi(5) + 17.0 * z.powi(3) - 15.0 * z) / 384.0;
+    let g4 = (79.0 * z.powi(9) + 776.0 * z.powi(7) + 1482.0 * z.powi(5)
+        - 1920.0 * z.powi(3)
+        - 945.0 * z)
+        / 92160.0;
+    z + g1 / nu + g2 / nu.powi(2) + g3 / nu.powi(3) + g4 / nu.powi(4)
 }
 
 /// Mean and standard error of the mean of `x` (NaN with fewer than 2).
@@ -158,7 +183,10 @@ fn departure(d: &DepartureData, nl: u64, lin: u64, ch: &str) -> Option<Departure
             .iter()
             .filter_map(|(rep, ra)| Some((stat(ra)?, stat(b.get(rep)?)?)))
             .collect();
-        if !pairs.iter().all(|(x, y)| varies(x.1) && varies(y.1)) {
+        if !pairs
+            .iter()
+            .all(|(x, y)| varies(x.1, x.0, d.n_samples) && varies(y.1, y.0, d.n_samples))
+        {
             return None;
         }
         let lv: Vec<f64> = pairs.iter().map(|(x, y)| (x.1 / y.1).ln()).collect();
@@ -174,7 +202,7 @@ fn departure(d: &DepartureData, nl: u64, lin: u64, ch: &str) -> Option<Departure
             .values()
             .chain(b.values())
             .filter_map(|r| stat(r))
-            .all(|s| varies(s.1))
+            .all(|s| varies(s.1, s.0, d.n_samples))
         {
             return None;
         }
@@ -190,11 +218,20 @@ fn departure(d: &DepartureData, nl: u64, lin: u64, ch: &str) -> Option<Departure
             a.len().min(b.len()),
         )
     };
-    let mean_psd = |c: &BTreeMap<u64, &RunSummary>, cell: u64| -> Option<Vec<f64>> {
+    // Paired: the PSDs of the replicates both cells completed; else each cell's own.
+    let reps = |own: &BTreeMap<u64, &RunSummary>, other: &BTreeMap<u64, &RunSummary>| -> Vec<u64> {
+        own.keys()
+            .copied()
+            .filter(|r| !d.common_random_numbers || other.contains_key(r))
+            .collect()
+    };
+    let mean_psd = |reps: Vec<u64>, cell: u64| -> Option<Vec<f64>> {
         let mut sum: Vec<f64> = vec![];
         let mut k = 0usize;
-        for rep in c.keys() {
-            let p = d.psd.get(&(rep * d.n_cells + cell, ch.to_string()))?;
+        for rep in reps {
+            let Some(p) = d.psd.get(&(rep * d.n_cells + cell, ch.to_string())) else {
+                continue;
+            };
             if sum.is_empty() {
                 sum = vec![0.0; p.len()];
             }
@@ -205,8 +242,8 @@ fn departure(d: &DepartureData, nl: u64, lin: u64, ch: &str) -> Option<Departure
         }
         (k > 0).then(|| sum.into_iter().map(|s| s / k as f64).collect())
     };
-    let pn = mean_psd(&a, nl)?;
-    let pl = mean_psd(&b, lin)?;
+    let pn = mean_psd(reps(&a, &b), nl)?;
+    let pl = mean_psd(reps(&b, &a), lin)?;
     let nb = pn.len().min(pl.len()).min(d.freqs.len());
     let ratios: Vec<(usize, f64)> = (2..nb.saturating_sub(1))
         .filter(|&j| pn[j] > 0.0 && pl[j] > 0.0)
@@ -233,8 +270,32 @@ fn departure(d: &DepartureData, nl: u64, lin: u64, ch: &str) -> Option<Departure
         psd_log_bias,
         psd_max_abs_log_ratio: max.map_or(f64::NAN, |m| m.1.abs()),
         psd_max_at_hz: max.map_or(f64::NAN, |m| d.freqs[m.0]),
-        significant: lvr.abs() > Z99 * lvr_se || md.abs() > Z99 * md_se,
+        significant: {
+            // Student's t with n − 1 dof: the pairs', or (independent cells) that of
+            // the smaller cell, the conservative choice.
+            let t = t99(n as f64 - 1.0);
+            lvr.abs() > t * lvr_se || md.abs() > t * md_se
+        },
         psd_nonlinear: pn,
         psd_linear: pl,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    /// t₉₉ against tabulated two-sided 99 % quantiles of Student's t (ν = 5, 15, 30, 120:
+    /// 4.0321, 2.9467, 2.7500, 2.6174).
+    #[test]
+    fn table_val_t99() {
+        for (nu, want) in [
+            (5.0, 4.0321),
+            (15.0, 2.9467),
+            (30.0, 2.7500),
+            (120.0, 2.6174),
+        ] {
+            let got = super::t99(nu);
+            assert!((got / want - 1.0).abs() < 2e-3, "ν {nu}: {got} vs {want}");
+        }
+        assert!(super::t99(2.0).is_nan());
+    }
 }

@@ -19,6 +19,10 @@ use crate::turbulence::spectra::{autocovariance, psd_per_hz};
 use crate::turbulence::Axis;
 use std::collections::BTreeMap;
 
+/// Largest |ln(filter/exact)| a von Kármán cell's filters may have over the drawn bins
+/// (issue 20's target; the shipped fit reaches 0.0146, docs/turbulence-von-karman.md).
+pub const VK_FIT_LIMIT: f64 = 0.10;
+
 /// The runs of one cell, as read.
 pub struct CellRuns<'a> {
     /// Completed runs' indices.
@@ -230,7 +234,21 @@ fn judge_gust(
                 tol: Tolerances::GUST,
                 expected_mean_square: None,
             };
-            let verdict = compare(series, &reference, welch);
+            let mut verdict = compare(series, &reference, welch);
+            if !t.spectrum.is_dryden() {
+                // The reference is the filters as simulated, so their distance from the
+                // exact spectrum must be judged too: within the issue's 0.10 target.
+                let fit = gr.fit_max_abs_log;
+                let pass = fit.is_finite() && fit <= VK_FIT_LIMIT;
+                verdict.checks.push(crate::stats::ensemble::Check {
+                    name: "spectrum_fit".into(),
+                    value: fit,
+                    se: f64::NAN,
+                    limit: VK_FIT_LIMIT,
+                    pass,
+                });
+                verdict.pass &= pass;
+            }
             res.v_theory_mps = gr.v_mps;
             res.continuous = gr.continuous;
             res.expected = gr.expected;

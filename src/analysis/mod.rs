@@ -281,6 +281,7 @@ pub fn analyze(dir: &Path, opts: &AnalyzeOptions) -> Result<Analysis> {
             freqs: &frame.freqs,
             n_cells: c.n_cells(),
             common_random_numbers: c.spec.campaign.common_random_numbers,
+            n_samples: frame.n_samples,
         },
     );
     Ok(Analysis {

@@ -67,7 +67,8 @@ pub fn gust_reference(
         let nb = frame.freqs.len().saturating_sub(1);
         (2..nb)
             .map(|j| (f.psd_per_hz(frame.freqs[j]) / continuous[j]).ln().abs())
-            .fold(0.0, f64::max)
+            // NaN when there is no bin to measure it on (never a perfect 0).
+            .fold(f64::NAN, f64::max)
     });
     Ok(GustReference {
         r,

@@ -34,7 +34,7 @@ fn panel<DB: DrawingBackend>(
         .len()
         .min(d.psd_linear.len())
         .min(d.psd_nonlinear.len())
-        - 1;
+        .saturating_sub(1);
     if n < 4 {
         return Ok(());
     }
@@ -191,7 +191,7 @@ pub fn of_pair(a: &Analysis, (nl, lin): (u64, u64)) -> Vec<&Departure> {
 /// The HTML table of every departure.
 pub fn departure_table(a: &Analysis) -> String {
     let mut h = String::from(
-        "<h2>Nonlinear departure from the linear twin</h2>\n<p>Each nonlinear cell against the cell equal to it in every setting but the model. ln var ratio: mean of ln(var<sub>nl</sub>/var<sub>lin</sub>) over replicate pairs (common random numbers pair them run by run) ± its standard error; PSD bias and max: ln of the ratio of the ensemble-mean PSDs, averaged over and at its largest on the drawn bins. Informative: the departure is what is measured, not a verdict.</p>\n<table><tr><th>nonlinear</th><th>linear</th><th>channel</th><th>paired</th><th>n</th><th>ln var ratio</th><th>var ratio</th><th>mean nl − lin</th><th>PSD bias</th><th>PSD max |ln|</th><th>at [Hz]</th><th>significant (99 %: variance or mean)</th></tr>\n",
+        "<h2>Nonlinear departure from the linear twin</h2>\n<p>Each nonlinear cell against the cell equal to it in every setting but the model. ln var ratio: mean of ln(var<sub>nl</sub>/var<sub>lin</sub>) over replicate pairs (common random numbers pair them run by run) ± its standard error; PSD bias and max: ln of the ratio of the ensemble-mean PSDs, averaged over and at its largest on the drawn bins. Informative: the departure is what is measured, not a verdict.</p>\n<table><tr><th>nonlinear</th><th>linear</th><th>channel</th><th>paired</th><th>n</th><th>ln var ratio</th><th>var ratio</th><th>mean nl − lin</th><th>PSD bias</th><th>PSD max |ln|</th><th>at [Hz]</th><th>significant (99 %, Student's t: variance or mean)</th></tr>\n",
     );
     for d in &a.departures {
         h.push_str(&format!(

@@ -83,7 +83,7 @@ pub struct SimArgs {
     noise_dt: f64,
     /// Spectrum: dryden, or von-karman (MIL-F-8785C, realised by an order-5 rational
     /// fit within 1.5 % of the exact spectrum for Omega L 0.01..1000; held noise through
-    /// constant filters only, for now; docs/turbulence-von-karman.md).
+    /// the constant or the discrete filter, for now; docs/turbulence-von-karman.md).
     #[arg(long, default_value = "dryden")]
     spectrum: String,
     /// Filter initial state: auto (the stationary state of the process as made: of the

@@ -88,7 +88,9 @@ pub fn psd_per_hz(p: &DrydenParams, axis: Axis, f_hz: f64, v_mps: f64) -> f64 {
 pub fn autocovariance(p: &DrydenParams, axis: Axis, tau_s: f64, v_mps: f64) -> f64 {
     let (s, l) = sl(p, axis);
     let z = v_mps * tau_s.abs() / (A_VK * l);
-    if z == 0.0 {
+    // Below ζ = 1e-200 (and for a NaN) the Bessel series would not converge; there
+    // R = σ² to every digit.
+    if z.is_nan() || z <= 1e-200 {
         return s * s;
     }
     // K decays as e^(−ζ): beyond ζ = 700 the covariance is below 1e-300 of σ².

@@ -269,10 +269,6 @@ const W_FLAGS: [&str; 8] = [
     "1",
 ];
 
-/// Exact samples (circulant embedding) pass: u and w in one file and one call, v with
-/// its own σ and L, and v again read as a MIL-HDBK-1797 length (half the 8785C one).
-/// The same w records claimed as MIL-F-8785C with the 1797 length fail. Also the text
-/// table and `--report`.
 /// Exact von Kármán samples (circulant embedding of the Bessel-K autocovariance written
 /// in this file): u and w pass `--spectrum von-karman`; judged as Dryden, or with
 /// σ × 1.1, they fail. Defect tried: the library's lateral form with ζ in place of ζ/2
@@ -322,6 +318,10 @@ fn theory_val_check_series_von_karman_exact_samples() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// Exact samples (circulant embedding) pass: u and w in one file and one call, v with
+/// its own σ and L, and v again read as a MIL-HDBK-1797 length (half the 8785C one).
+/// The same w records claimed as MIL-F-8785C with the 1797 length fail. Also the text
+/// table and `--report`.
 #[test]
 fn theory_val_check_series_exact_dryden_samples_pass() {
     let dir = temp_dir("cs-exact");

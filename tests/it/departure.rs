@@ -8,7 +8,7 @@ use beaver_mc::analysis::{
 use beaver_mc::campaign::Campaign;
 use beaver_mc::dataset::parquet::{f64_column, read_parquet};
 
-/// `model = [nonlinear, linear]` × `fix_states = ["", longitudinal only, θ]` on common
+/// `model = [nonlinear, linear]` × `fix_states = ["", longitudinal only, q]` on common
 /// random numbers, 16 replicates × 60 s of OLOOP2 turbulence:
 /// - the campaign passes; both linear cells' response verdicts are judged, gating, and
 ///   pass — with fixed states too (their theory holds β, p, r, φ at trim; the fixed
@@ -18,9 +18,10 @@ use beaver_mc::dataset::parquet::{f64_column, read_parquet};
 ///   independent recomputation from the runs/ table (ln-variance ratios and mean
 ///   differences paired by replicate, 1e-12).
 ///
-/// Defects tried: the fixed rows left in the response model (the θ-fixed linear cell's
-/// verdicts fail; longitudinal-only fixing alone would not show it, the lateral block
-/// being decoupled at a wings-level trim); replicates paired off by one (the
+/// Defects tried: the fixed rows left in the response model (the q-fixed linear cell's
+/// α and nz sub-bands fail; longitudinal-only fixing alone would not show it, the lateral
+/// block being decoupled at a wings-level trim, nor θ fixed, the phugoid lying below
+/// the Welch resolution); replicates paired off by one (the
 /// recomputation check fails).
 #[test]
 fn theory_val_linear_cells_gated_and_nonlinear_departure() {

@@ -45,9 +45,9 @@ step = 0.01
 ///
 /// Defects tried: the von Kármán cell judged against the Dryden reference (u log-bias
 /// +1.16: FAIL); the v, w filters without their (1 + √(8/3)τ)/(1 + τ) factor — the
-/// verdicts still pass, simulation and theory sharing the filter, but the reported fit
-/// deviation is 0.99 and the bound assertion fails (why the deviation from the exact
-/// spectrum is reported at all). Not caught: the stationary start drawn from the
+/// statistics against the filters pass (simulation and theory share them), but the
+/// verdicts' `spectrum_fit` check (0.99 > 0.10) fails them: why the filters' distance
+/// from the exact spectrum is judged, not only reported. Not caught: the stationary start drawn from the
 /// continuous covariance instead of the ZOH one (the difference lives in modes that
 /// decay within a few milliseconds, below what a start-up window of L/V can see).
 #[test]
@@ -72,10 +72,12 @@ fn theory_val_von_karman_campaign_against_its_filters() {
         );
         assert!(v.pass, "cell {} {}", r.cell_index, r.channel);
         let fit = r.spectrum_fit_max_abs_log;
+        let judged = v.checks.iter().find(|c| c.name == "spectrum_fit");
         if r.cell_index == 1 {
             assert!(fit > 0.0 && fit <= 0.0146, "{fit}");
+            assert!(judged.is_some_and(|c| c.pass && c.value == fit));
         } else {
-            assert!(fit.is_nan());
+            assert!(fit.is_nan() && judged.is_none());
         }
     }
     assert!(a.pass, "{:?}", a.lacking_evidence);
@@ -99,11 +101,13 @@ fn theory_val_von_karman_campaign_against_its_filters() {
         },
     )
     .unwrap();
-    for r in wrong
+    let judged: Vec<_> = wrong
         .results
         .iter()
         .filter(|r| r.cell_index == 1 && r.kind == VerdictKind::Gust)
-    {
+        .collect();
+    assert_eq!(judged.len(), 3);
+    for r in judged {
         assert!(
             !r.verdict.as_ref().unwrap().pass,
             "{} σ × 1.1 passed",
