@@ -187,6 +187,24 @@ fn print_table(an: &beaver_mc::analysis::Analysis, gate_response: bool, stats: O
         }
     }
     print_departures(an);
+    // A linear cell's response verdicts gate; say so where it has none to gate with.
+    for c in an
+        .cells
+        .iter()
+        .filter(|c| beaver_mc::analysis::response_always_gated(c))
+    {
+        let resp: Vec<_> = an
+            .results
+            .iter()
+            .filter(|r| r.cell_index == c.cell_index && r.kind == VerdictKind::Response)
+            .collect();
+        if !resp.is_empty() && resp.iter().all(|r| r.verdict.is_none()) {
+            println!(
+                "note: linear cell {}: no response verdict judged ({}), nothing of it gates",
+                c.cell_index, resp[0].note
+            );
+        }
+    }
     for why in &an.lacking_evidence {
         println!("not a pass: {why}");
     }
