@@ -167,6 +167,75 @@ fn zoh_records(form: Form, sigma: f64, l_m: f64, noise_dt_s: f64, seed: u64) -> 
         .collect()
 }
 
+/// N_RECORDS records of the fitted von Kármán filter (poles and zeros of
+/// `von_karman::FIT_POLES`/`FIT_ZEROS`; v, w with the extra pole at τ = 1 and zero at
+/// τ = 1/√(8/3)) driven by white noise held for `noise_dt_s`, built here in *cascade*
+/// form — a lag, then lead–lag sections (1 + s/ζ)/(1 + s/ω) = ω/ζ + (1 − ω/ζ)/(1 + s/ω)
+/// — and discretised exactly by the matrix exponential of [A B; 0 0]·dt, not by the
+/// library's modal partial fractions. Warm-up 60 s (the slowest pole ≈ 0.22 rad/s: e^−13).
+fn vk_zoh_records(form: Form, sigma: f64, l_m: f64, noise_dt_s: f64, seed: u64) -> Vec<Vec<f64>> {
+    use beaver_mc::turbulence::von_karman::{A_VK, FIT_POLES, FIT_ZEROS};
+    use nalgebra::{DMatrix, DVector};
+    let unit = V_MPS / (A_VK * l_m);
+    let (mut poles, mut zeros) = (FIT_POLES.to_vec(), FIT_ZEROS.to_vec());
+    let gain = match form {
+        Form::First => sigma * (2.0 * l_m / V_MPS).sqrt(),
+        Form::Second => {
+            poles.insert(0, 1.0);
+            zeros.insert(0, (3.0f64 / 8.0).sqrt());
+            sigma * (l_m / V_MPS).sqrt()
+        }
+    };
+    let n = poles.len();
+    // States x_k; y_1 = x_1, y_k = (ω_k/ζ_{k−1}) y_{k−1} + (1 − ω_k/ζ_{k−1}) x_k, as rows
+    // of a matrix over the states; ẋ_k = ω_k (y_{k−1} − x_k), y_0 = the noise.
+    let (mut a, mut b) = (DMatrix::<f64>::zeros(n, n), DVector::<f64>::zeros(n));
+    let mut y = DMatrix::<f64>::zeros(n, n); // row k: y_{k+1} over the states
+    for k in 0..n {
+        let w = poles[k] * unit;
+        a[(k, k)] = -w;
+        if k == 0 {
+            b[0] = w;
+            y[(0, 0)] = 1.0;
+        } else {
+            for j in 0..n {
+                a[(k, j)] += w * y[(k - 1, j)];
+            }
+            let r = poles[k] / zeros[k - 1];
+            for j in 0..n {
+                y[(k, j)] = r * y[(k - 1, j)];
+            }
+            y[(k, k)] += 1.0 - r;
+        }
+    }
+    let mut big = DMatrix::<f64>::zeros(n + 1, n + 1);
+    big.view_mut((0, 0), (n, n)).copy_from(&(&a * noise_dt_s));
+    big.view_mut((0, n), (n, 1)).copy_from(&(&b * noise_dt_s));
+    let e = big.exp();
+    let (phi, gam) = (
+        e.view((0, 0), (n, n)).into_owned(),
+        e.view((0, n), (n, 1)).into_owned(),
+    );
+    let c = y.row(n - 1).into_owned() * gain;
+    let mstep = (1.0 / FS_HZ / noise_dt_s).round() as usize;
+    let warm = (60.0 / noise_dt_s).round() as usize;
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    (0..N_RECORDS)
+        .map(|_| {
+            let mut x = DVector::<f64>::zeros(n);
+            let mut rec = Vec::with_capacity(N_SAMPLES);
+            for k in 0..warm + N_SAMPLES * mstep {
+                if k >= warm && (k - warm).is_multiple_of(mstep) {
+                    rec.push((&c * &x)[(0, 0)]);
+                }
+                let w = normal(&mut rng) / noise_dt_s.sqrt();
+                x = &phi * &x + &gam * w;
+            }
+            rec
+        })
+        .collect()
+}
+
 fn temp_dir(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("beaver-mc-it-{name}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
@@ -314,6 +383,50 @@ fn theory_val_check_series_von_karman_exact_samples() {
             assert!(!failed(&j, i).is_empty(), "{spectrum} {sigma}: {i} passed");
         }
         assert_eq!(code, 1, "{err}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Held-noise von Kármán records (the fitted filter in cascade form, exact ZOH
+/// discretisation written here): u and w pass `--spectrum von-karman --sampling zoh`;
+/// with σ × 1.1 they fail. Defect tried: the library's v, w filters without the pole at
+/// τ = 1 and the zero at 1/√(8/3) (w fails).
+#[test]
+fn theory_val_check_series_von_karman_zoh_records() {
+    let dir = temp_dir("cs-vk-zoh");
+    let u = vk_zoh_records(Form::First, 1.0, L_M, NOISE_DT_S, 2301);
+    let w = vk_zoh_records(Form::Second, 1.0, L_M, NOISE_DT_S, 2302);
+    let file = dir.join("vk-zoh.parquet");
+    write_parquet(&file, &[("ug_mps", &u), ("wg_mps", &w)]);
+    for (sigma, want) in [("1", 0), ("1.1", 1)] {
+        let (code, j, err) = check_json(
+            &file,
+            &[
+                "--column",
+                "ug_mps",
+                "--component",
+                "u",
+                "--column",
+                "wg_mps",
+                "--component",
+                "w",
+                "--sigma",
+                sigma,
+                "--length",
+                "150",
+                "--spectrum",
+                "von-karman",
+                "--sampling",
+                "zoh",
+                "--noise-dt",
+                "0.01",
+            ],
+        );
+        for i in 0..2 {
+            println!("von Karman zoh sigma {sigma}: {}", summary(&j, i));
+            assert_eq!(failed(&j, i).is_empty(), want == 0, "{sigma} {i}");
+        }
+        assert_eq!(code, want, "{err}");
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
