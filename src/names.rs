@@ -76,7 +76,11 @@ use crate::sim::{FilterStart, FilterVariant, ModelKind, NoiseMode};
 use crate::turbulence::Spectrum;
 use crate::turbulence::{LengthConvention, Preset, Severity};
 
-named!(FilterVariant, "filter" { Constant => "constant", Varying => "varying", Discrete => "discrete" });
+named!(FilterVariant, "filter" {
+    Constant => "constant", Varying => "varying", Discrete => "discrete",
+    Hdbk1797Discrete => "hdbk-1797-discrete", JsbsimTustin => "jsbsim-tustin",
+    ForwardEuler => "forward-euler",
+});
 named!(NoiseMode, "noise" { Held => "held", PerStep => "per-step", PerStepScaled => "per-step-scaled" });
 named!(Spectrum, "spectrum" { Dryden => "dryden", VonKarman => "von-karman" });
 named!(ModelKind, "model" { Nonlinear => "nonlinear", Linear => "linear" });

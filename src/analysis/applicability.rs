@@ -113,7 +113,9 @@ pub fn gust_applicability(
         .ok_or(NotApplicable::NoTurbulence)?;
     let noise = if force_held { NoiseMode::Held } else { t.noise };
     let model = match (t.filter, noise) {
-        (FilterVariant::Discrete, _) => SampledModel::Exact,
+        // The exact discrete filter, and other tools' forms judged as what they claim
+        // to be: samples of the continuous Dryden process (docs/generators.md).
+        (f, _) if f.is_sampled() => SampledModel::Exact,
         (_, NoiseMode::Held) => SampledModel::Zoh,
         (FilterVariant::Varying, _) => return Err(NotApplicable::PerStepVarying),
         _ => {
@@ -160,7 +162,7 @@ fn per_step_theory(cell: &Cell, fs_hz: f64, noise: NoiseMode) -> GustTheory {
 /// Why the linear-response theory does not apply to a cell whose gust theory does.
 #[derive(Debug, Clone, PartialEq)]
 pub enum NoResponseTheory {
-    /// The discrete filter's interpolated gust.
+    /// The discrete filter's (or another tool's form's) interpolated gust.
     DiscreteFilter,
     /// Control inputs or discrete gusts besides the turbulence.
     NotTurbulenceAlone,
@@ -193,7 +195,7 @@ impl std::fmt::Display for NoResponseTheory {
 /// Does the linear-response theory apply to `cell` (its gust theory applying)?
 pub fn response_applicability(cell: &Cell) -> Result<(), NoResponseTheory> {
     let t = cell.run.turbulence.as_ref();
-    if t.is_some_and(|t| t.filter == FilterVariant::Discrete) {
+    if t.is_some_and(|t| t.filter.is_sampled()) {
         return Err(NoResponseTheory::DiscreteFilter);
     }
     if !cell.run.inputs.is_empty() || !cell.run.gusts.is_empty() {

@@ -27,6 +27,7 @@ pub mod departure;
 pub mod judge;
 pub mod reference;
 pub mod report;
+pub mod report_conformance;
 pub mod report_departure;
 pub mod report_per_step;
 

@@ -6,8 +6,8 @@ use super::applicability::Applies;
 use super::Frame;
 use crate::campaign::expand::Cell;
 use crate::error::{Error, Result};
+use crate::sim::FilterStart;
 use crate::sim::Spectrum;
-use crate::sim::{FilterStart, FilterVariant};
 use crate::stats::response::{is_response_channel, ResponseModel};
 use crate::stats::Welch;
 use crate::trim::TrimPoint;
@@ -102,7 +102,7 @@ pub fn response_reference(
         .turbulence
         .as_ref()
         .expect("response theory implies turbulence");
-    debug_assert!(t.filter != FilterVariant::Discrete);
+    debug_assert!(!t.filter.is_sampled());
     let m = crate::model::Beaver {
         betadot_mode: cell.run.betadot_mode,
     };

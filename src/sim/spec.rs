@@ -26,6 +26,35 @@ pub enum FilterVariant {
     Varying,
     /// Exact (Van Loan) discretisation at `noise_dt`, outside the integrator.
     Discrete,
+    /// MIL-HDBK-1797's first-order difference equations at `noise_dt` (JSBSim
+    /// `ttMilspec`, the Aerospace Blockset's discrete Dryden block), outside the
+    /// integrator ([`crate::turbulence::generators`]).
+    #[serde(rename = "hdbk-1797-discrete")]
+    Hdbk1797Discrete,
+    /// JSBSim's Tustin form (`ttTustin`) at `noise_dt`, outside the integrator.
+    JsbsimTustin,
+    /// Forward-Euler integration of the continuous filters at `noise_dt`, outside the
+    /// integrator.
+    ForwardEuler,
+}
+
+impl FilterVariant {
+    /// The other tools' form this variant reproduces, if it is one.
+    pub fn form(self) -> Option<crate::turbulence::generators::Form> {
+        use crate::turbulence::generators::Form;
+        match self {
+            FilterVariant::Hdbk1797Discrete => Some(Form::Hdbk1797),
+            FilterVariant::JsbsimTustin => Some(Form::JsbsimTustin),
+            FilterVariant::ForwardEuler => Some(Form::ForwardEuler),
+            _ => None,
+        }
+    }
+
+    /// Generated as samples every `noise_dt` outside the integrator (the exact discrete
+    /// filter or another tool's form), the gust interpolated linearly between them.
+    pub fn is_sampled(self) -> bool {
+        self == FilterVariant::Discrete || self.form().is_some()
+    }
 }
 
 /// How the white noise meets the integrator.
@@ -292,6 +321,12 @@ impl RunSpec {
                     "'stationary' with per-step noise needs a fixed step: with adaptive steps the hold of every sample varies and the process has no stationary state; use start = zero (or auto)",
                 ));
             }
+            if t.spectrum == Spectrum::VonKarman && t.filter.form().is_some() {
+                return Err(Error::invalid(
+                    "turbulence.filter",
+                    format!("filter '{}' reproduces a discrete Dryden form and has no von Kármán counterpart; use spectrum = dryden, or filter = constant or discrete", t.filter.name()),
+                ));
+            }
             if t.spectrum == Spectrum::VonKarman
                 && (t.noise != NoiseMode::Held || t.filter == FilterVariant::Varying)
             {
@@ -305,11 +340,14 @@ impl RunSpec {
                     format!("spectrum 'von-karman' is implemented for held noise through the constant or the discrete filter so far (noise = held, filter = constant or discrete), got {got}"),
                 ));
             }
-            if t.filter == FilterVariant::Discrete && t.noise != NoiseMode::Held {
+            if t.filter.is_sampled() && t.noise != NoiseMode::Held {
                 return Err(Error::invalid(
                     "turbulence.noise",
-                    format!("filter 'discrete' is generated outside the integrator and needs noise 'held', got '{}'", t.noise.name()),
+                    format!("filter '{}' is generated outside the integrator and needs noise 'held', got '{}'", t.filter.name(), t.noise.name()),
                 ));
+            }
+            if t.filter.form().is_some() && self.initial.is_none() {
+                check_form_stable(t, self.trim.v_mps)?;
             }
         }
         // A fixed step is never silently shortened: output times and held-noise sample
@@ -350,6 +388,38 @@ impl RunSpec {
         }
         Ok(())
     }
+}
+
+/// Another tool's form at the trim airspeed `v` and sample time noise_dt must have a
+/// stationary state (the published recursions diverge when V·T/L is too large), and
+/// the Tustin prewarp ω T/2 must stay below π/2 (C = ω / tan(ωT/2) > 0).
+fn check_form_stable(t: &TurbulenceSpec, v: f64) -> Result<()> {
+    use crate::turbulence::generators::{Form, Recursion};
+    let form = t.filter.form().expect("a form");
+    let dt = t.noise_dt_s;
+    let bad = |why: String| {
+        Err(Error::invalid(
+            "turbulence.noise_dt",
+            format!(
+                "filter '{}' at V = {v} m/s and noise_dt = {dt} s {why}; lower noise_dt",
+                t.filter.name()
+            ),
+        ))
+    };
+    if form == Form::JsbsimTustin && v * dt / t.params.l_u_m >= std::f64::consts::PI {
+        return bad(format!(
+            "puts the prewarp frequency V/L_u above the Nyquist frequency (V T/L_u = {:.3} >= pi)",
+            v * dt / t.params.l_u_m
+        ));
+    }
+    for (a, ax) in ["u", "v", "w"].iter().enumerate() {
+        if !Recursion::new(form, &t.params, a, v, dt).is_stable() {
+            return bad(format!(
+                "is unstable on axis {ax} (the recursion has no stationary state)"
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// How a run ended.

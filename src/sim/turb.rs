@@ -13,6 +13,7 @@ use super::{ix, Z};
 use crate::turbulence::dryden::{
     coeffs_u, coeffs_vw, stationary_u, stationary_vw, Coeffs, Discrete2,
 };
+use crate::turbulence::generators::Recursion;
 use crate::turbulence::per_step::{cholesky2, stationary_covariance, Predictor};
 use crate::turbulence::Axis;
 use crate::turbulence::{NoiseStream, Stream};
@@ -41,6 +42,32 @@ pub(super) struct Turb {
     v0: f64,
     /// von Kármán spectrum: its modal filters (in place of the Dryden ones).
     vk: Option<VonKarman>,
+    /// Another tool's discrete Dryden form (in place of the engine's filters).
+    gen: Option<Generators>,
+}
+
+/// Another tool's discrete form ([`crate::turbulence::generators`]) run every noise_dt,
+/// the gust interpolated linearly between its samples (as the discrete filter).
+struct Generators {
+    r: [Recursion; 3],
+    /// State of the sample to generate next.
+    x: [Vector2<f64>; 3],
+    /// Outputs at samples k and k + 1.
+    g: [f64; 3],
+    g_next: [f64; 3],
+}
+
+impl Generators {
+    /// The next sample of every axis (one N(0, 1) draw per axis from its stream):
+    /// g_k = c·x_k + d η_k, x_{k+1} = Φ x_k + γ η_k.
+    fn sample(&mut self, streams: &mut [NoiseStream; 3]) -> [f64; 3] {
+        std::array::from_fn(|a| {
+            let (r, eta) = (&self.r[a], streams[a].next());
+            let g = r.c.dot(&self.x[a]) + r.d * eta;
+            self.x[a] = r.phi * self.x[a] + r.gamma * eta;
+            g
+        })
+    }
 }
 
 /// The von Kármán filters of a run in modal form ([`ModalFilter`]), evaluated in closed
@@ -173,8 +200,15 @@ impl Turb {
                 disc,
             }
         });
+        let gen = spec.filter.form().map(|form| Generators {
+            r: std::array::from_fn(|a| Recursion::new(form, p, a, v0, spec.noise_dt_s)),
+            x: [Vector2::zeros(); 3],
+            g: [0.0; 3],
+            g_next: [0.0; 3],
+        });
         Turb {
             vk,
+            gen,
             spec: spec.clone(),
             c0,
             streams,
@@ -255,6 +289,22 @@ impl Turb {
             }
             return;
         }
+        if let Some(gn) = self.gen.as_mut() {
+            // The form's own stationary state (x = L n, L Lᵀ = P; two draws per axis);
+            // zero where it has none (an unstable recursion: only reachable when the
+            // speed comes from an initial-condition file, validation refuses it else).
+            for a in 0..3 {
+                let n = Vector2::new(init[a].next(), init[a].next());
+                gn.x[a] = match gn.r[a].stationary().filter(|_| stationary) {
+                    Some(p) => cholesky2(&p) * n,
+                    None => Vector2::zeros(),
+                };
+            }
+            gn.g = gn.sample(&mut self.streams);
+            gn.g_next = gn.sample(&mut self.streams);
+            self.t_k = 0.0;
+            return;
+        }
         let mut x0 = [Vector2::zeros(); 3];
         let p0 = if stationary {
             self.stationary_covariances()
@@ -307,6 +357,14 @@ impl Turb {
 
     /// Held noise / discrete: the sample for the segment starting at sample k.
     pub(super) fn held(&mut self, k: u64, t: f64) {
+        if let Some(gn) = self.gen.as_mut() {
+            if k > 0 {
+                gn.g = gn.g_next;
+                gn.g_next = gn.sample(&mut self.streams);
+            }
+            self.t_k = t;
+            return;
+        }
         if self.disc.is_some() {
             if k > 0 {
                 self.dx = self.dx_next;
@@ -370,6 +428,19 @@ impl Turb {
                 let g1 = d[a].c.dot(&self.dx_next[a]);
                 gd[a] = (g1 - g0) / dt;
                 g[a] = g0 + gd[a] * (t - self.t_k);
+            }
+            return (g, gd);
+        }
+        if let Some(gn) = &self.gen {
+            let dt = self.spec.noise_dt_s;
+            let mut g = [0.0; 3];
+            let mut gd = [0.0; 3];
+            for a in 0..3 {
+                gd[a] = (gn.g_next[a] - gn.g[a]) / dt;
+                g[a] = gn.g[a] + gd[a] * (t - self.t_k);
+            }
+            for d in dz.iter_mut().skip(12).take(5) {
+                *d = 0.0;
             }
             return (g, gd);
         }

@@ -4,6 +4,7 @@
 //! rational shaping filters ([`von_karman`]).
 
 pub mod dryden;
+pub mod generators;
 pub mod noise;
 pub mod per_step;
 pub mod spectra;

@@ -8,6 +8,7 @@ mod cli;
 mod common;
 mod departure;
 mod fdc_reference;
+mod generators;
 mod hostile;
 mod integrators;
 mod integrity;
