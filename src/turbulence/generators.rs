@@ -12,9 +12,9 @@
 //! - [`Form::Hdbk1797`] — MIL-HDBK-1797 (1997) first-order difference equations, as
 //!   cited by Yeager, "Implementation and testing of turbulence models for the F18-HARV
 //!   simulation", NASA CR-1998-206937, eqs. (30)–(32), used by JSBSim's `ttMilspec`
-//!   (FGWinds.cpp) and by the Aerospace Blockset's "Dryden Wind Turbulence Model
-//!   (Discrete)" block (its documentation gives the same first-order forms in 1797
-//!   lengths): u_{k+1} = (1 − VT/L_u) u_k + σ_u √(2VT/L_u) η_k and the same for v, w
+//!   (FGWinds.cpp; the Aerospace Blockset's "Dryden Wind Turbulence Model (Discrete)"
+//!   block names the same MIL-HDBK-1797 finite difference equations, whose table was not
+//!   legible in the copy read, docs/generators.md): u_{k+1} = (1 − VT/L_u) u_k + σ_u √(2VT/L_u) η_k and the same for v, w
 //!   with the 1797 lengths L_v/2, L_w/2, i.e. (1 − 2VT/L_v) and σ_v √(4VT/L_v).
 //!   First order on every axis: its v, w are not the second-order Dryden spectra.
 //! - [`Form::JsbsimTustin`] — JSBSim's `ttTustin` (Yeager eqs. (18)–(20)): the

@@ -54,7 +54,7 @@ fn max_abs(r: impl Iterator<Item = f64>) -> f64 {
 
 /// MIL-HDBK-1797 first-order equations, 1797 lengths (L_u = L, L_v = L_w = L/2 for the
 /// 8785C L = 150 m of OLOOP2): g_{k+1} = (1 − V T/L') g_k + σ √(2 V T/L') η_k on every
-/// axis, σ = 1 m/s. Defect tried: the 8785C length on v, w (L' = L) — residual 1.6e-2:
+/// axis, σ = 1 m/s. Defect tried: the 8785C length on v, w (L' = L) — v residual 1.7e-1:
 /// FAIL.
 #[test]
 fn theory_val_hdbk_1797_recursion_on_the_engine_draws() {
@@ -72,7 +72,7 @@ fn theory_val_hdbk_1797_recursion_on_the_engine_draws() {
 /// u: ξ_k = −(1 − Cτ)/(1 + Cτ) ξ_{k−1} + σ√(2τ/T)/(1 + Cτ)(ν_k + ν_{k−1}) (eq. 18);
 /// v, w (eq. 20, ω = V/L): ξ_k = −2(ω² − C²)/(ω + C)² ξ_{k−1} − (ω − C)²/(ω + C)² ξ_{k−2}
 /// + σ√(3ω/T)/(ω + C)² [(C + ω/√3) ν_k + (2ω/√3) ν_{k−1} + (ω/√3 − C) ν_{k−2}].
-/// Defect tried: no prewarping (C = 2/T) — residual 2.9e-6: FAIL.
+/// Defect tried: no prewarping (C = 2/T) — u residual 6.8e-7: FAIL.
 #[test]
 fn theory_val_jsbsim_tustin_recursion_on_the_engine_draws() {
     let (g, v, nu) = run(FilterVariant::JsbsimTustin);
@@ -103,7 +103,7 @@ fn theory_val_jsbsim_tustin_recursion_on_the_engine_draws() {
 /// g = σ√(2V/L) x; v, w: ẋ₁ = x₂, ẋ₂ = n − (V/L)² x₁ − 2(V/L) x₂,
 /// g = σ√(L/V)(V/L)² x₁ + σ√(3L/V)(V/L) x₂). The initial state is solved from the first
 /// two samples, then the test's own recursion must give every later sample. Defect
-/// tried: the exact transition e^(AT) in place of I + AT — residual 4e-4: FAIL.
+/// tried: the exact transition e^(AT) in place of I + AT — v residual 5.7e-3: FAIL.
 #[test]
 fn theory_val_forward_euler_recursion_on_the_engine_draws() {
     let (g, v, eta) = run(FilterVariant::ForwardEuler);
@@ -208,8 +208,9 @@ fn verdicts(text: &str, tag: &str) -> Vec<[(bool, f64); 3]> {
 /// frequency); forward Euler passes u (it is the 1797 u equation) and fails v, w
 /// (+0.07, +0.06); the Tustin form fails every axis (log-bias −0.21, −0.19, −0.21: the
 /// bilinear map puts a zero at the Nyquist frequency, where the sampled process has its
-/// aliased power). Defect tried: the 1797 v, w on the 8785C length (L' = L) — its v, w
-/// verdicts then pass at low frequency … the pathwise test is what catches that one.
+/// aliased power). Defect tried: the 1797 v, w on the 8785C length (L' = L) — v, w
+/// still fail (log-bias −0.34, −0.35: too little high-frequency power instead of too
+/// much), so this test does not tell the lengths apart; the pathwise test does.
 #[test]
 fn theory_val_generators_conformance_at_oloop2_length() {
     let cells = r#"
@@ -219,7 +220,11 @@ turbulence = { sigma_u = 1.0, sigma_v = 1.0, sigma_w = 1.0, length_u = 150.0, le
     let v = verdicts(&campaign(cells), "oloop2");
     assert!(v[0].iter().all(|x| x.0), "discrete {:?}", v[0]);
     assert!(v[1][0].0 && !v[1][1].0 && !v[1][2].0, "1797 {:?}", v[1]);
-    assert!(v[2][0].0 && !v[2][1].0 && !v[2][2].0, "forward Euler {:?}", v[2]);
+    assert!(
+        v[2][0].0 && !v[2][1].0 && !v[2][2].0,
+        "forward Euler {:?}",
+        v[2]
+    );
     assert!(v[3].iter().all(|x| !x.0 && x.1 < -0.1), "Tustin {:?}", v[3]);
 }
 
