@@ -71,7 +71,9 @@ pub struct SimArgs {
     /// Convention of the custom lengths: mil-f-8785c or mil-hdbk-1797 (v, w halved).
     #[arg(long, default_value = "mil-f-8785c")]
     length_convention: String,
-    /// Dryden filter: constant (UDRYD1), varying (UDRYD2, V(t)), discrete (exact).
+    /// Dryden filter: constant (UDRYD1), varying (UDRYD2, V(t)), discrete (exact), or
+    /// another tool's form: hdbk-1797-discrete, jsbsim-tustin, forward-euler
+    /// (docs/generators.md).
     #[arg(long, default_value = "constant")]
     filter: String,
     /// Noise: held (every --noise-dt, variance 1/noise_dt), per-step (N(0,1) per
