@@ -705,9 +705,7 @@ pub fn write_report(a: &Analysis, out: &Path) -> Result<Vec<PathBuf>> {
     if !per_step.is_empty() {
         h.push_str(&super::report_per_step::per_step_table(&per_step));
     }
-    if super::report_conformance::shown(a) {
-        files.push(super::report_conformance::section(a, out, &mut h)?);
-    }
+    files.extend(super::report_conformance::section(a, out, &mut h)?);
     h.push_str("<h2>Cells</h2>\n<table><tr><th>cell</th>");
     for (k, _) in &factors {
         h.push_str(&format!("<th>{}</th>", esc(k)));

@@ -152,16 +152,19 @@ pub fn markdown(rows: &[ConformanceRow]) -> String {
     s
 }
 
-/// Append the table to the report's HTML `h` and write it as `conformance.md` into
-/// `out`; returns that file.
+/// When [`shown`]: append the table to the report's HTML `h` and write it as
+/// `conformance.md` into `out`; returns that file.
 pub fn section(
     a: &Analysis,
     out: &std::path::Path,
     h: &mut String,
-) -> crate::error::Result<std::path::PathBuf> {
+) -> crate::error::Result<Option<std::path::PathBuf>> {
+    if !shown(a) {
+        return Ok(None);
+    }
     let rows = rows(a);
     h.push_str(&table(&rows));
     let p = out.join("conformance.md");
     crate::dataset::parquet::write_atomic(&p, markdown(&rows).as_bytes())?;
-    Ok(p)
+    Ok(Some(p))
 }

@@ -71,7 +71,7 @@ fn theory_val_hdbk_1797_recursion_on_the_engine_draws() {
 /// C = 1/(τ_u tan(T/(2τ_u))) (eq. 19, prewarped at V/L_u on every axis),
 /// u: ξ_k = −(1 − Cτ)/(1 + Cτ) ξ_{k−1} + σ√(2τ/T)/(1 + Cτ)(ν_k + ν_{k−1}) (eq. 18);
 /// v, w (eq. 20, ω = V/L): ξ_k = −2(ω² − C²)/(ω + C)² ξ_{k−1} − (ω − C)²/(ω + C)² ξ_{k−2}
-/// + σ√(3ω/T)/(ω + C)² [(C + ω/√3) ν_k + (2ω/√3) ν_{k−1} + (ω/√3 − C) ν_{k−2}].
+/// plus σ√(3ω/T)/(ω + C)² [(C + ω/√3) ν_k + (2ω/√3) ν_{k−1} + (ω/√3 − C) ν_{k−2}].
 /// Defect tried: no prewarping (C = 2/T) — u residual 6.8e-7: FAIL.
 #[test]
 fn theory_val_jsbsim_tustin_recursion_on_the_engine_draws() {
@@ -174,7 +174,7 @@ fn verdicts(text: &str, tag: &str) -> Vec<[(bool, f64); 3]> {
     assert_eq!(run_fresh(&c, &out).failed(), 0);
     let a = analyze(&out, &AnalyzeOptions::default()).unwrap();
     let _ = std::fs::remove_dir_all(&out);
-    (0..c.n_cells() as u64)
+    (0..c.n_cells())
         .map(|ci| {
             std::array::from_fn(|i| {
                 let r = a
