@@ -101,6 +101,9 @@ fn own_fixed_steps_equal_generic_solver_steps_bit_for_bit() {
         Some((FilterVariant::Constant, NoiseMode::Held)),
         Some((FilterVariant::Varying, NoiseMode::Held)),
         Some((FilterVariant::Discrete, NoiseMode::Held)),
+        Some((FilterVariant::Hdbk1797Discrete, NoiseMode::Held)),
+        Some((FilterVariant::JsbsimTustin, NoiseMode::Held)),
+        Some((FilterVariant::ForwardEuler, NoiseMode::Held)),
         Some((FilterVariant::Varying, NoiseMode::PerStepScaled)),
     ];
     for (method, h) in [
@@ -159,7 +162,7 @@ fn own_fixed_steps_equal_generic_solver_steps_bit_for_bit() {
             // The inputs and the noise reached the states (the discrete filters keep
             // their states outside z).
             assert_ne!(za[ix::P], z0[ix::P]);
-            if turb.is_some_and(|(f, _)| f != FilterVariant::Discrete) {
+            if turb.is_some_and(|(f, _)| !f.is_sampled()) {
                 assert_ne!(za[12], z0[12]);
             }
         }

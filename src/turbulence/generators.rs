@@ -193,6 +193,26 @@ mod tests {
         assert!((r.output_variance().unwrap() - want).abs() < 1e-12 * want);
     }
 
+    /// The Tustin u form is ARMA(1,1) with θ = 1, g_k = p g_{k−1} + q(η_k + η_{k−1}):
+    /// its variance is q²(1 + 2p + 1)/(1 − p²) = 2q²/(1 − p) in closed form; the
+    /// Lyapunov solution with the feedthrough must give it. Defect tried: the
+    /// feedthrough d² left out of the output variance — 0.961 against 0.981: FAIL.
+    #[test]
+    fn tustin_u_stationary_variance_is_the_arma11_closed_form() {
+        let p = DrydenParams::OLOOP2;
+        let (v, t) = (60.0, 0.1);
+        let r = Recursion::new(Form::JsbsimTustin, &p, 0, v, t);
+        let tau = 150.0 / v;
+        let c = 1.0 / tau / (t / 2.0 / tau).tan();
+        let (pp, q) = (
+            -(1.0 - c * tau) / (1.0 + c * tau),
+            (2.0 * tau / t).sqrt() / (1.0 + c * tau),
+        );
+        let want = 2.0 * q * q / (1.0 - pp);
+        let got = r.output_variance().unwrap();
+        assert!((got - want).abs() < 1e-12 * want, "{got} vs {want}");
+    }
+
     /// Forward Euler of u is the 1797 u equation.
     #[test]
     fn forward_euler_u_is_the_1797_u_equation() {
