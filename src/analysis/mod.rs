@@ -25,6 +25,7 @@
 pub mod applicability;
 pub mod departure;
 pub mod judge;
+pub mod plot_style;
 pub mod reference;
 pub mod report;
 pub mod report_conformance;

@@ -16,31 +16,17 @@
 
 use super::{Analysis, ChannelResult, VerdictKind};
 use crate::dataset::parquet::write_atomic;
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::stats::ensemble::{CellVerdict, Z_ACCEPT};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::sync::Once;
 
-pub(crate) const FONT: &str = "sans-serif";
+pub(crate) use super::plot_style::{
+    draw_legend, draw_psd_mesh, encode_png, plot_err, register_font, FONT,
+};
 use crate::sim::GUST_CHANNELS as GUSTS;
-
-/// Register the embedded DejaVu Sans as [`FONT`] (once per process).
-pub(crate) fn register_font() {
-    static ONCE: Once = Once::new();
-    ONCE.call_once(|| {
-        // The embedded font parses by construction; were it not to, the plots would only
-        // lose their text.
-        let _ = plotters::style::register_font(FONT, FontStyle::Normal, dejavu::sans::regular());
-    });
-}
-
-/// A plotting error as the crate's error.
-pub(crate) fn plot_err<E: std::fmt::Debug>(e: E) -> Error {
-    Error::Output(format!("plot: {e:?}"))
-}
 
 /// Render one picture with both backends into `dir/stem.svg` and `dir/stem.png`.
 macro_rules! render {
@@ -64,34 +50,6 @@ macro_rules! render {
         write_atomic(&png_path, &encode_png(&rgb, w, h)?)?;
         vec![svg_path, png_path]
     }};
-}
-
-/// An 8-bit RGB image of `w` × `h` as PNG bytes.
-pub(crate) fn encode_png(rgb: &[u8], w: u32, h: u32) -> Result<Vec<u8>> {
-    let mut out = Vec::new();
-    {
-        let mut enc = png::Encoder::new(&mut out, w, h);
-        enc.set_color(png::ColorType::Rgb);
-        enc.set_depth(png::BitDepth::Eight);
-        let mut wr = enc.write_header().map_err(plot_err)?;
-        wr.write_image_data(rgb).map_err(plot_err)?;
-    }
-    Ok(out)
-}
-
-/// Unit of a PSD of `channel`, from its name's unit suffix.
-pub(crate) fn psd_unit(channel: &str) -> &'static str {
-    if channel.ends_with("_mps") {
-        "(m/s)²/Hz"
-    } else if channel.ends_with("_radps") {
-        "(rad/s)²/Hz"
-    } else if channel.ends_with("_rad") {
-        "rad²/Hz"
-    } else if channel.ends_with("_g") {
-        "g²/Hz"
-    } else {
-        "unit²/Hz"
-    }
 }
 
 /// What one PSD panel draws: a judged channel's ensemble-mean PSD, its theory and band.
@@ -173,18 +131,7 @@ fn psd_panel<DB: DrawingBackend>(
         .y_label_area_size(62)
         .build_cartesian_2d((x0..x1).log_scale(), (y0 / 2.0..y1 * 2.0).log_scale())
         .map_err(plot_err)?;
-    chart
-        .configure_mesh()
-        .x_desc("f [Hz]")
-        .y_desc(psd_unit(r.channel))
-        .x_labels(5)
-        .max_light_lines(1)
-        .x_label_formatter(&|x| format!("{x:.2}"))
-        .label_style((FONT, 11))
-        .axis_desc_style((FONT, 12))
-        .y_label_formatter(&|y| format!("{y:.0e}"))
-        .draw()
-        .map_err(plot_err)?;
+    draw_psd_mesh(&mut chart, r.channel)?;
     let band: Vec<(f64, f64)> = js
         .iter()
         .zip(&lo)
@@ -253,21 +200,6 @@ fn psd_panel<DB: DrawingBackend>(
         draw_legend(&mut chart, SeriesLabelPosition::LowerLeft)?;
     }
     Ok(())
-}
-
-/// The legend box, in one style for every picture.
-fn draw_legend<'a, DB: DrawingBackend + 'a, CT: plotters::coord::CoordTranslate>(
-    chart: &mut ChartContext<'a, DB, CT>,
-    position: SeriesLabelPosition,
-) -> Result<()> {
-    chart
-        .configure_series_labels()
-        .position(position)
-        .background_style(WHITE.mix(0.85))
-        .border_style(RGBColor(200, 200, 200))
-        .label_font((FONT, 11))
-        .draw()
-        .map_err(plot_err)
 }
 
 fn psd_grid<DB: DrawingBackend>(

@@ -82,18 +82,7 @@ fn panel<DB: DrawingBackend>(
             (y0 / 2.0..y1 * 2.0).log_scale(),
         )
         .map_err(plot_err)?;
-    chart
-        .configure_mesh()
-        .x_desc("f [Hz]")
-        .y_desc(super::report::psd_unit(&d.channel))
-        .x_labels(5)
-        .max_light_lines(1)
-        .x_label_formatter(&|x| format!("{x:.2}"))
-        .label_style((FONT, 11))
-        .axis_desc_style((FONT, 12))
-        .y_label_formatter(&|y| format!("{y:.0e}"))
-        .draw()
-        .map_err(plot_err)?;
+    super::report::draw_psd_mesh(&mut chart, &d.channel)?;
     let line = |f: &dyn Fn(usize) -> f64| -> Vec<(f64, f64)> {
         js.iter()
             .map(|&j| (freqs[j], f(j)))
