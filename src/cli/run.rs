@@ -231,23 +231,43 @@ fn print_dry_run(c: &Campaign, json: bool) -> Result<()> {
         c.block_size()
     );
     println!("trims: {trims} operating points, all trimmed");
+    // Names as &str: the enums' Display writes without padding.
+    let vk = c.cells.iter().any(|cell| !cell.spectrum.is_dryden());
+    let spectrum = |name: &str| {
+        if vk {
+            format!(" {name:>10}")
+        } else {
+            String::new()
+        }
+    };
     println!(
-        "{:>5} {:>6} {:>8} {:>9} {:>9} {:>9} {:>14} {:>9} {:>9} {:>9}",
-        "cell", "V", "H", "turb", "filter", "noise", "noise_dt", "method", "min_step", "step"
+        "{:>5} {:>6} {:>8} {:>9} {:>18} {:>15} {:>9} {:>13} {:>9} {:>9}{}",
+        "cell",
+        "V",
+        "H",
+        "turb",
+        "filter",
+        "noise",
+        "noise_dt",
+        "method",
+        "min_step",
+        "step",
+        spectrum("spectrum")
     );
     for cell in &c.cells {
         println!(
-            "{:>5} {:>6} {:>8} {:>9} {:>9} {:>9} {:>14} {:>9} {:>9} {:>9}",
+            "{:>5} {:>6} {:>8} {:>9} {:>18} {:>15} {:>9} {:>13} {:>9} {:>9}{}",
             cell.cell_index,
             cell.speed_mps,
             cell.altitude_m,
-            cell.turbulence,
-            cell.filter,
-            cell.noise,
+            cell.turbulence.name(),
+            cell.filter.name(),
+            cell.noise.name(),
             cell.noise_dt_s,
-            cell.integrator,
+            cell.integrator.name(),
             cell.min_step_s,
-            cell.step_s
+            cell.step_s,
+            spectrum(cell.spectrum.name())
         );
     }
     Ok(())

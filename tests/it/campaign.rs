@@ -457,6 +457,25 @@ fn campaign_dry_run_lists_cells() {
     assert_eq!(v["cells"][5]["noise"], "held");
 }
 
+/// The text of `--dry-run` is a table: the header and every cell row of the shipped
+/// campaigns with the longest names (generators, von Kármán) have the same width, each
+/// column right-aligned (the enums' names padded; a `Display` that ignores the width
+/// misaligned them, the defect this catches).
+#[test]
+fn campaign_dry_run_table_is_aligned() {
+    for name in ["generators", "von-karman", "quick"] {
+        let spec = format!("{}/campaigns/{name}.toml", env!("CARGO_MANIFEST_DIR"));
+        let (code, out, err) = beaver(&["run", &spec, "--dry-run"]);
+        assert_eq!(code, 0, "{err}");
+        let rows: Vec<&str> = out.lines().skip(2).collect();
+        assert!(rows.len() > 2 && rows[0].trim_start().starts_with("cell"), "{out}");
+        assert!(
+            rows.iter().all(|r| r.chars().count() == rows[0].chars().count()),
+            "{name}:\n{out}"
+        );
+    }
+}
+
 /// Every campaign file shipped in campaigns/ parses, expands and validates.
 #[test]
 fn campaign_files_shipped_are_valid() {
