@@ -65,7 +65,8 @@ macro_rules! named {
         }
         impl std::fmt::Display for $t {
             fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-                f.write_str($crate::names::Named::name(*self))
+                // `pad`, so a width in a format string is honoured.
+                f.pad($crate::names::Named::name(*self))
             }
         }
     };

@@ -468,9 +468,13 @@ fn campaign_dry_run_table_is_aligned() {
         let (code, out, err) = beaver(&["run", &spec, "--dry-run"]);
         assert_eq!(code, 0, "{err}");
         let rows: Vec<&str> = out.lines().skip(2).collect();
-        assert!(rows.len() > 2 && rows[0].trim_start().starts_with("cell"), "{out}");
         assert!(
-            rows.iter().all(|r| r.chars().count() == rows[0].chars().count()),
+            rows.len() > 2 && rows[0].trim_start().starts_with("cell"),
+            "{out}"
+        );
+        assert!(
+            rows.iter()
+                .all(|r| r.chars().count() == rows[0].chars().count()),
             "{name}:\n{out}"
         );
     }
