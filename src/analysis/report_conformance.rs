@@ -45,10 +45,7 @@ pub fn shown(a: &Analysis) -> bool {
 }
 
 fn check(r: &ChannelResult, name: &str) -> f64 {
-    r.verdict
-        .as_ref()
-        .and_then(|v| v.checks.iter().find(|c| c.name == name))
-        .map_or(f64::NAN, |c| c.value)
+    r.verdict.as_ref().map_or(f64::NAN, |v| v.value(name))
 }
 
 /// The rows, cell by cell, gust channels u, v, w.
@@ -70,12 +67,7 @@ pub fn rows(a: &Analysis) -> Vec<ConformanceRow> {
             let worst_sub = r
                 .verdict
                 .as_ref()
-                .and_then(|v| {
-                    v.checks
-                        .iter()
-                        .filter(|c| c.name.starts_with("log_bias_sub"))
-                        .max_by(|x, y| x.value.abs().total_cmp(&y.value.abs()))
-                })
+                .and_then(|v| v.worst_sub_band())
                 .map_or((String::new(), f64::NAN), |c| {
                     (c.name.trim_start_matches("log_bias_").to_string(), c.value)
                 });

@@ -98,30 +98,9 @@ fn print_table(an: &beaver_mc::analysis::Analysis, gate_response: bool, stats: O
     for r in &an.results {
         match &r.verdict {
             Some(v) => {
-                let g = |n: &str| {
-                    v.checks
-                        .iter()
-                        .find(|c| c.name == n)
-                        .map_or(f64::NAN, |c| c.value)
-                };
-                let worst = v
-                    .checks
-                    .iter()
-                    .filter(|c| c.name.starts_with("log_bias_sub"))
-                    .map(|c| c.value)
-                    .fold(f64::NAN, |m, x| {
-                        if m.is_nan() || x.abs() > m.abs() {
-                            x
-                        } else {
-                            m
-                        }
-                    });
-                let failed: Vec<&str> = v
-                    .checks
-                    .iter()
-                    .filter(|c| !c.pass)
-                    .map(|c| c.name.as_str())
-                    .collect();
+                let g = |n: &str| v.value(n);
+                let worst = v.worst_sub_band().map_or(f64::NAN, |c| c.value);
+                let failed = v.failed();
                 let num = |x: f64| {
                     if x.is_finite() {
                         format!("{x:+.4}")

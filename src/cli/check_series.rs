@@ -223,30 +223,9 @@ fn print_table(file: &std::path::Path, c: &SeriesCheck) {
     };
     for r in &c.results {
         let v = &r.verdict;
-        let g = |n: &str| {
-            v.checks
-                .iter()
-                .find(|c| c.name == n)
-                .map_or(f64::NAN, |c| c.value)
-        };
-        let worst = v
-            .checks
-            .iter()
-            .filter(|c| c.name.starts_with("log_bias_sub"))
-            .map(|c| c.value)
-            .fold(f64::NAN, |m, x| {
-                if m.is_nan() || x.abs() > m.abs() {
-                    x
-                } else {
-                    m
-                }
-            });
-        let failed: Vec<&str> = v
-            .checks
-            .iter()
-            .filter(|c| !c.pass)
-            .map(|c| c.name.as_str())
-            .collect();
+        let g = |n: &str| v.value(n);
+        let worst = v.worst_sub_band().map_or(f64::NAN, |c| c.value);
+        let failed = v.failed();
         let cover = g("coverage");
         println!(
             "{:<12} {:>4} {:>5} {:>6} {:>8} {:>8} {:>8} {:>8} {:>8} {:>7}  {}",

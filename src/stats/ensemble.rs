@@ -59,6 +59,38 @@ pub struct CellVerdict {
     pub band_hi: f64,
 }
 
+impl CellVerdict {
+    /// The value of the check called `name` (NaN when it was not judged).
+    pub fn value(&self, name: &str) -> f64 {
+        self.checks
+            .iter()
+            .find(|c| c.name == name)
+            .map_or(f64::NAN, |c| c.value)
+    }
+
+    /// The sub-band log-bias check of the largest |value| (the first of equals; a NaN
+    /// is replaced by the next value).
+    pub fn worst_sub_band(&self) -> Option<&Check> {
+        self.checks
+            .iter()
+            .filter(|c| c.name.starts_with("log_bias_sub"))
+            .fold(None, |m: Option<&Check>, c| match m {
+                Some(w) if w.value.is_nan() || c.value.abs() > w.value.abs() => Some(c),
+                Some(w) => Some(w),
+                None => Some(c),
+            })
+    }
+
+    /// The names of the checks that failed.
+    pub fn failed(&self) -> Vec<&str> {
+        self.checks
+            .iter()
+            .filter(|c| !c.pass)
+            .map(|c| c.name.as_str())
+            .collect()
+    }
+}
+
 fn mean_sd(v: &[f64]) -> (f64, f64) {
     let n = v.len() as f64;
     let m = v.iter().sum::<f64>() / n;
