@@ -72,16 +72,7 @@ pub fn simulate_from(spec: &RunSpec, trim_point: &TrimPoint) -> Result<RunOutput
         return super::variant::simulate_variant(spec, trim_point);
     }
     let (mut sys, mut z) = Aircraft::at_start(spec, trim_point);
-    let mut run = integrate(spec, &mut sys, &mut z)?;
-    Ok(RunOutput {
-        status: run.status,
-        message: run.message,
-        t_end_s: run.t_end_s,
-        stats: run.stats,
-        trim: Some(trim_point.clone()),
-        channels: run.records.swap_remove(0),
-        predicted_ms: run.predicted.swap_remove(0),
-    })
+    Ok(integrate(spec, &mut sys, &mut z)?.single_run(trim_point))
 }
 
 /// What the integration loop drives: one run, or several in SIMD lanes ([`batch`]).
@@ -241,6 +232,21 @@ pub(super) struct Integrated {
     pub(super) stats: Stats,
     pub(super) records: Vec<Vec<Vec<f64>>>,
     pub(super) predicted: Vec<Vec<[f64; 3]>>,
+}
+
+impl Integrated {
+    /// The output of a single run (lane 0) started from `trim_point`.
+    pub(super) fn single_run(mut self, trim_point: &TrimPoint) -> RunOutput {
+        RunOutput {
+            status: self.status,
+            message: self.message,
+            t_end_s: self.t_end_s,
+            stats: self.stats,
+            trim: Some(trim_point.clone()),
+            channels: self.records.swap_remove(0),
+            predicted_ms: self.predicted.swap_remove(0),
+        }
+    }
 }
 
 /// Integrate `sys` from z over the run's duration: stops at every output time, noise

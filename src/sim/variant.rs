@@ -164,16 +164,7 @@ impl Plant<NZ> for Variant<'_> {
 pub(super) fn simulate_variant(spec: &RunSpec, tp: &TrimPoint) -> Result<RunOutput> {
     let (air, mut z) = Aircraft::at_start(spec, tp);
     let mut sys = Variant::new(air, spec, tp);
-    let mut run = integrate(spec, &mut sys, &mut z)?;
-    Ok(RunOutput {
-        status: run.status,
-        message: run.message,
-        t_end_s: run.t_end_s,
-        stats: run.stats,
-        trim: Some(tp.clone()),
-        channels: run.records.swap_remove(0),
-        // Fixed-state and linear runs carry no per-step prediction (the plant does not
-        // report its steps to the turbulence's predictor).
-        predicted_ms: run.predicted.swap_remove(0),
-    })
+    // Fixed-state and linear runs carry no per-step prediction (the plant does not
+    // report its steps to the turbulence's predictor): their predicted_ms stay NaN.
+    Ok(integrate(spec, &mut sys, &mut z)?.single_run(tp))
 }
