@@ -353,24 +353,7 @@ fn theory_val_check_series_von_karman_exact_samples() {
     );
     let file = dir.join("vk.parquet");
     write_parquet(&file, &[("ug_mps", &u), ("wg_mps", &w)]);
-    let args = |spectrum: &'static str, sigma: &'static str| {
-        vec![
-            "--column",
-            "ug_mps",
-            "--component",
-            "u",
-            "--column",
-            "wg_mps",
-            "--component",
-            "w",
-            "--sigma",
-            sigma,
-            "--length",
-            "150",
-            "--spectrum",
-            spectrum,
-        ]
-    };
+    let args = |spectrum, sigma| uw_args(spectrum, sigma, &[]);
     let (code, j, err) = check_json(&file, &args("von-karman", "1"));
     for i in 0..2 {
         println!("von Karman: {}", summary(&j, i));
@@ -387,6 +370,29 @@ fn theory_val_check_series_von_karman_exact_samples() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// The arguments judging columns ug_mps (u) and wg_mps (w) of a file with σ = `sigma`,
+/// L = 150 m and `spectrum`, then `extra`.
+fn uw_args<'a>(spectrum: &'a str, sigma: &'a str, extra: &[&'a str]) -> Vec<&'a str> {
+    let mut v = vec![
+        "--column",
+        "ug_mps",
+        "--component",
+        "u",
+        "--column",
+        "wg_mps",
+        "--component",
+        "w",
+        "--sigma",
+        sigma,
+        "--length",
+        "150",
+        "--spectrum",
+        spectrum,
+    ];
+    v.extend_from_slice(extra);
+    v
+}
+
 /// Held-noise von Kármán records (the fitted filter in cascade form, exact ZOH
 /// discretisation written here): u and w pass `--spectrum von-karman --sampling zoh`;
 /// with σ × 1.1 they fail. Defect tried: the library's v, w filters without the pole at
@@ -399,29 +405,8 @@ fn theory_val_check_series_von_karman_zoh_records() {
     let file = dir.join("vk-zoh.parquet");
     write_parquet(&file, &[("ug_mps", &u), ("wg_mps", &w)]);
     for (sigma, want) in [("1", 0), ("1.1", 1)] {
-        let (code, j, err) = check_json(
-            &file,
-            &[
-                "--column",
-                "ug_mps",
-                "--component",
-                "u",
-                "--column",
-                "wg_mps",
-                "--component",
-                "w",
-                "--sigma",
-                sigma,
-                "--length",
-                "150",
-                "--spectrum",
-                "von-karman",
-                "--sampling",
-                "zoh",
-                "--noise-dt",
-                "0.01",
-            ],
-        );
+        let zoh = ["--sampling", "zoh", "--noise-dt", "0.01"];
+        let (code, j, err) = check_json(&file, &uw_args("von-karman", sigma, &zoh));
         for i in 0..2 {
             println!("von Karman zoh sigma {sigma}: {}", summary(&j, i));
             assert_eq!(failed(&j, i).is_empty(), want == 0, "{sigma} {i}");
