@@ -167,17 +167,23 @@ impl Beaver {
     }
 
     #[inline(always)]
-    fn core(&self, x: &Vec12, u: &Vec12) -> Core {
+    fn core(&self, x: &Vec12, u: &Vec12, rot: Option<&[f64; 3]>) -> Core {
         let x: &[f64; 12] = x.as_slice().try_into().expect("12 states");
         let u: &[f64; 12] = u.as_slice().try_into().expect("12 inputs");
-        self.core_t(x, u)
+        self.core_t(x, u, rot)
     }
 
     /// The model's equations for `f64` or lanes of it. Operands are ordered so that the
     /// IEEE operations are those of the formulas as written in docs/design/model.md, in the same
     /// order, for either type.
+    ///
+    /// `rot`: the rotational gusts [p_g q_g r_g] (rad/s), the angular velocity of the air
+    /// mass (docs/rotational-gusts.md, an extension of FDC, which has no rotational wind
+    /// inputs): the aerodynamic model sees the air-relative rates p − p_g, q − q_g,
+    /// r − r_g; the kinematics and the inertial terms the body rates. `None` (every FDC
+    /// run) leaves the operations exactly those of FDC.
     #[inline(always)]
-    fn core_t<T: Real>(&self, x: &[T; 12], u: &[T; 12]) -> CoreT<T> {
+    fn core_t<T: Real>(&self, x: &[T; 12], u: &[T; 12], rot: Option<&[T; 3]>) -> CoreT<T> {
         let s = T::splat;
         let (v, alpha, beta) = (x[0], x[1], x[2]);
         let (p, q, r) = (x[3], x[4], x[5]);
@@ -192,11 +198,16 @@ impl Beaver {
         let (rho, g) = density_gravity_t(h);
         let qdyn = rho * 0.5 * v * v;
 
-        // Dimless block: p̂ = pb/2V, q̂ = q c̄/V (full chord), r̂ = rb/2V (docs/design/model.md §4).
+        // Dimless block: p̂ = pb/2V, q̂ = q c̄/V (full chord), r̂ = rb/2V (docs/design/model.md §4),
+        // of the air-relative rates when the air mass rotates.
         let inv_v = s(1.0) / v;
-        let ph = p * B_M * 0.5 * inv_v;
-        let qh = q * CBAR_M * inv_v;
-        let rh = r * B_M * 0.5 * inv_v;
+        let (pa, qa, ra) = match rot {
+            None => (p, q, r),
+            Some(g) => (p - g[0], q - g[1], r - g[2]),
+        };
+        let ph = pa * B_M * 0.5 * inv_v;
+        let qh = qa * CBAR_M * inv_v;
+        let rh = ra * B_M * 0.5 * inv_v;
 
         // Aeromod polynomial (docs/design/model.md §4, FDC AM matrix).
         let a2 = alpha * alpha;
@@ -360,10 +371,10 @@ impl Beaver {
             #[inline(always)]
             || {
                 let (x, u) = (to_avx(x), to_avx(u));
-                self.core_t(&x, &u).xdot.map(|v| F64x4(v.into()))
+                self.core_t(&x, &u, None).xdot.map(|v| F64x4(v.into()))
             },
             #[inline(always)]
-            || self.core_t(x, u).xdot,
+            || self.core_t(x, u, None).xdot,
         )
     }
 
@@ -371,7 +382,19 @@ impl Beaver {
     /// caller: for integrators compiled for the CPU around the model (the lane batch).
     #[inline(always)]
     pub(crate) fn derivatives_t<T: Real>(&self, x: &[T; 12], u: &[T; 12]) -> [T; 12] {
-        self.core_t(x, u).xdot
+        self.core_t(x, u, None).xdot
+    }
+
+    /// [`Beaver::derivatives_t`] with the rotational gusts `rot` = [p_g q_g r_g] acting
+    /// (see [`Beaver::derivatives_rot`]).
+    #[inline(always)]
+    pub(crate) fn derivatives_rot_t<T: Real>(
+        &self,
+        x: &[T; 12],
+        u: &[T; 12],
+        rot: &[T; 3],
+    ) -> [T; 12] {
+        self.core_t(x, u, Some(rot)).xdot
     }
 
     /// [nx, ny, nz (g), γ (rad)] of four runs (one per lane): entry i equals
@@ -379,9 +402,9 @@ impl Beaver {
     pub fn recorded_outputs_lanes(&self, x: &[F64x4; 12], u: &[F64x4; 12]) -> [[f64; 4]; LANES] {
         avx_or_portable(
             #[inline(always)]
-            || Self::lane_outputs(&self.core_t(&to_avx(x), &to_avx(u)), x),
+            || Self::lane_outputs(&self.core_t(&to_avx(x), &to_avx(u), None), x),
             #[inline(always)]
-            || Self::lane_outputs(&self.core_t(x, u), x),
+            || Self::lane_outputs(&self.core_t(x, u, None), x),
         )
     }
 
@@ -406,9 +429,23 @@ impl Beaver {
     pub fn derivatives(&self, x: &Vec12, u: &Vec12) -> Vec12 {
         avx_or_portable(
             #[inline(always)]
-            || Vec12::from(self.core(x, u).xdot),
+            || Vec12::from(self.core(x, u, None).xdot),
             #[inline(always)]
-            || Vec12::from(self.core(x, u).xdot),
+            || Vec12::from(self.core(x, u, None).xdot),
+        )
+    }
+
+    /// dx/dt with the rotational gusts `rot_radps` = [p_g q_g r_g] acting: the air
+    /// mass's angular velocity, so the aerodynamic model sees p − p_g, q − q_g, r − r_g
+    /// (docs/rotational-gusts.md). With `rot_radps` = 0 it equals
+    /// [`Beaver::derivatives`] bit for bit (x − 0 = x).
+    #[inline]
+    pub fn derivatives_rot(&self, x: &Vec12, u: &Vec12, rot_radps: &[f64; 3]) -> Vec12 {
+        avx_or_portable(
+            #[inline(always)]
+            || Vec12::from(self.core(x, u, Some(rot_radps)).xdot),
+            #[inline(always)]
+            || Vec12::from(self.core(x, u, Some(rot_radps)).xdot),
         )
     }
 
@@ -436,15 +473,32 @@ impl Beaver {
     pub fn recorded_outputs(&self, x: &Vec12, u: &Vec12) -> [f64; 4] {
         avx_or_portable(
             #[inline(always)]
-            || Self::load_factors_gamma(&self.core(x, u), x[0]),
+            || Self::load_factors_gamma(&self.core(x, u, None), x[0]),
             #[inline(always)]
-            || Self::load_factors_gamma(&self.core(x, u), x[0]),
+            || Self::load_factors_gamma(&self.core(x, u, None), x[0]),
+        )
+    }
+
+    /// [`Beaver::recorded_outputs`] with the rotational gusts `rot_radps` acting (the
+    /// aerodynamic forces, so the load factors, see the air-relative rates).
+    pub fn recorded_outputs_rot(&self, x: &Vec12, u: &Vec12, rot_radps: &[f64; 3]) -> [f64; 4] {
+        avx_or_portable(
+            #[inline(always)]
+            || Self::load_factors_gamma(&self.core(x, u, Some(rot_radps)), x[0]),
+            #[inline(always)]
+            || Self::load_factors_gamma(&self.core(x, u, Some(rot_radps)), x[0]),
         )
     }
 
     /// Derivatives plus all output quantities (ground speed, γ, load factors, power …).
     pub fn evaluate(&self, x: &Vec12, u: &Vec12) -> Evaluation {
-        let c = self.core(x, u);
+        self.evaluate_rot(x, u, &[0.0; 3])
+    }
+
+    /// [`Beaver::evaluate`] with the rotational gusts `rot_radps` = [p_g q_g r_g]
+    /// acting (see [`Beaver::derivatives_rot`]).
+    pub fn evaluate_rot(&self, x: &Vec12, u: &Vec12, rot_radps: &[f64; 3]) -> Evaluation {
+        let c = self.core(x, u, Some(rot_radps));
         let atm = atmosphere(x[11]);
         let v = x[0];
         let [nx_g, ny_g, nz_g, gamma_rad] = Self::load_factors_gamma(&c, v);
@@ -525,13 +579,13 @@ mod lane_tests {
                 let m = Beaver { betadot_mode: mode };
                 // The dispatched evaluation (AVX where the CPU has it) and the portable one.
                 let d = m.derivatives_lanes(&xl, &ul);
-                let d_portable = m.core_t(&xl, &ul).xdot;
+                let d_portable = m.core_t(&xl, &ul, None).xdot;
                 let o = m.recorded_outputs_lanes(&xl, &ul);
                 for l in 0..LANES {
                     // The dispatched scalar evaluation (AVX-compiled where the CPU has
                     // it) and the portable scalar one, inlined here (SSE2).
                     let s = m.derivatives(&xs[l], &us[l]);
-                    let s_portable = m.core(&xs[l], &us[l]);
+                    let s_portable = m.core(&xs[l], &us[l], None);
                     for i in 0..12 {
                         assert_eq!(s[i].to_bits(), s_portable.xdot[i].to_bits(), "scalar");
                         assert_eq!(
@@ -549,6 +603,42 @@ mod lane_tests {
                     }
                 }
             }
+        }
+    }
+
+    /// The rotational gusts enter as the air mass's angular velocity: with zero gusts
+    /// the evaluation is FDC's bit for bit (x − 0 = x); a body rate and an equal gust
+    /// rate cancel in the aerodynamics (same coefficients to round-off of p + δ − δ)
+    /// while the kinematic and inertial terms keep the body rate. Defect tried: q_g
+    /// added instead of subtracted in q̂ (the coefficients then differ by 2δ·CZq…).
+    #[test]
+    fn rotational_gusts_are_air_mass_rotation() {
+        use crate::model::state::ix;
+        let m = Beaver::fdc();
+        let x = Vec12::from([45.0, 0.05, 0.02, 0.03, -0.02, 0.01, 0.1, 0.04, 0.05, 0.0, 0.0, 2000.0]);
+        let u = Vec12::from([-0.05, 0.01, 0.0, 0.0, 1800.0, 20.0, 0.5, -0.3, 0.2, 0.1, 0.0, -0.1]);
+        let d0 = m.derivatives(&x, &u);
+        let dz = m.derivatives_rot(&x, &u, &[0.0; 3]);
+        for i in 0..12 {
+            assert_eq!(d0[i].to_bits(), dz[i].to_bits());
+        }
+        assert_eq!(m.recorded_outputs(&x, &u), m.recorded_outputs_rot(&x, &u, &[0.0; 3]));
+        let g = [0.011, -0.007, 0.004];
+        let mut xs = x;
+        for k in 0..3 {
+            xs[ix::P + k] += g[k];
+        }
+        let aero = |c: Coefficients| [c.cx_a, c.cy_a, c.cz_a, c.cl_a, c.cm_a, c.cn_a];
+        let shifted = aero(m.evaluate_rot(&xs, &u, &g).coefficients);
+        let plain = aero(m.evaluate(&x, &u).coefficients);
+        for (a, b) in shifted.iter().zip(plain.iter()) {
+            assert!((a - b).abs() <= 1e-14 * (1.0 + b.abs()), "{a} vs {b}");
+        }
+        // The gust alone changes the aerodynamics but not the kinematics.
+        let with = m.derivatives_rot(&x, &u, &g);
+        assert_ne!(with[ix::Q], d0[ix::Q]);
+        for i in [ix::PSI, ix::THETA, ix::PHI] {
+            assert_eq!(with[i].to_bits(), d0[i].to_bits(), "Euler rates use body rates");
         }
     }
 }

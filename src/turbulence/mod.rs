@@ -7,6 +7,7 @@ pub mod dryden;
 pub mod generators;
 pub mod noise;
 pub mod per_step;
+pub mod rotational;
 pub mod spectra;
 pub mod von_karman;
 
