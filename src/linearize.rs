@@ -45,7 +45,17 @@ pub const LAT_INPUTS: [usize; 2] = [iu::DA, iu::DR];
 
 /// Output quantities as a vector (order of [`OUTPUT_NAMES`]).
 pub fn outputs(model: &Beaver, x: &Vec12, u: &Vec12) -> SMatrix<f64, N_OUTPUTS, 1> {
-    let e = model.evaluate(x, u);
+    outputs_rot(model, x, u, &[0.0; 3])
+}
+
+/// [`outputs`] with the rotational gusts `rot_radps` acting.
+fn outputs_rot(
+    model: &Beaver,
+    x: &Vec12,
+    u: &Vec12,
+    rot_radps: &[f64; 3],
+) -> SMatrix<f64, N_OUTPUTS, 1> {
+    let e = model.evaluate_rot(x, u, rot_radps);
     SMatrix::<f64, N_OUTPUTS, 1>::from([
         e.gamma_rad,
         e.nx_g,
@@ -75,6 +85,11 @@ pub struct LinearModel {
     pub c: SMatrix<f64, N_OUTPUTS, 12>,
     /// ∂y/∂u for [`OUTPUT_NAMES`].
     pub d: SMatrix<f64, N_OUTPUTS, 12>,
+    /// ∂f/∂(p_g, q_g, r_g): the rotational gust inputs (an extension of FDC,
+    /// [`Beaver::derivatives_rot`]), at zero gust.
+    pub b_rot: SMatrix<f64, 12, 3>,
+    /// ∂y/∂(p_g, q_g, r_g) for [`OUTPUT_NAMES`].
+    pub d_rot: SMatrix<f64, N_OUTPUTS, 3>,
 }
 
 fn step(v: f64) -> f64 {
@@ -115,6 +130,24 @@ pub fn linearize(model: &Beaver, x0: &Vec12, u0: &Vec12) -> LinearModel {
             &((outputs(model, x0, &up) - outputs(model, x0, &um)) * inv),
         );
     }
+    // The rotational gusts, about zero (step ε^(1/3) as for a zero input).
+    let mut b_rot = SMatrix::<f64, 12, 3>::zeros();
+    let mut d_rot = SMatrix::<f64, N_OUTPUTS, 3>::zeros();
+    for j in 0..3 {
+        let h = step(0.0);
+        let (mut gp, mut gm) = ([0.0; 3], [0.0; 3]);
+        gp[j] = h;
+        gm[j] = -h;
+        let inv = 1.0 / (2.0 * h);
+        b_rot.set_column(
+            j,
+            &((model.derivatives_rot(x0, u0, &gp) - model.derivatives_rot(x0, u0, &gm)) * inv),
+        );
+        d_rot.set_column(
+            j,
+            &((outputs_rot(model, x0, u0, &gp) - outputs_rot(model, x0, u0, &gm)) * inv),
+        );
+    }
     LinearModel {
         x0: *x0,
         u0: *u0,
@@ -122,6 +155,8 @@ pub fn linearize(model: &Beaver, x0: &Vec12, u0: &Vec12) -> LinearModel {
         b,
         c,
         d,
+        b_rot,
+        d_rot,
     }
 }
 

@@ -4,7 +4,7 @@
 use super::applicability::{
     gust_applicability, response_applicability, GustTheory, NoResponseTheory, NotApplicable,
 };
-use super::reference::{fixed_state_of, gust_reference, response_reference};
+use super::reference::{fixed_state_of, gust_reference, response_reference, rotational_reference};
 use super::{AnalyzeOptions, ChannelResult, Frame, VerdictKind};
 use crate::campaign::expand::Cell;
 use crate::dataset::reader::RunSummary;
@@ -15,6 +15,7 @@ use crate::stats::response::{is_response_channel, ResponseModel};
 use crate::stats::Welch;
 use crate::trim::TrimPoint;
 use crate::turbulence::per_step::{sample_variance, PerStepProcess};
+use crate::turbulence::rotational::RotAxis;
 use crate::turbulence::spectra::{autocovariance, psd_per_hz};
 use crate::turbulence::Axis;
 use std::collections::BTreeMap;
@@ -50,10 +51,11 @@ pub fn judge_cell(
     let mut results = vec![];
     for ch in &frame.theory {
         let gust_axis = GUST_CHANNELS.iter().position(|g| g == ch);
+        let rot_axis = RotAxis::of_channel(ch);
         let mut res = ChannelResult {
             cell_index: cell.cell_index,
             channel: ch.to_string(),
-            kind: if gust_axis.is_some() {
+            kind: if gust_axis.is_some() || rot_axis.is_some() {
                 VerdictKind::Gust
             } else {
                 VerdictKind::Response
@@ -91,17 +93,24 @@ pub fn judge_cell(
         }
         // Per-run mean and mean square of a gust (its variance and mean tests, and the
         // observed variance ratio of every turbulent cell).
-        let (series_means, series_ms): (Vec<f64>, Vec<f64>) = if gust_axis.is_some() {
-            data.done
-                .iter()
-                .map(|k| {
-                    let (m, v) = data.runs[k].stats[*ch];
-                    (m, v + m * m)
-                })
-                .unzip()
-        } else {
-            (vec![], vec![])
-        };
+        if rot_axis.is_some() && !cell.rotational {
+            res.note = "the cell has no rotational gusts (turbulence.rotational = false): its channel is zero".into();
+            res.lacks_runs = false;
+            results.push(res);
+            continue;
+        }
+        let (series_means, series_ms): (Vec<f64>, Vec<f64>) =
+            if gust_axis.is_some() || rot_axis.is_some() {
+                data.done
+                    .iter()
+                    .map(|k| {
+                        let (m, v) = data.runs[k].stats[*ch];
+                        (m, v + m * m)
+                    })
+                    .unzip()
+            } else {
+                (vec![], vec![])
+            };
         if let (Some(a), Some(t)) = (gust_axis, cell.run.turbulence.as_ref()) {
             if !data.done.is_empty() {
                 let s2 = t.params.sigma()[a].powi(2);
@@ -131,9 +140,22 @@ pub fn judge_cell(
             n_samples: frame.n_samples,
             segments: frame.segments,
         };
-        let verdict = match gust_axis {
-            Some(axis) => judge_gust(frame, welch, opts, cell, data, a, axis, &series, &mut res)?,
-            None => {
+        let verdict = match (gust_axis, rot_axis) {
+            (Some(axis), _) => {
+                judge_gust(frame, welch, opts, cell, data, a, axis, &series, &mut res)?
+            }
+            (None, Some(rot)) => {
+                let GustTheory::BandLimited(applies) = a else {
+                    // Refused at validation (rotational gusts need held noise).
+                    res.note = "rotational gusts have a theory for held noise only".into();
+                    results.push(res);
+                    continue;
+                };
+                judge_rotational(
+                    frame, welch, opts, cell, data, applies, rot, &series, &mut res,
+                )?
+            }
+            (None, None) => {
                 res.note = response_note.clone();
                 if let Some(state) = fixed_state_of(cell, ch) {
                     res.note = format!("state {state} is fixed: a constant, no spectrum");
@@ -203,11 +225,7 @@ fn judge_gust(
             // Constant and discrete filters at the trim airspeed, varying filters at the
             // cell's mean airspeed.
             let v = if t.filter == FilterVariant::Varying {
-                data.done
-                    .iter()
-                    .map(|k| data.runs[k].stats["V_mps"].0)
-                    .sum::<f64>()
-                    / data.done.len() as f64
+                mean_speed(data)
             } else {
                 cell.speed_mps
             };
@@ -326,6 +344,95 @@ fn judge_gust(
             Ok(compare(series, &reference, welch))
         }
     }
+}
+
+/// The cell's mean airspeed over its completed runs (the varying filters' theory speed).
+fn mean_speed(data: &CellRuns) -> f64 {
+    data.done
+        .iter()
+        .map(|k| data.runs[k].stats["V_mps"].0)
+        .sum::<f64>()
+        / data.done.len() as f64
+}
+
+/// One rotational gust against its filter's expected Welch estimate (held noise; the
+/// constant filters at the trim airspeed, the varying ones at the cell's mean airspeed),
+/// with — von Kármán q and r — the gating `spectrum_fit` check of the filters against the
+/// standard's spectrum. No start-up test (the start-up mean squares are kept for the
+/// translational gusts only).
+#[allow(clippy::too_many_arguments)]
+fn judge_rotational(
+    frame: &Frame,
+    welch: &mut Welch,
+    opts: &AnalyzeOptions,
+    cell: &Cell,
+    data: &CellRuns,
+    applies: super::applicability::Applies,
+    rot: RotAxis,
+    series: &CellSeries,
+    res: &mut ChannelResult,
+) -> Result<crate::stats::ensemble::CellVerdict> {
+    let t = cell.run.turbulence.as_ref().expect("applies: turbulent");
+    let params = opts.theory_override.unwrap_or(t.params);
+    let v = if t.filter == FilterVariant::Varying {
+        mean_speed(data)
+    } else {
+        cell.speed_mps
+    };
+    let (gr, variance) = rotational_reference(
+        frame,
+        welch,
+        &params,
+        rot,
+        v,
+        t.noise_dt_s,
+        applies,
+        t.spectrum,
+    )?;
+    // The observed ratio against the simulated parameters' own variance.
+    let (_, own_variance) = rotational_reference(
+        frame,
+        welch,
+        &t.params,
+        rot,
+        v,
+        t.noise_dt_s,
+        applies,
+        t.spectrum,
+    )?;
+    res.variance_ratio_observed = series.mean_squares.iter().sum::<f64>()
+        / series.mean_squares.len().max(1) as f64
+        / own_variance;
+    let reference = Reference {
+        r: Some(&gr.r),
+        expected: &gr.expected,
+        sigma: variance.sqrt(),
+        startup: None,
+        tol: Tolerances::GUST,
+        expected_mean_square: None,
+    };
+    let mut verdict = compare(series, &reference, welch);
+    res.spectrum_fit_max_abs_log = gr.fit_max_abs_log;
+    if !gr.fit_max_abs_log.is_nan() {
+        let fit = gr.fit_max_abs_log;
+        let pass = fit <= VK_FIT_LIMIT;
+        verdict.checks.push(crate::stats::ensemble::Check {
+            name: "spectrum_fit".into(),
+            value: fit,
+            se: f64::NAN,
+            limit: VK_FIT_LIMIT,
+            pass,
+        });
+        verdict.pass &= pass;
+    }
+    res.v_theory_mps = gr.v_mps;
+    res.continuous = gr.continuous;
+    res.expected = gr.expected;
+    res.note = format!(
+        "rotational gust ({}): the filter of docs/rotational-gusts.md driven by the cell's held noise",
+        t.spectrum.name()
+    );
+    Ok(verdict)
 }
 
 /// The linear response model of `cell` and its expected estimates, when the response

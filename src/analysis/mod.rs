@@ -199,6 +199,7 @@ impl Frame {
             segments: cfg.segments(n_samples),
             theory: THEORY_CHANNELS
                 .iter()
+                .chain(crate::sim::ROT_CHANNELS.iter())
                 .copied()
                 .filter(|ch| cs.psd.channels.iter().any(|c| c == ch))
                 .collect(),
@@ -226,7 +227,12 @@ pub fn analyze(dir: &Path, opts: &AnalyzeOptions) -> Result<Analysis> {
     }
     let frame = Frame::new(c)?;
     let mut stat_channels: Vec<&str> = crate::sim::GUST_CHANNELS.to_vec();
-    stat_channels.extend(frame.theory.iter().filter(|c| is_response_channel(c)));
+    stat_channels.extend(
+        frame
+            .theory
+            .iter()
+            .filter(|c| is_response_channel(c) || crate::sim::ROT_CHANNELS.contains(c)),
+    );
     if !stat_channels.contains(&"V_mps") {
         stat_channels.push("V_mps");
     }

@@ -11,6 +11,7 @@ use crate::sim::Spectrum;
 use crate::stats::response::{is_response_channel, ResponseModel};
 use crate::stats::Welch;
 use crate::trim::TrimPoint;
+use crate::turbulence::rotational::{self, RotAxis};
 use crate::turbulence::spectra::{psd_per_hz, sampled_autocovariance};
 use crate::turbulence::von_karman::{self, ModalFilter};
 use crate::turbulence::{Axis, DrydenParams};
@@ -77,6 +78,51 @@ pub fn gust_reference(
         v_mps,
         fit_max_abs_log,
     })
+}
+
+/// The gust reference of rotational gust `rot` ([`crate::turbulence::rotational`]): the
+/// expected Welch estimate of its filter as simulated (driven by the cell's held noise),
+/// the standard's continuous Φ beside it, and — von Kármán q, r — the largest
+/// |ln(filter/standard)| over the drawn bins (Dryden and p: exact, NaN).
+#[allow(clippy::too_many_arguments)]
+pub fn rotational_reference(
+    frame: &Frame,
+    welch: &mut Welch,
+    params: &DrydenParams,
+    rot: RotAxis,
+    v_mps: f64,
+    noise_dt_s: f64,
+    applies: Applies,
+    spectrum: Spectrum,
+) -> Result<(GustReference, f64)> {
+    let b = crate::model::params::B_M;
+    let ss = rotational::state_space(params, spectrum, rot, v_mps, b);
+    let count = frame.cfg.nperseg.max(frame.n_samples) * applies.mstep;
+    let r_fine = ss.sampled_autocovariance(noise_dt_s, applies.model, count);
+    let r: Vec<f64> = r_fine.iter().step_by(applies.mstep).copied().collect();
+    let expected = welch.expected(&r, frame.fs_hz)?;
+    let continuous: Vec<f64> = frame
+        .freqs
+        .iter()
+        .map(|&f| rotational::psd_per_hz(params, spectrum, rot, f, v_mps, b))
+        .collect();
+    let exact_filter = spectrum.is_dryden() || rot == RotAxis::P;
+    let nb = frame.freqs.len().saturating_sub(1);
+    let fit_max_abs_log = if exact_filter {
+        f64::NAN
+    } else {
+        (2..nb)
+            .map(|j| (ss.psd_per_hz(frame.freqs[j]) / continuous[j]).ln().abs())
+            .fold(f64::NAN, f64::max)
+    };
+    let gr = GustReference {
+        r,
+        expected,
+        continuous,
+        v_mps,
+        fit_max_abs_log,
+    };
+    Ok((gr, ss.variance()))
 }
 
 /// The fixed state of `cell` whose channel `channel` is, if it is one.

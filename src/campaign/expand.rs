@@ -70,6 +70,10 @@ pub struct Cell {
         skip_serializing_if = "Spectrum::is_dryden"
     )]
     pub spectrum: Spectrum,
+    /// Rotational gusts (off: not serialised, so manifests of earlier campaigns are
+    /// unchanged).
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub rotational: bool,
     /// Integrator.
     #[serde(serialize_with = "crate::names::serialize_name")]
     pub integrator: Method,
@@ -558,6 +562,7 @@ fn resolve(
             noise_dt_s: combo.noise_dt,
             start,
             spectrum: combo.spectrum.expect(need),
+            rotational: combo.rotational,
         }),
         seed: c.seed,
         fix_states: combo.fix,
@@ -604,6 +609,7 @@ fn resolve(
         noise_dt_s: combo.noise_dt,
         start,
         spectrum: combo.spectrum.expect(need),
+        rotational: combo.rotational,
         integrator: method,
         rtol: combo.rtol,
         atol: combo.atol,

@@ -33,7 +33,7 @@ pub mod spec;
 mod trims;
 
 use crate::error::{Error, Result};
-use crate::sim::{RunSpec, CHANNELS};
+use crate::sim::RunSpec;
 use crate::stats::WelchConfig;
 use expand::Cell;
 use sha2::{Digest, Sha256};
@@ -109,6 +109,21 @@ impl Campaign {
                 c.psd.nperseg, c.duration, c.warmup, c.output_rate
             )));
         }
+        if !cells.iter().any(|cell| cell.rotational) {
+            let ts = match &c.timeseries {
+                TimeseriesSetting::Table(t) => t.channels.clone().unwrap_or_default(),
+                _ => vec![],
+            };
+            let named = c.psd.channels.iter().map(|n| ("campaign.psd.channels", n));
+            let named = named.chain(ts.iter().map(|n| ("campaign.timeseries.channels", n)));
+            for (key, ch) in named {
+                if crate::sim::ROT_CHANNELS.contains(&ch.as_str()) {
+                    return Err(Error::Spec(format!(
+                        "{file}: {key}: channel \"{ch}\" is a rotational gust and no cell has them; set turbulence.rotational = true"
+                    )));
+                }
+            }
+        }
         let sha256 = hex(&Sha256::digest(raw.as_bytes()));
         Ok(Campaign {
             file: file.to_string(),
@@ -165,10 +180,18 @@ impl Campaign {
         let c = &self.spec.campaign;
         (c.duration * c.output_rate + 1e-9).floor() as usize + 1 - self.warmup_samples()
     }
+    /// Has any cell rotational gusts?
+    pub fn rotational(&self) -> bool {
+        self.cells.iter().any(|c| c.rotational)
+    }
+    /// The channels the campaign's datasets carry ([`crate::sim::written_channels`]).
+    pub fn written_channels(&self) -> &'static [&'static str] {
+        crate::sim::written_channels(self.rotational())
+    }
     /// Time-series selection of the campaign: (decimation, channel names), none when off.
     pub fn timeseries_selection(&self) -> Option<(u64, Vec<String>)> {
         let all = || {
-            CHANNELS
+            self.written_channels()
                 .iter()
                 .skip(1)
                 .map(|s| s.to_string())

@@ -375,6 +375,16 @@ pub struct TurbulenceSection {
     /// `dryden` (default) or `von-karman`, a grid axis.
     #[serde(default = "d_spectrum", skip_serializing_if = "is_d_spectrum")]
     pub spectrum: OneOrMany<String>,
+    /// Rotational gusts p_g, q_g, r_g (default false), a grid axis.
+    #[serde(default = "d_rotational", skip_serializing_if = "is_d_rotational")]
+    pub rotational: OneOrMany<bool>,
+}
+
+fn d_rotational() -> OneOrMany<bool> {
+    OneOrMany::One(false)
+}
+fn is_d_rotational(v: &OneOrMany<bool>) -> bool {
+    *v == d_rotational()
 }
 
 fn d_spectrum() -> OneOrMany<String> {

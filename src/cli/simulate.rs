@@ -88,6 +88,11 @@ pub struct SimArgs {
     /// the constant or the discrete filter, for now; docs/turbulence-von-karman.md).
     #[arg(long, default_value = "dryden")]
     spectrum: String,
+    /// Rotational gusts p_g, q_g, r_g of MIL-F-8785C (the aerodynamics see p - p_g,
+    /// q - q_g, r - r_g; held noise through the continuous filters;
+    /// docs/rotational-gusts.md).
+    #[arg(long)]
+    rotational: bool,
     /// Filter initial state: auto (the stationary state of the process as made: of the
     /// held noise, or of the per-step noise at a fixed step; zero for per-step noise with
     /// adaptive steps, which has no stationary state), stationary or zero.
@@ -189,6 +194,7 @@ pub fn run_spec(a: &SimArgs) -> Result<RunSpec> {
                 start: parse::<StartSetting>(&a.start)?
                     .resolve(parse::<NoiseMode>(&a.noise)?, a.step.is_some()),
                 spectrum: parse::<beaver_mc::sim::Spectrum>(&a.spectrum)?,
+                rotational: a.rotational,
             })
         })
         .transpose()?;

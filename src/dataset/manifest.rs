@@ -5,7 +5,6 @@ use super::blocks::{committed_blocks, NUMERICS_VERSION};
 use super::claims::{claim_campaign, read_campaign_claim, CampaignClaim};
 use crate::campaign::Campaign;
 use crate::error::{Error, Result};
-use crate::sim::CHANNELS;
 use std::collections::BTreeMap;
 use std::path::Path;
 
@@ -55,7 +54,7 @@ pub fn write_manifest(
         "spec_as_given": c.raw,
         "spec_sha256": c.sha256,
         "spec_resolved": { "campaign": c.spec.campaign, "cells": c.cells, "n_cells": c.n_cells(), "replicates": c.spec.campaign.replicates,
-                           "n_runs": c.n_runs(), "block_size": c.block_size(), "n_blocks": c.n_blocks(), "channels": CHANNELS.to_vec() },
+                           "n_runs": c.n_runs(), "block_size": c.block_size(), "n_blocks": c.n_blocks(), "channels": c.written_channels().to_vec() },
         "crate_version": env!("CARGO_PKG_VERSION"),
         "git_commit": env!("BEAVER_MC_GIT_COMMIT"),
         "schema_version": super::parquet::SCHEMA_VERSION,

@@ -1,14 +1,18 @@
 //! A single run's file (`beaver-mc simulate --out FILE`): one row per output time,
-//! one column per channel of [`CHANNELS`], the spec, status and solver statistics as
+//! one column per channel of [`crate::sim::CHANNELS`], the spec, status and solver statistics as
 //! key-value metadata (docs/dataset.md "Single-run files").
 
 use crate::error::Result;
-use crate::sim::{RunOutput, RunSpec, CHANNELS};
+use crate::sim::{RunOutput, RunSpec};
 
 /// Write a run's time series to `path` (one row per output time, one column per
-/// channel of [`CHANNELS`]), with the spec, status and solver statistics as metadata.
+/// channel of [`crate::sim::CHANNELS`]), with the spec, status and solver statistics as metadata.
 pub fn write_run(path: &std::path::Path, spec: &RunSpec, out: &RunOutput) -> Result<()> {
-    let cols: Vec<&[f64]> = out.channels.iter().map(|c| c.as_slice()).collect();
+    let names = crate::sim::written_channels(spec.rotational());
+    let cols: Vec<&[f64]> = out.channels[..names.len()]
+        .iter()
+        .map(|c| c.as_slice())
+        .collect();
     let mut meta = vec![
         (
             "beaver_mc.run_spec".to_string(),
@@ -35,5 +39,5 @@ pub fn write_run(path: &std::path::Path, spec: &RunSpec, out: &RunOutput) -> Res
             format!("{:?}", t.params.length_in(t.convention)),
         ));
     }
-    super::parquet::write_f64_table(path, &CHANNELS, &cols, &meta)
+    super::parquet::write_f64_table(path, names, &cols, &meta)
 }

@@ -10,7 +10,7 @@ use super::table::{Col, Table};
 use crate::campaign::expand::Cell;
 use crate::campaign::Campaign;
 use crate::error::Result;
-use crate::sim::{Status, CHANNELS, GUST_CHANNELS};
+use crate::sim::{Status, GUST_CHANNELS};
 use std::collections::BTreeMap;
 use std::path::Path;
 
@@ -149,6 +149,13 @@ fn runs_table(c: &Campaign, rows: &[RunRecord]) -> Table {
     if c.cells.iter().any(|cell| !cell.spectrum.is_dryden()) {
         scol!("spectrum" => spectrum);
     }
+    // Issue 20's rotational gusts: likewise.
+    if c.rotational() {
+        t.push(
+            "rotational",
+            Col::Str(cells.iter().map(|c| c.rotational.to_string()).collect()),
+        );
+    }
     if c.cells.iter().any(|cell| !cell.fix_states.is_empty()) {
         t.push(
             "fix_states",
@@ -195,7 +202,7 @@ fn runs_table(c: &Campaign, rows: &[RunRecord]) -> Table {
         "wall_time_s",
         Col::F64(rows.iter().map(|r| r.wall_s).collect()),
     );
-    for (k, ch) in CHANNELS.iter().enumerate().skip(1) {
+    for (k, ch) in c.written_channels().iter().enumerate().skip(1) {
         for (s, stat) in Stat::ALL.iter().enumerate() {
             t.push(
                 stat_column(ch, *stat),

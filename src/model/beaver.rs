@@ -615,14 +615,21 @@ mod lane_tests {
     fn rotational_gusts_are_air_mass_rotation() {
         use crate::model::state::ix;
         let m = Beaver::fdc();
-        let x = Vec12::from([45.0, 0.05, 0.02, 0.03, -0.02, 0.01, 0.1, 0.04, 0.05, 0.0, 0.0, 2000.0]);
-        let u = Vec12::from([-0.05, 0.01, 0.0, 0.0, 1800.0, 20.0, 0.5, -0.3, 0.2, 0.1, 0.0, -0.1]);
+        let x = Vec12::from([
+            45.0, 0.05, 0.02, 0.03, -0.02, 0.01, 0.1, 0.04, 0.05, 0.0, 0.0, 2000.0,
+        ]);
+        let u = Vec12::from([
+            -0.05, 0.01, 0.0, 0.0, 1800.0, 20.0, 0.5, -0.3, 0.2, 0.1, 0.0, -0.1,
+        ]);
         let d0 = m.derivatives(&x, &u);
         let dz = m.derivatives_rot(&x, &u, &[0.0; 3]);
         for i in 0..12 {
             assert_eq!(d0[i].to_bits(), dz[i].to_bits());
         }
-        assert_eq!(m.recorded_outputs(&x, &u), m.recorded_outputs_rot(&x, &u, &[0.0; 3]));
+        assert_eq!(
+            m.recorded_outputs(&x, &u),
+            m.recorded_outputs_rot(&x, &u, &[0.0; 3])
+        );
         let g = [0.011, -0.007, 0.004];
         let mut xs = x;
         for k in 0..3 {
@@ -638,7 +645,11 @@ mod lane_tests {
         let with = m.derivatives_rot(&x, &u, &g);
         assert_ne!(with[ix::Q], d0[ix::Q]);
         for i in [ix::PSI, ix::THETA, ix::PHI] {
-            assert_eq!(with[i].to_bits(), d0[i].to_bits(), "Euler rates use body rates");
+            assert_eq!(
+                with[i].to_bits(),
+                d0[i].to_bits(),
+                "Euler rates use body rates"
+            );
         }
     }
 }

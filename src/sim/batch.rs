@@ -50,6 +50,7 @@ pub fn batchable(spec: &RunSpec) -> bool {
             t.noise == NoiseMode::Held
                 && t.filter == FilterVariant::Constant
                 && t.spectrum.is_dryden()
+                && !t.rotational
         }
     };
     fixed && turb_ok && !spec.is_variant()

@@ -22,6 +22,8 @@ pub enum ChannelKind {
     Noise,
     /// A derived output of the model (load factors, flight-path angle).
     Output,
+    /// A rotational gust (the air mass's angular velocity; zero in runs without them).
+    RotationalGust,
 }
 
 /// One recorded channel.
@@ -52,10 +54,12 @@ const fn ch(
 }
 
 /// Number of recorded channels.
-pub const N_CHANNELS: usize = 38;
+pub const N_CHANNELS: usize = 41;
 
 /// Every recorded channel, in column order: time, the 12 states, the 12 inputs
-/// (controls, engine, wind), the gusts and their rates, the noise, the outputs.
+/// (controls, engine, wind), the gusts and their rates, the noise, the outputs, the
+/// rotational gusts (last, so the columns before them keep their places; datasets carry
+/// them only where a cell has them).
 pub const CHANNEL_TABLE: [Channel; N_CHANNELS] = [
     ch("time_s", "s", ChannelKind::Time, "simulated time"),
     ch("V_mps", "m/s", ChannelKind::State, "true airspeed"),
@@ -95,6 +99,9 @@ pub const CHANNEL_TABLE: [Channel; N_CHANNELS] = [
     ch("ny_g", "g", ChannelKind::Output, "load factor along body y"),
     ch("nz_g", "g", ChannelKind::Output, "load factor along body z"),
     ch("gamma_rad", "rad", ChannelKind::Output, "flight-path angle"),
+    ch("pg_radps", "rad/s", ChannelKind::RotationalGust, "rotational gust p_g (air-mass roll rate; the aerodynamics see p - p_g)"),
+    ch("qg_radps", "rad/s", ChannelKind::RotationalGust, "rotational gust q_g (air-mass pitch rate, -dw_g/dx)"),
+    ch("rg_radps", "rad/s", ChannelKind::RotationalGust, "rotational gust r_g (air-mass yaw rate, dv_g/dx)"),
 ];
 
 /// The names of [`CHANNEL_TABLE`], in column order.
@@ -125,6 +132,22 @@ const fn of_kind<const K: usize>(kind: ChannelKind) -> [&'static str; K] {
 
 /// The Dryden gust velocities u, v, w (the channels the turbulence theory judges).
 pub const GUST_CHANNELS: [&str; 3] = of_kind::<3>(ChannelKind::Gust);
+
+/// Channels before the rotational gusts: what a run without them writes.
+pub const N_BASE_CHANNELS: usize = 38;
+
+/// The channels a run or a campaign writes: without the rotational gusts unless it has
+/// them (so datasets without them are those of before them, column for column).
+pub fn written_channels(rotational: bool) -> &'static [&'static str] {
+    if rotational {
+        &CHANNELS
+    } else {
+        &CHANNELS[..N_BASE_CHANNELS]
+    }
+}
+
+/// The rotational gusts p_g, q_g, r_g (judged against their theory where a cell has them).
+pub const ROT_CHANNELS: [&str; 3] = of_kind::<3>(ChannelKind::RotationalGust);
 
 /// Column index of a channel.
 pub fn channel_index(name: &str) -> Option<usize> {

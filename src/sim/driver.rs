@@ -3,10 +3,10 @@
 //! recorder of the output channels. The loop drives one run or four in SIMD lanes
 //! ([`super::batch`]) through the [`Plant`] trait.
 
-use super::aircraft::Aircraft;
+use super::aircraft::{Aircraft, Inputs};
 use super::channels::{channel_index, CHANNELS};
 use super::spec::{Envelope, NoiseMode, RunSpec, Status};
-use super::{ix, NZ, Z};
+use super::{ix, NZ, NZR};
 use crate::error::{Error, Result};
 use crate::integrate::{all_finite, Solver, Stats, StepError, System};
 use crate::model::{Beaver, Vec12};
@@ -68,10 +68,20 @@ pub fn simulate(spec: &RunSpec) -> Result<RunOutput> {
 /// Run from an already computed trim point (campaigns trim once per operating point).
 pub fn simulate_from(spec: &RunSpec, trim_point: &TrimPoint) -> Result<RunOutput> {
     spec.validate()?;
-    if spec.is_variant() {
-        return super::variant::simulate_variant(spec, trim_point);
+    match (spec.is_variant(), spec.rotational()) {
+        (true, false) => super::variant::simulate_variant::<NZ>(spec, trim_point),
+        (true, true) => super::variant::simulate_variant::<NZR>(spec, trim_point),
+        (false, false) => run_plain::<NZ>(spec, trim_point),
+        (false, true) => run_plain::<NZR>(spec, trim_point),
     }
-    let (mut sys, mut z) = Aircraft::at_start(spec, trim_point);
+}
+
+/// The plain nonlinear run over N states ([`NZ`], or [`NZR`] with rotational gusts).
+fn run_plain<const N: usize>(spec: &RunSpec, trim_point: &TrimPoint) -> Result<RunOutput>
+where
+    nalgebra::Const<N>: nalgebra::DimMin<nalgebra::Const<N>, Output = nalgebra::Const<N>>,
+{
+    let (mut sys, mut z) = Aircraft::start::<N>(spec, trim_point);
     Ok(integrate(spec, &mut sys, &mut z)?.single_run(trim_point))
 }
 
@@ -114,51 +124,80 @@ pub(super) trait Plant<const N: usize>: System<N> {
     fn check(&self, z: &SVector<f64, N>, e: &Envelope) -> Option<Violation>;
 }
 
-impl Plant<NZ> for Aircraft<'_> {
-    fn lanes(&self) -> usize {
+/// The run-level parts of [`Plant`], the same for every state dimension (inherent, so
+/// callers need not name N).
+impl Aircraft<'_> {
+    pub(super) fn lanes(&self) -> usize {
         1
     }
-    fn noise(&self) -> Option<(NoiseMode, f64)> {
+    pub(super) fn noise(&self) -> Option<(NoiseMode, f64)> {
         self.turb
             .as_ref()
             .map(|t| (t.spec.noise, t.spec.noise_dt_s))
     }
-    fn held(&mut self, k: u64, t: f64) {
+    pub(super) fn held(&mut self, k: u64, t: f64) {
         if let Some(tb) = self.turb.as_mut() {
             tb.held(k, t);
         }
     }
-    fn per_step(&mut self, h: Option<f64>) {
+    pub(super) fn per_step(&mut self, h: Option<f64>) {
         if let Some(tb) = self.turb.as_mut() {
             tb.per_step(h);
         }
     }
-    fn set_t_mid(&mut self, t_mid: f64) {
+    pub(super) fn set_t_mid(&mut self, t_mid: f64) {
         self.t_mid = t_mid;
     }
-    fn per_step_taken(&mut self, h_s: f64) {
+    pub(super) fn per_step_taken(&mut self, h_s: f64) {
         if let Some(tb) = self.turb.as_mut() {
             tb.per_step_taken(h_s);
         }
     }
-    fn predicts(&self) -> bool {
+    pub(super) fn predicts(&self) -> bool {
         self.turb.as_ref().is_some_and(|t| t.pred.is_some())
     }
-    fn record(&self, t: f64, z: &Z, records: &mut [Recorder]) {
+}
+
+impl<const N: usize> Plant<N> for Aircraft<'_> {
+    fn lanes(&self) -> usize {
+        Aircraft::lanes(self)
+    }
+    fn noise(&self) -> Option<(NoiseMode, f64)> {
+        Aircraft::noise(self)
+    }
+    fn held(&mut self, k: u64, t: f64) {
+        Aircraft::held(self, k, t)
+    }
+    fn per_step(&mut self, h: Option<f64>) {
+        Aircraft::per_step(self, h)
+    }
+    fn set_t_mid(&mut self, t_mid: f64) {
+        Aircraft::set_t_mid(self, t_mid)
+    }
+    fn per_step_taken(&mut self, h_s: f64) {
+        Aircraft::per_step_taken(self, h_s)
+    }
+    fn predicts(&self) -> bool {
+        Aircraft::predicts(self)
+    }
+    fn record(&self, t: f64, z: &SVector<f64, N>, records: &mut [Recorder]) {
         record(self, t, z, &mut records[0]);
     }
     fn step(
         &mut self,
-        solver: &mut Solver<NZ>,
+        solver: &mut Solver<N>,
         t: &mut f64,
-        z: &mut Z,
+        z: &mut SVector<f64, N>,
         t_stop: f64,
-    ) -> std::result::Result<(), StepError> {
+    ) -> std::result::Result<(), StepError>
+    where
+        nalgebra::Const<N>: nalgebra::DimMin<nalgebra::Const<N>, Output = nalgebra::Const<N>>,
+    {
         // The explicit Runge–Kutta methods with the stages computed here, the model
         // inlined (the solver's own step calls f through `System::rhs` per stage).
         solver.step_own_stages(self, t, z, t_stop)
     }
-    fn check(&self, z: &Z, e: &Envelope) -> Option<Violation> {
+    fn check(&self, z: &SVector<f64, N>, e: &Envelope) -> Option<Violation> {
         check_envelope(z, e)
     }
 }
@@ -378,7 +417,10 @@ pub(super) struct Violation {
 }
 
 /// Why z is non-finite or outside the envelope, if it is.
-pub(super) fn check_envelope(z: &Z, e: &Envelope) -> Option<Violation> {
+pub(super) fn check_envelope<const N: usize>(
+    z: &SVector<f64, N>,
+    e: &Envelope,
+) -> Option<Violation> {
     if !all_finite(z) {
         return Some(Violation {
             status: Status::Diverged,
@@ -421,20 +463,25 @@ pub(super) fn envelope_violation(v: f64, a: f64, b: f64, e: &Envelope) -> Option
     None
 }
 
-fn record(sys: &Aircraft, t: f64, z: &Z, rec: &mut Recorder) {
+fn record<const N: usize>(sys: &Aircraft, t: f64, z: &SVector<f64, N>, rec: &mut Recorder) {
     if let Some(p) = sys.turb.as_ref().and_then(|tb| tb.pred.as_ref()) {
         rec.pred.push(p.mean_squares());
     }
-    let mut dz = Z::zeros();
+    let mut dz = SVector::<f64, N>::zeros();
     // Right-continuous: the inputs in force from t on.
-    let (u, g, gd) = sys.inputs_at(t, t, z, &mut dz);
+    let Inputs { u, g, gd, rot } = sys.inputs_at(t, t, z, &mut dz);
     let x: Vec12 = z.fixed_rows::<12>(0).into_owned();
-    let outputs = sys.model.recorded_outputs(&x, &u);
+    let outputs = if N == NZR {
+        sys.model.recorded_outputs_rot(&x, &u, &rot)
+    } else {
+        sys.model.recorded_outputs(&x, &u)
+    };
     let w = sys.turb.as_ref().map_or([0.0; 3], |tb| tb.w);
-    push_record(rec, t, &x.into(), &u.into(), g, gd, w, outputs);
+    push_row(rec, t, &x.into(), &u.into(), [g, gd, w, rot], outputs);
 }
 
-/// Append one output row (in the order of [`CHANNELS`]) to a run's record.
+/// Append one output row (in the order of [`CHANNELS`]) to a run's record, without
+/// rotational gusts (their channels zero).
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 pub(super) fn push_record(
@@ -447,6 +494,20 @@ pub(super) fn push_record(
     w: [f64; 3],
     outputs: [f64; 4],
 ) {
+    push_row(rec, t, x, u, [g, gd, w, [0.0; 3]], outputs);
+}
+
+/// Append one output row: gusts, their rates, the noise and the rotational gusts in
+/// `[g, gd, w, rot]`.
+#[inline(always)]
+pub(super) fn push_row(
+    rec: &mut Recorder,
+    t: f64,
+    x: &[f64; 12],
+    u: &[f64; 12],
+    [g, gd, w, rot]: [[f64; 3]; 4],
+    outputs: [f64; 4],
+) {
     let mut row = [0.0; CHANNELS.len()];
     row[0] = t;
     row[1..13].copy_from_slice(x);
@@ -455,5 +516,6 @@ pub(super) fn push_record(
     row[28..31].copy_from_slice(&gd);
     row[31..34].copy_from_slice(&w);
     row[34..38].copy_from_slice(&outputs);
+    row[38..41].copy_from_slice(&rot);
     rec.push(row);
 }

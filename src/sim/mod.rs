@@ -39,7 +39,10 @@ pub mod variant;
 use crate::model::state::ix;
 use nalgebra::SVector;
 
-pub use channels::{channel_index, ChannelKind, CHANNELS, CHANNEL_TABLE, GUST_CHANNELS};
+pub use channels::{
+    channel_index, written_channels, ChannelKind, CHANNELS, CHANNEL_TABLE, GUST_CHANNELS,
+    ROT_CHANNELS,
+};
 pub use driver::{simulate, simulate_from, RunOutput};
 pub use initial::InitialCondition;
 pub use signals::{Control, ControlInput, DiscreteGust, Shape};
@@ -52,4 +55,6 @@ pub use variant::ModelKind;
 /// Dimension of the simulated system: 12 aircraft states + 5 filter states
 /// [x_u, x_v1, x_v2, x_w1, x_w2].
 pub const NZ: usize = 17;
+/// Dimension with the rotational gusts: [`NZ`] + [p_g, q_g, r_g].
+pub const NZR: usize = 20;
 type Z = SVector<f64, NZ>;

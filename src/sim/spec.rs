@@ -144,6 +144,11 @@ pub struct TurbulenceSpec {
     /// Spectrum (Dryden: not serialised, so specs written before it read the same).
     #[serde(default, skip_serializing_if = "Spectrum::is_dryden")]
     pub spectrum: Spectrum,
+    /// Rotational gusts p_g, q_g, r_g of MIL-F-8785C acting on the aerodynamics
+    /// ([`crate::turbulence::rotational`]; off: not serialised, so specs written before
+    /// it read the same).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub rotational: bool,
 }
 
 impl TurbulenceSpec {
@@ -158,6 +163,7 @@ impl TurbulenceSpec {
             noise_dt_s: 0.01,
             start: FilterStart::Stationary,
             spectrum: Spectrum::Dryden,
+            rotational: false,
         }
     }
 }
@@ -248,6 +254,11 @@ impl Default for RunSpec {
 }
 
 impl RunSpec {
+    /// Does the run have rotational gusts?
+    pub fn rotational(&self) -> bool {
+        self.turbulence.as_ref().is_some_and(|t| t.rotational)
+    }
+
     /// Does the run need the fixed-state/linear aircraft ([`super::variant`])?
     pub fn is_variant(&self) -> bool {
         !self.fix_states.is_empty() || self.model != ModelKind::Nonlinear
@@ -338,6 +349,17 @@ impl RunSpec {
                 return Err(Error::invalid(
                     key,
                     format!("spectrum 'von-karman' is implemented for held noise through the constant or the discrete filter so far (noise = held, filter = constant or discrete), got {got}"),
+                ));
+            }
+            if t.rotational && (t.noise != NoiseMode::Held || t.filter.is_sampled()) {
+                let (key, got) = if t.noise != NoiseMode::Held {
+                    ("turbulence.noise", format!("noise '{}'", t.noise.name()))
+                } else {
+                    ("turbulence.filter", format!("filter '{}'", t.filter.name()))
+                };
+                return Err(Error::invalid(
+                    key,
+                    format!("rotational gusts are implemented for held noise through the continuous filters so far (noise = held, filter = constant or varying; von Kármán: constant), got {got}"),
                 ));
             }
             if t.filter.is_sampled() && t.noise != NoiseMode::Held {

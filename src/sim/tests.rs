@@ -31,7 +31,7 @@ fn own_adaptive_steps_equal_generic_solver_steps_bit_for_bit() {
     fn portable_equal<const S: usize, F: ConstTableau<S>>(a: &Aircraft, t: f64, z: &Z) {
         let (t_new, h) = (t + 0.01, 0.01);
         let k0 = Z::from(a.rhs_array(t, &z.data.0[0]));
-        let p = a.rk_step_inlined::<S, F>(t, t_new, h, z, Some(&k0));
+        let p = a.rk_step_inlined::<NZ, S, F>(t, t_new, h, z, Some(&k0));
         let d = a.embedded_stages::<S, F>(t, t_new, h, z, &k0);
         for (u, v) in [(p.0, d.0), (p.1, d.1), (p.2, d.2)] {
             assert!(u.iter().zip(&v).all(|(x, y)| x.to_bits() == y.to_bits()));
@@ -57,7 +57,7 @@ fn own_adaptive_steps_equal_generic_solver_steps_bit_for_bit() {
             let (mut ta, mut tb) = (0.0, 0.0);
             let mut steps = 0;
             for k in 0..300u64 {
-                Plant::held(&mut sys, k, ta);
+                sys.held(k, ta);
                 let t_stop = (k + 1) as f64 * 0.01;
                 sys.set_t_mid(0.5 * (ta + t_stop));
                 // A new noise sample: the derivative at the segment start changes.
@@ -135,18 +135,18 @@ fn own_fixed_steps_equal_generic_solver_steps_bit_for_bit() {
             let per_step = matches!(turb, Some((_, NoiseMode::PerStepScaled)));
             for k in 0..300u64 {
                 if per_step {
-                    Plant::per_step(&mut sys, Some(h));
+                    sys.per_step(Some(h));
                 } else {
-                    Plant::held(&mut sys, k, ta);
+                    sys.held(k, ta);
                 }
                 let t_stop = (k + 1) as f64 * h;
                 sys.set_t_mid(0.5 * (ta + t_stop));
                 // The portable form of the same step (before either solver moves).
                 let zp = if method == crate::integrate::Method::Rk4 {
-                    sys.rk_step_inlined::<4, Rk4Tab>(ta, t_stop, t_stop - ta, &za, None)
+                    sys.rk_step_inlined::<NZ, 4, Rk4Tab>(ta, t_stop, t_stop - ta, &za, None)
                         .0
                 } else {
-                    sys.rk_step_inlined::<1, EulerTab>(ta, t_stop, t_stop - ta, &za, None)
+                    sys.rk_step_inlined::<NZ, 1, EulerTab>(ta, t_stop, t_stop - ta, &za, None)
                         .0
                 };
                 sa.step(&mut sys, &mut ta, &mut za, t_stop).unwrap();

@@ -3,21 +3,24 @@
 //! and initial state, and how the noise of each mode is fed to them
 //! (module [`super`] says how noise meets the integrator). The von Kármán filters
 //! (held noise) are evaluated in closed form between noise samples instead
-//! ([`VonKarman`]).
+//! ([`VonKarman`]). The rotational gusts ([`Rotational`]) are three more continuous
+//! states, z[17..20], in runs that have them.
 
 use crate::turbulence::von_karman::{sqrt_psd, ModalFilter, MAX_STATES};
 use nalgebra::DMatrix;
 
+use super::ix;
 use super::spec::{FilterStart, FilterVariant, NoiseMode, TurbulenceSpec};
-use super::{ix, Z};
+use crate::model::params::B_M;
 use crate::turbulence::dryden::{
     coeffs_u, coeffs_vw, stationary_u, stationary_vw, Coeffs, Discrete2,
 };
 use crate::turbulence::generators::Recursion;
 use crate::turbulence::per_step::{cholesky2, stationary_covariance, Predictor};
+use crate::turbulence::rotational::{state_space, RotAxis, RotCoeffs};
 use crate::turbulence::Axis;
 use crate::turbulence::{NoiseStream, Stream};
-use nalgebra::{Matrix2, Vector2};
+use nalgebra::{Matrix2, SVector, Vector2};
 
 /// Turbulence machinery of a run.
 pub(super) struct Turb {
@@ -44,7 +47,23 @@ pub(super) struct Turb {
     vk: Option<VonKarman>,
     /// Another tool's discrete Dryden form (in place of the engine's filters).
     gen: Option<Generators>,
+    /// Rotational gusts, when the run has them.
+    rot: Option<Rotational>,
 }
+
+/// The rotational gusts of a run (module [`crate::turbulence::rotational`]): the p_g
+/// filter driven by its own held noise, the q_g and r_g lags driven by the rates of the
+/// w and v gusts; states z[17] = p_g, z[18] = q_g, z[19] = r_g.
+struct Rotational {
+    /// Constants at the trim airspeed (constant filters).
+    c0: RotCoeffs,
+    stream: NoiseStream,
+    /// Held noise in force at the p_g filter's input.
+    w_p: f64,
+}
+
+/// First state of the rotational gusts in z.
+pub(super) const ROT0: usize = 17;
 
 /// Another tool's discrete form ([`crate::turbulence::generators`]) run every noise_dt,
 /// the gust interpolated linearly between its samples (as the discrete filter).
@@ -206,7 +225,13 @@ impl Turb {
             g: [0.0; 3],
             g_next: [0.0; 3],
         });
+        let rot = spec.rotational.then(|| Rotational {
+            c0: RotCoeffs::new(p, v0, B_M),
+            stream: NoiseStream::new(seed, replicate, Stream::TurbP),
+            w_p: 0.0,
+        });
         Turb {
+            rot,
             vk,
             gen,
             spec: spec.clone(),
@@ -255,8 +280,69 @@ impl Turb {
         }
     }
 
-    /// Initial filter state (continuous variants: into z; discrete: internal).
-    pub(super) fn init(&mut self, z: &mut Z, seed: u64, replicate: u64) {
+    /// Initial filter state (continuous variants: into z; discrete: internal), then
+    /// that of the rotational gusts.
+    pub(super) fn init<const N: usize>(
+        &mut self,
+        z: &mut SVector<f64, N>,
+        seed: u64,
+        replicate: u64,
+    ) {
+        self.init_filters(z, seed, replicate);
+        self.init_rotational(z, seed, replicate);
+    }
+
+    /// The rotational states z[17..20]: zero, or (stationary start) drawn from their
+    /// stationary distribution given the w and v filter states already drawn (x_r =
+    /// P_rx P_xx⁺ x + √(P_rr − P_rx P_xx⁺ P_xr) n, one draw each from the stream
+    /// InitRot), with the covariance of the augmented filter the translational states
+    /// were drawn from: continuous for Dryden, at the sample instants for von Kármán.
+    fn init_rotational<const N: usize>(
+        &mut self,
+        z: &mut SVector<f64, N>,
+        seed: u64,
+        replicate: u64,
+    ) {
+        if self.rot.is_none() || self.spec.start != FilterStart::Stationary {
+            return;
+        }
+        let mut init = NoiseStream::new(seed, replicate, Stream::InitRot);
+        for rot in RotAxis::ALL {
+            let ss = state_space(&self.spec.params, self.spec.spectrum, rot, self.v0, B_M);
+            let cov = match &self.vk {
+                None => ss.stationary_continuous(),
+                Some(_) => ss.stationary_zoh(self.spec.noise_dt_s),
+            };
+            let axis = match rot {
+                RotAxis::P => None,
+                RotAxis::Q => Some(2),
+                RotAxis::R => Some(1),
+            };
+            let x: Vec<f64> = match (axis, &self.vk) {
+                (None, _) => vec![],
+                (Some(a), Some(vk)) => vk.xi[a][..vk.f[a].n].to_vec(),
+                (Some(a), None) => vec![z[12 + 2 * a - 1], z[12 + 2 * a]],
+            };
+            let m = x.len();
+            let (mean, var) = if m == 0 {
+                (0.0, cov[(0, 0)])
+            } else {
+                let pxx = cov.view((0, 0), (m, m)).into_owned();
+                let pxy = cov.view((0, m), (m, 1)).into_owned();
+                let tol = 1e-14 * pxx.amax();
+                let pinv = pxx
+                    .pseudo_inverse(tol)
+                    .expect("a covariance has a pseudo-inverse");
+                let gain = pxy.transpose() * pinv;
+                let mean: f64 = (0..m).map(|j| gain[(0, j)] * x[j]).sum();
+                (mean, cov[(m, m)] - (gain * pxy)[(0, 0)])
+            };
+            z[ROT0 + rot.index()] = mean + var.max(0.0).sqrt() * init.next();
+        }
+    }
+
+    /// Initial state of the translational filters.
+    fn init_filters<const N: usize>(&mut self, z: &mut SVector<f64, N>, seed: u64, replicate: u64) {
         let stationary = self.spec.start == FilterStart::Stationary;
         let mut init = [
             NoiseStream::new(seed, replicate, Stream::InitU),
@@ -394,6 +480,12 @@ impl Turb {
                 }
                 self.w[a] = self.streams[a].next() * s;
             }
+            if let Some(r) = self.rot.as_mut() {
+                if r.stream.position() != k {
+                    r.stream.seek(k);
+                }
+                r.w_p = r.stream.next() * s;
+            }
         }
     }
 
@@ -418,7 +510,12 @@ impl Turb {
 
     /// Gust velocities and rates (body axes) and filter-state derivatives at (t, z).
     #[inline(always)]
-    pub(super) fn eval(&self, t: f64, z: &Z, dz: &mut Z) -> ([f64; 3], [f64; 3]) {
+    pub(super) fn eval<const N: usize>(
+        &self,
+        t: f64,
+        z: &SVector<f64, N>,
+        dz: &mut SVector<f64, N>,
+    ) -> ([f64; 3], [f64; 3]) {
         if let Some(d) = &self.disc {
             let dt = self.spec.noise_dt_s;
             let mut g = [0.0; 3];
@@ -472,6 +569,32 @@ impl Turb {
             dz[12 + k] = d;
         }
         (g, gd)
+    }
+}
+
+impl Turb {
+    /// The rotational gusts [p_g q_g r_g] at state z, their state derivatives into dz,
+    /// from the translational gust rates `gd` ([`Rotational`]); zero without them.
+    #[inline(always)]
+    pub(super) fn rot_eval<const N: usize>(
+        &self,
+        z: &SVector<f64, N>,
+        dz: &mut SVector<f64, N>,
+        gd: &[f64; 3],
+    ) -> [f64; 3] {
+        let Some(r) = &self.rot else {
+            return [0.0; 3];
+        };
+        let c = if self.spec.filter == FilterVariant::Varying {
+            RotCoeffs::new(&self.spec.params, z[ix::V], B_M)
+        } else {
+            r.c0
+        };
+        let g = [z[ROT0], z[ROT0 + 1], z[ROT0 + 2]];
+        dz[ROT0] = c.k_p * r.w_p - c.a_p * g[0];
+        dz[ROT0 + 1] = c.a_q * (-gd[2] * c.inv_v - g[1]);
+        dz[ROT0 + 2] = c.a_r * (gd[1] * c.inv_v - g[2]);
+        g
     }
 }
 

@@ -20,11 +20,10 @@
 //! bit) by this file.
 
 use super::aircraft::Aircraft;
-use super::driver::{
-    check_envelope, integrate, push_record, Plant, Recorder, RunOutput, Violation,
-};
+use super::aircraft::Inputs;
+use super::driver::{check_envelope, integrate, push_row, Plant, Recorder, RunOutput, Violation};
 use super::spec::{Envelope, NoiseMode, RunSpec};
-use super::{NZ, Z};
+use super::NZR;
 use crate::error::Result;
 use crate::fixed::FixedStates;
 use crate::integrate::System;
@@ -32,6 +31,7 @@ use crate::linearize::{linearize, Mat12};
 use crate::model::Vec12;
 use crate::trim::TrimPoint;
 use nalgebra::SMatrix;
+use nalgebra::SVector;
 
 /// Which aircraft model a run integrates.
 #[derive(
@@ -59,9 +59,13 @@ struct Linear {
     u0: Vec12,
     a: Mat12,
     b: Mat12,
-    /// Rows of C and D for the recorded outputs [nx ny nz γ].
+    /// The rotational gusts' columns of B.
+    b_rot: SMatrix<f64, 12, 3>,
+    /// Rows of C and D (and of D's rotational columns) for the recorded outputs
+    /// [nx ny nz γ].
     c: SMatrix<f64, 4, 12>,
     d: SMatrix<f64, 4, 12>,
+    d_rot: SMatrix<f64, 4, 3>,
     /// The nonlinear [nx ny nz γ] at (x0, u0).
     y0: [f64; 4],
 }
@@ -86,8 +90,10 @@ impl<'a> Variant<'a> {
                 u0,
                 a: lin.a,
                 b: lin.b,
+                b_rot: lin.b_rot,
                 c: SMatrix::from_fn(|i, j| lin.c[(RECORDED_ROWS[i], j)]),
                 d: SMatrix::from_fn(|i, j| lin.d[(RECORDED_ROWS[i], j)]),
+                d_rot: SMatrix::from_fn(|i, j| lin.d_rot[(RECORDED_ROWS[i], j)]),
                 y0: air.model.recorded_outputs(&x0, &u0),
             }
         });
@@ -98,39 +104,48 @@ impl<'a> Variant<'a> {
         }
     }
 
-    /// ẋ of the aircraft at state x with inputs u (fixed entries zero).
-    fn xdot(&self, x: &Vec12, u: &Vec12) -> Vec12 {
-        let mut xd = match &self.linear {
-            None => self.air.model.derivatives(x, u),
-            Some(l) => l.a * (x - l.x0) + l.b * (u - l.u0),
+    /// ẋ of the aircraft at state x with inputs u and rotational gusts `rot` (in runs
+    /// that have them), fixed entries zero.
+    fn xdot(&self, x: &Vec12, u: &Vec12, rot: Option<&[f64; 3]>) -> Vec12 {
+        let mut xd = match (&self.linear, rot) {
+            (None, None) => self.air.model.derivatives(x, u),
+            (None, Some(g)) => self.air.model.derivatives_rot(x, u, g),
+            (Some(l), None) => l.a * (x - l.x0) + l.b * (u - l.u0),
+            (Some(l), Some(g)) => l.a * (x - l.x0) + l.b * (u - l.u0) + l.b_rot * SVector::from(*g),
         };
         self.fixed.zero_derivatives(xd.as_mut_slice());
         xd
     }
 
-    /// The recorded outputs [nx ny nz γ] at (x, u).
-    fn outputs(&self, x: &Vec12, u: &Vec12) -> [f64; 4] {
-        match &self.linear {
-            None => self.air.model.recorded_outputs(x, u),
-            Some(l) => {
-                let y = l.c * (x - l.x0) + l.d * (u - l.u0);
+    /// The recorded outputs [nx ny nz γ] at (x, u) (and `rot`, as in [`Variant::xdot`]).
+    fn outputs(&self, x: &Vec12, u: &Vec12, rot: Option<&[f64; 3]>) -> [f64; 4] {
+        match (&self.linear, rot) {
+            (None, None) => self.air.model.recorded_outputs(x, u),
+            (None, Some(g)) => self.air.model.recorded_outputs_rot(x, u, g),
+            (Some(l), _) => {
+                let mut y = l.c * (x - l.x0) + l.d * (u - l.u0);
+                if let Some(g) = rot {
+                    y += l.d_rot * SVector::from(*g);
+                }
                 std::array::from_fn(|i| l.y0[i] + y[i])
             }
         }
     }
 }
 
-impl System<NZ> for Variant<'_> {
-    fn rhs(&mut self, t: f64, z: &Z) -> Z {
-        let mut dz = Z::zeros();
-        let (u, _, _) = self.air.inputs_at(t, self.air.t_mid, z, &mut dz);
+impl<const N: usize> System<N> for Variant<'_> {
+    fn rhs(&mut self, t: f64, z: &SVector<f64, N>) -> SVector<f64, N> {
+        let mut dz = SVector::<f64, N>::zeros();
+        let Inputs { u, rot, .. } = self.air.inputs_at(t, self.air.t_mid, z, &mut dz);
         let x: Vec12 = z.fixed_rows::<12>(0).into_owned();
-        dz.fixed_rows_mut::<12>(0).copy_from(&self.xdot(&x, &u));
+        let rot = (N == NZR).then_some(&rot);
+        dz.fixed_rows_mut::<12>(0)
+            .copy_from(&self.xdot(&x, &u, rot));
         dz
     }
 }
 
-impl Plant<NZ> for Variant<'_> {
+impl<const N: usize> Plant<N> for Variant<'_> {
     fn lanes(&self) -> usize {
         1
     }
@@ -146,23 +161,26 @@ impl Plant<NZ> for Variant<'_> {
     fn set_t_mid(&mut self, t_mid: f64) {
         self.air.t_mid = t_mid;
     }
-    fn record(&self, t: f64, z: &Z, records: &mut [Recorder]) {
-        let mut dz = Z::zeros();
+    fn record(&self, t: f64, z: &SVector<f64, N>, records: &mut [Recorder]) {
+        let mut dz = SVector::<f64, N>::zeros();
         // Right-continuous: the inputs in force from t on (as the plain run records).
-        let (u, g, gd) = self.air.inputs_at(t, t, z, &mut dz);
+        let Inputs { u, g, gd, rot } = self.air.inputs_at(t, t, z, &mut dz);
         let x: Vec12 = z.fixed_rows::<12>(0).into_owned();
         let w = self.air.turb.as_ref().map_or([0.0; 3], |tb| tb.w);
-        let y = self.outputs(&x, &u);
-        push_record(&mut records[0], t, &x.into(), &u.into(), g, gd, w, y);
+        let y = self.outputs(&x, &u, (N == NZR).then_some(&rot));
+        push_row(&mut records[0], t, &x.into(), &u.into(), [g, gd, w, rot], y);
     }
-    fn check(&self, z: &Z, e: &Envelope) -> Option<Violation> {
+    fn check(&self, z: &SVector<f64, N>, e: &Envelope) -> Option<Violation> {
         check_envelope(z, e)
     }
 }
 
-/// A fixed-state or linear run from `tp` (see the module docs).
-pub(super) fn simulate_variant(spec: &RunSpec, tp: &TrimPoint) -> Result<RunOutput> {
-    let (air, mut z) = Aircraft::at_start(spec, tp);
+/// A fixed-state or linear run from `tp` (see the module docs) over N states.
+pub(super) fn simulate_variant<const N: usize>(spec: &RunSpec, tp: &TrimPoint) -> Result<RunOutput>
+where
+    nalgebra::Const<N>: nalgebra::DimMin<nalgebra::Const<N>, Output = nalgebra::Const<N>>,
+{
+    let (air, mut z) = Aircraft::start::<N>(spec, tp);
     let mut sys = Variant::new(air, spec, tp);
     // Fixed-state and linear runs carry no per-step prediction (the plant does not
     // report its steps to the turbulence's predictor): their predicted_ms stay NaN.

@@ -35,6 +35,10 @@ pub enum Stream {
     InitV = 4,
     /// Stationary initial state of the w filter.
     InitW = 5,
+    /// White noise driving the p_g (rotational) filter.
+    TurbP = 6,
+    /// Stationary initial state of the rotational filters.
+    InitRot = 7,
 }
 
 /// Number of stream slots reserved per replicate (room for future streams).

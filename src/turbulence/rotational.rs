@@ -56,7 +56,10 @@ impl RotAxis {
     }
     /// The rotational gust of a channel name (`pg_radps` …), if it is one.
     pub fn of_channel(name: &str) -> Option<RotAxis> {
-        CHANNELS.iter().position(|c| *c == name).map(|i| Self::ALL[i])
+        CHANNELS
+            .iter()
+            .position(|c| *c == name)
+            .map(|i| Self::ALL[i])
     }
 }
 
@@ -297,11 +300,18 @@ impl StateSpace {
         let n = self.a.nrows();
         let w = 2.0 * PI * f_hz;
         let m = DMatrix::from_fn(n, n, |i, j| {
-            let d = if i == j { Complex::new(0.0, w) } else { Complex::new(0.0, 0.0) };
+            let d = if i == j {
+                Complex::new(0.0, w)
+            } else {
+                Complex::new(0.0, 0.0)
+            };
             d - Complex::new(self.a[(i, j)], 0.0)
         });
         let b = self.b.map(|x| Complex::new(x, 0.0));
-        let x = m.lu().solve(&b).expect("jω is not a pole of a stable filter");
+        let x = m
+            .lu()
+            .solve(&b)
+            .expect("jω is not a pole of a stable filter");
         let y: Complex<f64> = (0..n).map(|i| x[i] * self.c[i]).sum();
         2.0 * y.norm_sqr()
     }
@@ -311,26 +321,25 @@ impl StateSpace {
 /// §3.1 test 7), by summing the sampled autocovariance of the continuous process on a
 /// fine grid (trapezoid; the slowest pole sets the grid and the horizon).
 pub fn startup_window_s(ss: &StateSpace) -> f64 {
-    let slow = ss
-        .a
-        .clone()
-        .complex_eigenvalues()
-        .iter()
-        .map(|l| -l.re)
-        .fold(f64::INFINITY, f64::min);
-    let fast = ss
-        .a
-        .clone()
-        .complex_eigenvalues()
-        .iter()
-        .map(|l| l.norm())
-        .fold(0.0, f64::max);
+    let slow =
+        ss.a.clone()
+            .complex_eigenvalues()
+            .iter()
+            .map(|l| -l.re)
+            .fold(f64::INFINITY, f64::min);
+    let fast =
+        ss.a.clone()
+            .complex_eigenvalues()
+            .iter()
+            .map(|l| l.norm())
+            .fold(0.0, f64::max);
     let dt = 0.05 / fast;
     let count = ((40.0 / slow) / dt).ceil() as usize;
     let r = ss.sampled_autocovariance(dt, SampledModel::Exact, count.min(4_000_000));
     let r0 = r[0];
-    let i2: f64 =
-        dt * (r.iter().map(|x| (x / r0).powi(2)).sum::<f64>() - 0.5 * (1.0 + (r[count - 1] / r0).powi(2)));
+    let i2: f64 = dt
+        * (r.iter().map(|x| (x / r0).powi(2)).sum::<f64>()
+            - 0.5 * (1.0 + (r[count - 1] / r0).powi(2)));
     2.0 * i2
 }
 
@@ -374,7 +383,10 @@ mod tests {
     #[test]
     fn theory_val_rotational_variances() {
         let p = params();
-        let sp = integral(|w| phi_omega(&p, Spectrum::Dryden, RotAxis::P, w, V, B_M), 1.0);
+        let sp = integral(
+            |w| phi_omega(&p, Spectrum::Dryden, RotAxis::P, w, V, B_M),
+            1.0,
+        );
         assert!((sp / variance_p(&p, B_M) - 1.0).abs() < 1e-6, "{sp}");
         for spectrum in [Spectrum::Dryden, Spectrum::VonKarman] {
             for rot in RotAxis::ALL {
@@ -410,7 +422,10 @@ mod tests {
                 for f in [0.01, 0.1, 0.5, 1.0, 2.0, 5.0, 20.0] {
                     let got = ss.psd_per_hz(f);
                     let want = psd_per_hz(&p, spectrum, rot, f, V, B_M);
-                    assert!((got / want).ln().abs() < tol, "{spectrum:?} {rot:?} {f}: {got} {want}");
+                    assert!(
+                        (got / want).ln().abs() < tol,
+                        "{spectrum:?} {rot:?} {f}: {got} {want}"
+                    );
                 }
             }
         }

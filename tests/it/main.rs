@@ -16,6 +16,7 @@ mod linear;
 mod model_props;
 mod per_step;
 mod python;
+mod rotational;
 mod slurm;
 mod turbulence;
 mod von_karman;
