@@ -302,3 +302,53 @@ pub fn lateral_modes(a: &DMatrix<f64>) -> Vec<Mode> {
     }
     out
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::trim::{trim, TrimSpec};
+
+    /// theory_val: the rotational-gust columns are the aerodynamic part of the rate
+    /// columns, negated — the aerodynamics see p − p_g, q − q_g, r − r_g — so A + B_rot
+    /// leaves the kinematic and inertial parts of ∂f/∂(p, q, r), known in closed form at
+    /// a trim without wind: ∂α̇/∂q = 1 (α̇'s + q), ∂q̇/∂q = 0 (no q in q̇'s inertial terms;
+    /// q = 0 at trim in ṗ, ṙ too), ∂θ̇/∂q = cos φ; the Euler rates and the navigation see
+    /// no rotational gust at all. Central differences: to 1e-7 of the entries.
+    /// Defect tried: B_rot's difference taken −h minus +h (sign flipped): ∂α̇ sum 2A − 1.
+    #[test]
+    fn theory_val_rotational_columns_are_minus_the_aerodynamic_rate_columns() {
+        let b = Beaver::default();
+        let t = trim(&b, &TrimSpec::default()).unwrap();
+        let lin = linearize(&b, &t.x.to_vector(), &t.u.to_vector());
+        let sum = |row: usize, k: usize| lin.a[(row, ix::P + k)] + lin.b_rot[(row, k)];
+        let tol = |row: usize, k: usize| 1e-7 * (1.0 + lin.a[(row, ix::P + k)].abs());
+        assert!(
+            (sum(ix::ALPHA, 1) - 1.0).abs() < tol(ix::ALPHA, 1),
+            "{}",
+            sum(ix::ALPHA, 1)
+        );
+        for (row, k) in [
+            (ix::Q, 1),
+            (ix::P, 0),
+            (ix::R, 2),
+            (ix::P, 2),
+            (ix::R, 0),
+            (ix::V, 1),
+        ] {
+            assert!(
+                sum(row, k).abs() < tol(row, k),
+                "row {row} col {k}: {}",
+                sum(row, k)
+            );
+        }
+        let phi = t.x.to_vector()[ix::PHI];
+        assert!((sum(ix::THETA, 1) - phi.cos()).abs() < 1e-12);
+        for row in [ix::PSI, ix::THETA, ix::PHI, ix::XE, ix::YE, ix::H] {
+            for k in 0..3 {
+                assert_eq!(lin.b_rot[(row, k)], 0.0, "row {row}");
+            }
+        }
+        // Pitch damping is there to be cancelled (Cmq of FDC).
+        assert!(lin.b_rot[(ix::Q, 1)] > 0.0 && lin.a[(ix::Q, ix::Q)] < 0.0);
+    }
+}

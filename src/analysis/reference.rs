@@ -154,7 +154,11 @@ pub fn response_reference(
         betadot_mode: cell.run.betadot_mode,
     };
     let lin = crate::linearize::linearize(&m, &trim_point.x.to_vector(), &trim_point.u.to_vector());
-    let rm = ResponseModel::new(&lin, params, cell.speed_mps, cell.fix_states);
+    let rm = if cell.rotational {
+        ResponseModel::with_rotational_gusts(&lin, params, cell.speed_mps, cell.fix_states)
+    } else {
+        ResponseModel::new(&lin, params, cell.speed_mps, cell.fix_states)
+    };
     // A fixed state's channel is constant: it has no spectrum to judge.
     let chans: Vec<&str> = channels
         .iter()

@@ -12,7 +12,13 @@
 //! ż = F z + G n,   z = [δx₈; x_u; x_v1; x_v2; x_w1; x_w2],   y = H z
 //! ```
 //!
-//! with n the filters' unit white noise. Two predictions are offered:
+//! with n the filters' unit white noise. With rotational gusts
+//! ([`crate::turbulence::rotational`], [`ResponseModel::with_rotational_gusts`]) three more
+//! states follow, z[13..16] = [p_g q_g r_g] (the p filter driven by a fourth noise n_p;
+//! the q, r lags by the w, v filters' rates), acting on the aircraft through the
+//! linearisation's rotational columns (B_rot, and D_rot on nz); without them these
+//! states are decoupled (−1 on the diagonal, no input, zero from a zero start), so the
+//! Dryden model's numbers are those of the 13 states alone. Two predictions are offered:
 //! - [`ResponseModel::continuous_psd`]: |G(jω)|²·Φ, the one-sided PSD of the continuous
 //!   stationary response (`2·|H (jωI − F)⁻¹ G|²` per axis, summed over the independent
 //!   axes);
@@ -29,11 +35,16 @@ use crate::fixed::FixedStates;
 use crate::linearize::LinearModel;
 use crate::model::state::{iu, ix};
 use crate::turbulence::dryden::{coeffs_u, coeffs_vw, stationary_u, stationary_vw};
-use crate::turbulence::DrydenParams;
+use crate::turbulence::rotational::{self, RotAxis, RotCoeffs};
+use crate::turbulence::{DrydenParams, Spectrum};
 use nalgebra::{Complex, SMatrix, SVector};
 
-/// Size of the augmented state.
-pub const NA: usize = 13;
+/// Size of the augmented state (13 + the three rotational gusts).
+pub const NA: usize = 16;
+/// Noise inputs: n_u, n_v, n_w and the p_g filter's n_p.
+pub const NN: usize = 4;
+/// First rotational state.
+const ROT: usize = 13;
 type MatA = SMatrix<f64, NA, NA>;
 type VecA = SVector<f64, NA>;
 
@@ -76,8 +87,8 @@ pub fn is_response_channel(ch: &str) -> bool {
 pub struct ResponseModel {
     /// System matrix.
     pub f: MatA,
-    /// Noise input matrix (columns: n_u, n_v, n_w).
-    pub g: SMatrix<f64, NA, 3>,
+    /// Noise input matrix (columns: n_u, n_v, n_w, n_p).
+    pub g: SMatrix<f64, NA, NN>,
     /// Output rows, one per entry of [`THEORY_CHANNELS`].
     pub h: SMatrix<f64, 12, NA>,
     /// Stationary covariance of the filter states (continuous; the engine draws its
@@ -95,6 +106,27 @@ impl ResponseModel {
     /// −1 is that of no mode), so [`ResponseModel::continuous_psd`] stays defined at
     /// ω = 0 unless the held states leave a neutral mode of their own (θ with q held).
     pub fn new(lin: &LinearModel, params: &DrydenParams, v_mps: f64, fixed: FixedStates) -> Self {
+        Self::build(lin, params, v_mps, fixed, false)
+    }
+
+    /// [`ResponseModel::new`] with the rotational gusts of MIL-F-8785C acting (module
+    /// docs): their filters as the engine runs them, at `v_mps` with the Beaver's span.
+    pub fn with_rotational_gusts(
+        lin: &LinearModel,
+        params: &DrydenParams,
+        v_mps: f64,
+        fixed: FixedStates,
+    ) -> Self {
+        Self::build(lin, params, v_mps, fixed, true)
+    }
+
+    fn build(
+        lin: &LinearModel,
+        params: &DrydenParams,
+        v_mps: f64,
+        fixed: FixedStates,
+        rotational: bool,
+    ) -> Self {
         let s = params.sigma();
         let l = params.length();
         let cu = coeffs_u(s[0], l[0], v_mps);
@@ -103,9 +135,9 @@ impl ResponseModel {
         // Gust g = Cg z; gust rate ġ = Kx z + Kn n.
         let mut cg = SMatrix::<f64, 3, NA>::zeros();
         let mut kx = SMatrix::<f64, 3, NA>::zeros();
-        let mut kn = SMatrix::<f64, 3, 3>::zeros();
+        let mut kn = SMatrix::<f64, 3, NN>::zeros();
         let mut f = MatA::zeros();
-        let mut g = SMatrix::<f64, NA, 3>::zeros();
+        let mut g = SMatrix::<f64, NA, NN>::zeros();
         // u: ẋ = n − a x, g = b0 x.
         f[(8, 8)] = -cu.a0;
         g[(8, 0)] = 1.0;
@@ -124,8 +156,33 @@ impl ResponseModel {
             kx[(a, i + 1)] = c.b0 - c.b1 * c.a1;
             kn[(a, a)] = c.b1;
         }
+        // Rotational gusts: ṗ = k_p n_p − a_p p, q̇ = a_q(−ẇ_g/V − q), ṙ = a_r(v̇_g/V − r),
+        // with ġ = Kx z + Kn n; decoupled (−1, no input) when the cell has none.
+        for j in 0..3 {
+            f[(ROT + j, ROT + j)] = -1.0;
+        }
+        if rotational {
+            let k = RotCoeffs::new(params, v_mps, crate::model::params::B_M);
+            f[(ROT, ROT)] = -k.a_p;
+            g[(ROT, 3)] = k.k_p;
+            for (row, a, lag, sign) in [(ROT + 1, 2usize, k.a_q, -1.0), (ROT + 2, 1, k.a_r, 1.0)] {
+                let c = sign * lag * k.inv_v;
+                for j in 0..NA {
+                    f[(row, j)] += c * kx[(a, j)];
+                }
+                for n in 0..NN {
+                    g[(row, n)] += c * kn[(a, n)];
+                }
+                f[(row, row)] = -lag;
+            }
+        }
         // Aircraft rows.
         for (r, &xi) in RESPONSE_STATES.iter().enumerate() {
+            if rotational {
+                for j in 0..3 {
+                    f[(r, ROT + j)] += lin.b_rot[(xi, j)];
+                }
+            }
             for (c, &xj) in RESPONSE_STATES.iter().enumerate() {
                 f[(r, c)] = lin.a[(xi, xj)];
             }
@@ -135,7 +192,7 @@ impl ResponseModel {
                 for k in 0..NA {
                     f[(r, k)] += bw * cg[(a, k)] + bwd * kx[(a, k)];
                 }
-                for k in 0..3 {
+                for k in 0..NN {
                     g[(r, k)] += bwd * kn[(a, k)];
                 }
             }
@@ -144,7 +201,7 @@ impl ResponseModel {
             if fixed.contains(xi) {
                 f.set_row(r, &SMatrix::<f64, 1, NA>::zeros());
                 f[(r, r)] = -1.0;
-                g.set_row(r, &SMatrix::<f64, 1, 3>::zeros());
+                g.set_row(r, &SMatrix::<f64, 1, NN>::zeros());
             }
         }
         let mut h = SMatrix::<f64, 12, NA>::zeros();
@@ -161,12 +218,40 @@ impl ResponseModel {
         for (c, &xj) in RESPONSE_STATES.iter().enumerate() {
             h[(11, c)] = lin.c[(nz, xj)];
         }
+        if rotational {
+            // The rotational gusts act on the aerodynamic forces directly.
+            for j in 0..3 {
+                h[(11, ROT + j)] = lin.d_rot[(nz, j)];
+            }
+        }
         let mut p_filter = MatA::zeros();
         p_filter[(8, 8)] = stationary_u(&cu);
         for (c, i) in [(cv, 9usize), (cw, 11)] {
             let p = stationary_vw(&c);
             p_filter[(i, i)] = p[0];
             p_filter[(i + 1, i + 1)] = p[1];
+        }
+        if rotational {
+            // The engine's stationary start: the joint covariance of each augmented
+            // filter (the translational block is the filter's own, as above).
+            let b = crate::model::params::B_M;
+            for (rot, axis_states) in [
+                (RotAxis::P, None),
+                (RotAxis::Q, Some(11usize)),
+                (RotAxis::R, Some(9usize)),
+            ] {
+                let pc = rotational::state_space(params, Spectrum::Dryden, rot, v_mps, b)
+                    .stationary_continuous();
+                let me = ROT + rot.index();
+                let m = pc.nrows() - 1;
+                p_filter[(me, me)] = pc[(m, m)];
+                if let Some(i) = axis_states {
+                    for j in 0..m {
+                        p_filter[(me, i + j)] = pc[(m, j)];
+                        p_filter[(i + j, me)] = pc[(j, m)];
+                    }
+                }
+            }
         }
         ResponseModel { f, g, h, p_filter }
     }
@@ -204,7 +289,7 @@ impl ResponseModel {
     pub fn reaches(&self, channel: &str) -> Option<bool> {
         let row = Self::row(channel)?;
         let mut on: Vec<bool> = (0..NA)
-            .map(|i| (0..3).any(|k| self.g[(i, k)] != 0.0))
+            .map(|i| (0..NN).any(|k| self.g[(i, k)] != 0.0))
             .collect();
         loop {
             let next: Vec<bool> = (0..NA)
@@ -322,12 +407,12 @@ impl ResponseModel {
     /// Exact ZOH discretisation over `h`: z_{k+1} = Φ z_k + Γ n_k with n_k held, each
     /// component of variance 1/h (the engine's held noise); returns (Φ, Q = ΓΓᵀ/h).
     fn zoh(&self, h: f64) -> (MatA, MatA) {
-        let mut big = SMatrix::<f64, 16, 16>::zeros();
+        let mut big = SMatrix::<f64, 20, 20>::zeros();
         big.fixed_view_mut::<NA, NA>(0, 0).copy_from(&(self.f * h));
-        big.fixed_view_mut::<NA, 3>(0, NA).copy_from(&(self.g * h));
+        big.fixed_view_mut::<NA, NN>(0, NA).copy_from(&(self.g * h));
         let e = big.exp();
         let phi: MatA = e.fixed_view::<NA, NA>(0, 0).into_owned();
-        let gam: SMatrix<f64, NA, 3> = e.fixed_view::<NA, 3>(0, NA).into_owned();
+        let gam: SMatrix<f64, NA, NN> = e.fixed_view::<NA, NN>(0, NA).into_owned();
         (phi, gam * gam.transpose() / h)
     }
 }
@@ -391,6 +476,67 @@ mod tests {
             for (j, (g, wv)) in e[c].iter().zip(&want).enumerate() {
                 assert!((g / wv - 1.0).abs() < 1e-4, "{a:?} bin {j}: {g} vs {wv}");
             }
+        }
+    }
+
+    /// theory_val: the rotational rows of the augmented model are the filters of
+    /// `turbulence::rotational` (themselves tied to MIL-F-8785C's Φp, Φq, Φr): the
+    /// continuous PSD of each rotational state equals the standard's spectrum to 1e-9,
+    /// and the filter block of `p_filter` (with the rotational states' cross terms) is
+    /// the stationary covariance, F P + P Fᵀ + G Gᵀ = 0 there. Without rotational gusts
+    /// those states are decoupled and undriven. Defects tried: the q lag's sign of ẇ/V
+    /// flipped (no PSD change — the covariance cross terms then fail), kn left out of the
+    /// lag rows (the PSDs fail).
+    #[test]
+    fn theory_val_rotational_rows_are_their_filters() {
+        use crate::turbulence::rotational::{psd_per_hz, RotAxis};
+        let b = Beaver::default();
+        let t = trim(&b, &TrimSpec::default()).unwrap();
+        let (x, u) = (t.x.to_vector(), t.u.to_vector());
+        let lin = crate::linearize::linearize(&b, &x, &u);
+        let p = DrydenParams::OLOOP2;
+        let v = x[ix::V];
+        let m = ResponseModel::with_rotational_gusts(&lin, &p, v, FixedStates::NONE);
+        let state_psd = |k: usize, f: f64| {
+            let w = 2.0 * std::f64::consts::PI * f;
+            let a = SMatrix::<Complex<f64>, NA, NA>::from_fn(|i, j| {
+                let d = if i == j {
+                    Complex::new(0.0, w)
+                } else {
+                    Complex::new(0.0, 0.0)
+                };
+                d - Complex::new(m.f[(i, j)], 0.0)
+            });
+            let x = a.lu().solve(&m.g.map(|x| Complex::new(x, 0.0))).unwrap();
+            2.0 * (0..NN).map(|n| x[(k, n)].norm_sqr()).sum::<f64>()
+        };
+        for rot in RotAxis::ALL {
+            for f in [0.02, 0.2, 1.0, 5.0] {
+                let got = state_psd(ROT + rot.index(), f);
+                let want = psd_per_hz(&p, Spectrum::Dryden, rot, f, v, crate::model::params::B_M);
+                assert!((got / want - 1.0).abs() < 1e-9, "{rot:?} {f}: {got} {want}");
+            }
+        }
+        let res = m.f * m.p_filter + m.p_filter * m.f.transpose() + m.g * m.g.transpose();
+        let scale = m.p_filter.amax();
+        for i in 8..NA {
+            for j in 8..NA {
+                assert!(
+                    res[(i, j)].abs() < 1e-9 * scale.max(1.0),
+                    "({i}, {j}): {}",
+                    res[(i, j)]
+                );
+            }
+        }
+        assert!(
+            m.p_filter[(ROT + 1, 11)] != 0.0,
+            "q_g correlates with the w filter"
+        );
+        let plain = ResponseModel::new(&lin, &p, v, FixedStates::NONE);
+        for j in 0..3 {
+            assert!((0..NN).all(|n| plain.g[(ROT + j, n)] == 0.0));
+            assert!((0..NA).all(|k| k == ROT + j || plain.f[(ROT + j, k)] == 0.0));
+            assert!((0..8).all(|r| plain.f[(r, ROT + j)] == 0.0));
         }
     }
 

@@ -22,7 +22,7 @@ output_rate = 50.0
 block_size = 16
 [campaign.psd]
 nperseg = 512
-channels = ["ug_mps", "vg_mps", "wg_mps", "pg_radps", "qg_radps", "rg_radps", "q_radps"]
+channels = ["ug_mps", "vg_mps", "wg_mps", "pg_radps", "qg_radps", "rg_radps", "alpha_rad", "p_radps", "q_radps", "r_radps", "nz_g"]
 [turbulence]
 {turbulence}
 [integrator]
@@ -151,6 +151,28 @@ fn theory_val_rotational_gusts_against_their_filters() {
     }
     assert_eq!(judged, 6);
     assert!(a.pass, "{:?}", a.lacking_evidence);
+    // The Dryden cell's aircraft response against the linear theory with the rotational
+    // inputs (B_rot, D_rot): judged, and passing; the von Kármán cell has none.
+    for r in a.results.iter().filter(|r| r.kind == VerdictKind::Response) {
+        if r.cell_index == 0 {
+            let v = r
+                .verdict
+                .as_ref()
+                .unwrap_or_else(|| panic!("{}: {}", r.channel, r.note));
+            eprintln!(
+                "response {}: {} {:?}",
+                r.channel,
+                if v.pass { "PASS" } else { "FAIL" },
+                v.checks
+                    .iter()
+                    .map(|c| (&c.name, c.value))
+                    .collect::<Vec<_>>()
+            );
+            assert!(v.pass, "{}", r.channel);
+        } else {
+            assert!(r.verdict.is_none());
+        }
+    }
     let sigma_x = DrydenParams::new([1.1; 3], [150.0; 3], Default::default()).unwrap();
     let long = DrydenParams::new([1.0; 3], [225.0; 3], Default::default()).unwrap();
     for cell in [0, 1] {
@@ -176,7 +198,7 @@ fn theory_val_rotational_gusts_against_their_filters() {
 fn rotational_false_is_bit_identical_and_gusts_unchanged() {
     let channels = "channels = [\"ug_mps\", \"wg_mps\", \"q_radps\"]";
     let plain_spec = spec("", 8).replace(
-        "channels = [\"ug_mps\", \"vg_mps\", \"wg_mps\", \"pg_radps\", \"qg_radps\", \"rg_radps\", \"q_radps\"]",
+        "channels = [\"ug_mps\", \"vg_mps\", \"wg_mps\", \"pg_radps\", \"qg_radps\", \"rg_radps\", \"alpha_rad\", \"p_radps\", \"q_radps\", \"r_radps\", \"nz_g\"]",
         channels,
     );
     let c0 = Campaign::parse(&plain_spec, "plain.toml").unwrap();
