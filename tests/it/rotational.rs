@@ -93,10 +93,15 @@ fn assert_wrong_theory_fails(out: &Path, cell: u64, wrong: DrydenParams, must_fa
 /// filters' variances. σ × 1.1 in the theory fails p, q and r; L = 225 m fails p (σp² ∝
 /// L^(-2/3)) and q.
 ///
-/// Defects tried (each fails this test): the p_g filter's gain without √2 (p FAIL);
-/// the q_g lag driven by ẇ_g/V without the 1/V (q FAIL: 45² too large); the stationary
-/// start of q_g, r_g left at zero (their variance ratios 0.95–0.97 pass: not caught at
-/// 32 × 120 s — the lags' correlation times, 0.3–0.4 s, are far below the warm-up).
+/// The Dryden cell's aircraft response passes against the linear theory with the
+/// rotational inputs (B_rot, D_rot).
+///
+/// Defects tried (each fails this test): the q_g lag driven by ẇ_g without the 1/V
+/// (63 of 64 runs leave the envelope); the response theory of the rotational cell built
+/// without the rotational inputs (α: band power +0.11, first sub-band +0.24: FAIL). Not
+/// caught here, by design: a wrong filter constant shared by the simulation and its
+/// theory (the p gain, a lag) — the unit tests of `turbulence::rotational` tie those to
+/// MIL-F-8785C's spectra.
 #[test]
 fn theory_val_rotational_gusts_against_their_filters() {
     let c = Campaign::parse(
