@@ -91,7 +91,7 @@ named!(LengthConvention, "length_convention" { Mil8785c => "mil-f-8785c", Mil179
 named!(Severity, "severity" { Light => "light", Moderate => "moderate", Severe => "severe" });
 named!(Preset, "turbulence" {
     None => "none", Oloop2 => "oloop2", Custom => "custom",
-    Light => "light", Moderate => "moderate", Severe => "severe",
+    Light => "light", Moderate => "moderate", Severe => "severe", Cs25Design => "cs25-design",
 });
 
 // Methods keep their own `FromStr` ("unknown method …"); their names are listed here.

@@ -514,10 +514,12 @@ fn resolve(
             combo.spectrum.expect(need),
         )
         .map_err(|e| {
-            let key = if preset == Preset::Custom {
-                "turbulence.sigma_u"
-            } else {
-                "operating_point.altitude"
+            let key = match &e {
+                Error::InvalidInput { what, .. } if what == "turbulence.preset" => {
+                    "turbulence.preset"
+                }
+                _ if preset == Preset::Custom => "turbulence.sigma_u",
+                _ => "operating_point.altitude",
             };
             map(key, e)
         })?;

@@ -460,6 +460,9 @@ pub enum Preset {
     Moderate,
     /// MIL-F-8785C severe.
     Severe,
+    /// The FAR/CS-25 continuous-turbulence design envelope (von Kármán, L = 2 500 ft,
+    /// U_σ by altitude; [`super::cs25`]).
+    Cs25Design,
 }
 
 impl Preset {
@@ -497,6 +500,19 @@ impl Preset {
                 convention,
                 "custom".into(),
             )),
+            Preset::Cs25Design => {
+                if spectrum != super::Spectrum::VonKarman {
+                    return Err(crate::error::Error::invalid(
+                        "turbulence.preset",
+                        "cs25-design is defined with the von Kármán spectrum (25.341(b)); set spectrum = \"von-karman\"",
+                    ));
+                }
+                Some((
+                    super::cs25::params(altitude_m)?,
+                    LengthConvention::Mil8785c,
+                    "cs25-design".into(),
+                ))
+            }
             p => {
                 let sev = p.severity().expect("a severity preset");
                 Some((

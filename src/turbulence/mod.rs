@@ -3,6 +3,7 @@
 //! theoretical spectra the statistics compare against; von Kármán spectra and their
 //! rational shaping filters ([`von_karman`]).
 
+pub mod cs25;
 pub mod dryden;
 pub mod generators;
 pub mod noise;

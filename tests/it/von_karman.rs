@@ -221,3 +221,58 @@ fn cli_von_karman_refuses_what_it_does_not_support() {
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("dryden, von-karman"), "{err}");
 }
+
+/// `preset = "cs25-design"`: the FAR/CS-25 design envelope resolves to U_σref of the
+/// rule's table at the cell's altitude (27.43 m/s at sea level, 90 ft/s; 79 ft/s =
+/// 24.08 m/s from 24 000 ft) on every axis with L = 2 500 ft = 762 m, for the von Kármán
+/// spectrum only (a Dryden cell is refused naming `turbulence.preset`); `simulate` takes
+/// it too. Defect tried: the Dryden spectrum accepted (the refusal assertion fails).
+#[test]
+fn cs25_design_preset_resolves_the_rule_table() {
+    let spec = |spectrum: &str, altitude: f64| {
+        format!(
+            r#"
+[campaign]
+name = "cs25"
+replicates = 1
+duration = 10.0
+[campaign.psd]
+nperseg = 256
+[operating_point]
+altitude = {altitude}
+[turbulence]
+preset = "cs25-design"
+spectrum = "{spectrum}"
+"#
+        )
+    };
+    let c = Campaign::parse(&spec("von-karman", 0.0), "cs25.toml").unwrap();
+    let cell = &c.cells[0];
+    assert!((cell.sigma_w_mps - 27.432).abs() < 1e-9 && (cell.sigma_u_mps - 27.432).abs() < 1e-9);
+    assert!((cell.length_v_m - 762.0).abs() < 1e-9);
+    let high = Campaign::parse(&spec("von-karman", 9000.0), "cs25.toml").unwrap();
+    assert!((high.cells[0].sigma_v_mps - 79.0 * 0.3048).abs() < 1e-9);
+    let e = Campaign::parse(&spec("dryden", 0.0), "cs25.toml")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("turbulence.preset") && e.contains("von K"),
+        "{e}"
+    );
+    let bin = env!("CARGO_BIN_EXE_beaver-mc");
+    let out = std::process::Command::new(bin)
+        .args([
+            "simulate",
+            "--turbulence",
+            "cs25-design",
+            "--duration",
+            "1",
+            "--out",
+        ])
+        .arg(std::env::temp_dir().join("beaver-cs25.parquet"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+}
