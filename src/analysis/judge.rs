@@ -256,16 +256,7 @@ fn judge_gust(
             if !t.spectrum.is_dryden() {
                 // The reference is the filters as simulated, so their distance from the
                 // exact spectrum must be judged too: within the 0.10 target.
-                let fit = gr.fit_max_abs_log;
-                let pass = fit.is_finite() && fit <= VK_FIT_LIMIT;
-                verdict.checks.push(crate::stats::ensemble::Check {
-                    name: "spectrum_fit".into(),
-                    value: fit,
-                    se: f64::NAN,
-                    limit: VK_FIT_LIMIT,
-                    pass,
-                });
-                verdict.pass &= pass;
+                judge_fit(&mut verdict, gr.fit_max_abs_log);
             }
             res.v_theory_mps = gr.v_mps;
             res.continuous = gr.continuous;
@@ -346,6 +337,20 @@ fn judge_gust(
     }
 }
 
+/// The gating `spectrum_fit` check of von Kármán filters: their largest |ln(filter /
+/// exact)| over the drawn bins within [`VK_FIT_LIMIT`] (NaN, no bin to measure: fails).
+fn judge_fit(verdict: &mut crate::stats::ensemble::CellVerdict, fit: f64) {
+    let pass = fit.is_finite() && fit <= VK_FIT_LIMIT;
+    verdict.checks.push(crate::stats::ensemble::Check {
+        name: "spectrum_fit".into(),
+        value: fit,
+        se: f64::NAN,
+        limit: VK_FIT_LIMIT,
+        pass,
+    });
+    verdict.pass &= pass;
+}
+
 /// The cell's mean airspeed over its completed runs (the varying filters' theory speed).
 fn mean_speed(data: &CellRuns) -> f64 {
     data.done
@@ -414,16 +419,7 @@ fn judge_rotational(
     let mut verdict = compare(series, &reference, welch);
     res.spectrum_fit_max_abs_log = gr.fit_max_abs_log;
     if !gr.fit_max_abs_log.is_nan() {
-        let fit = gr.fit_max_abs_log;
-        let pass = fit <= VK_FIT_LIMIT;
-        verdict.checks.push(crate::stats::ensemble::Check {
-            name: "spectrum_fit".into(),
-            value: fit,
-            se: f64::NAN,
-            limit: VK_FIT_LIMIT,
-            pass,
-        });
-        verdict.pass &= pass;
+        judge_fit(&mut verdict, gr.fit_max_abs_log);
     }
     res.v_theory_mps = gr.v_mps;
     res.continuous = gr.continuous;

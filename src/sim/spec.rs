@@ -338,29 +338,22 @@ impl RunSpec {
                     format!("filter '{}' reproduces a discrete Dryden form and has no von Kármán counterpart; use spectrum = dryden, or filter = constant or discrete", t.filter.name()),
                 ));
             }
+            // What a feature does not support yet: the key at fault (the noise first).
+            let refuse = |what: &str| {
+                let (key, got) = if t.noise != NoiseMode::Held {
+                    ("turbulence.noise", format!("noise '{}'", t.noise.name()))
+                } else {
+                    ("turbulence.filter", format!("filter '{}'", t.filter.name()))
+                };
+                Err(Error::invalid(key, format!("{what}, got {got}")))
+            };
             if t.spectrum == Spectrum::VonKarman
                 && (t.noise != NoiseMode::Held || t.filter == FilterVariant::Varying)
             {
-                let (key, got) = if t.noise != NoiseMode::Held {
-                    ("turbulence.noise", format!("noise '{}'", t.noise.name()))
-                } else {
-                    ("turbulence.filter", format!("filter '{}'", t.filter.name()))
-                };
-                return Err(Error::invalid(
-                    key,
-                    format!("spectrum 'von-karman' is implemented for held noise through the constant or the discrete filter so far (noise = held, filter = constant or discrete), got {got}"),
-                ));
+                return refuse("spectrum 'von-karman' is implemented for held noise through the constant or the discrete filter so far (noise = held, filter = constant or discrete)");
             }
             if t.rotational && (t.noise != NoiseMode::Held || t.filter.is_sampled()) {
-                let (key, got) = if t.noise != NoiseMode::Held {
-                    ("turbulence.noise", format!("noise '{}'", t.noise.name()))
-                } else {
-                    ("turbulence.filter", format!("filter '{}'", t.filter.name()))
-                };
-                return Err(Error::invalid(
-                    key,
-                    format!("rotational gusts are implemented for held noise through the continuous filters so far (noise = held, filter = constant or varying; von Kármán: constant), got {got}"),
-                ));
+                return refuse("rotational gusts are implemented for held noise through the continuous filters so far (noise = held, filter = constant or varying; von Kármán: constant)");
             }
             if t.filter.is_sampled() && t.noise != NoiseMode::Held {
                 return Err(Error::invalid(

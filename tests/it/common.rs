@@ -54,3 +54,16 @@ pub fn run_fresh(
     };
     beaver_mc::campaign::execute(c, &opts).unwrap()
 }
+
+/// Every batch of a dataset's `runs/` table, parts in name order.
+pub fn runs_table(dir: &std::path::Path) -> Vec<arrow_array::RecordBatch> {
+    let mut parts: Vec<_> = std::fs::read_dir(dir.join("runs"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    parts.sort();
+    parts
+        .iter()
+        .flat_map(|p| beaver_mc::dataset::parquet::read_parquet(p).unwrap().0)
+        .collect()
+}

@@ -3,10 +3,10 @@
 //! `turbulence::rotational` tie to MIL-F-8785C's Φp, Φq, Φr), a wrong σ or length caught,
 //! and `rotational = false` leaving everything as it was.
 
-use crate::common::run_fresh;
+use crate::common::{run_fresh, runs_table};
 use beaver_mc::analysis::{analyze, AnalyzeOptions, VerdictKind};
 use beaver_mc::campaign::Campaign;
-use beaver_mc::dataset::parquet::{f64_column, read_parquet};
+use beaver_mc::dataset::parquet::f64_column;
 use beaver_mc::turbulence::DrydenParams;
 use std::path::Path;
 
@@ -30,18 +30,6 @@ method = "rk4"
 step = 0.01
 "#
     )
-}
-
-fn runs_table(dir: &Path) -> Vec<arrow_array::RecordBatch> {
-    let mut parts: Vec<_> = std::fs::read_dir(dir.join("runs"))
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .collect();
-    parts.sort();
-    parts
-        .iter()
-        .flat_map(|p| read_parquet(p).unwrap().0)
-        .collect()
 }
 
 /// Row `row` of column `name` over a table's batches, as arrow data (compared as

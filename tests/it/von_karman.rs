@@ -121,18 +121,8 @@ fn theory_val_von_karman_campaign_against_its_filters() {
     );
     assert_sigma_x_1_1_fails(&out, 1);
     // Columns, and Dryden unchanged.
-    use beaver_mc::dataset::parquet::{f64_column, read_parquet};
-    let read = |dir: &std::path::Path| {
-        let mut parts: Vec<_> = std::fs::read_dir(dir.join("runs"))
-            .unwrap()
-            .map(|e| e.unwrap().path())
-            .collect();
-        parts.sort();
-        parts
-            .iter()
-            .flat_map(|p| read_parquet(p).unwrap().0)
-            .collect::<Vec<_>>()
-    };
+    use beaver_mc::dataset::parquet::f64_column;
+    let read = crate::common::runs_table;
     let mixed = read(&out);
     assert!(mixed[0].column_by_name("spectrum").is_some());
     let c0 = Campaign::parse(&spec(r#""dryden""#, 32), "vk0.toml").unwrap();
