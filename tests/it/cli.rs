@@ -119,7 +119,10 @@ fn cli_simulate_writes_parquet_and_reports() {
     let t = beaver_mc::dataset::parquet::f64_column(&batches, "time_s").unwrap();
     assert_eq!(t.len(), 251);
     assert!((t[250] - 5.0).abs() < 1e-12);
-    for ch in beaver_mc::sim::CHANNELS {
+    // Every channel of a run without rotational gusts, and not theirs (a run file as
+    // before them, column for column).
+    assert!(beaver_mc::dataset::parquet::f64_column(&batches, "pg_radps").is_none());
+    for ch in beaver_mc::sim::written_channels(false) {
         assert!(
             beaver_mc::dataset::parquet::f64_column(&batches, ch).is_some(),
             "missing column {ch}"

@@ -542,7 +542,7 @@ fn regress_initial_unedited_trim_file_is_the_default_run_bit_for_bit() {
     let a = run(&[], "a.parquet");
     let ics = p("trim.json");
     let b = run(&["--initial", &ics], "b.parquet");
-    for ch in beaver_mc::sim::CHANNELS {
+    for ch in beaver_mc::sim::written_channels(false) {
         let (x, y) = (f64_column(&a, ch).unwrap(), f64_column(&b, ch).unwrap());
         assert!(
             x.iter().zip(&y).all(|(u, v)| u.to_bits() == v.to_bits()),
@@ -711,7 +711,7 @@ fn campaign_initial_key_equals_the_trimmed_campaign() {
     assert_eq!(super::common::run_fresh(&ct, &b).failed(), 0);
     let (ra, _) = read_parquet(&a.join("runs/part-000000.parquet")).unwrap();
     let (rb, _) = read_parquet(&b.join("runs/part-000000.parquet")).unwrap();
-    for ch in beaver_mc::sim::CHANNELS.iter().skip(1) {
+    for ch in beaver_mc::sim::written_channels(false).iter().skip(1) {
         for s in ["mean", "var", "min", "max"] {
             let col = format!("{ch}_{s}");
             let (x, y) = (
