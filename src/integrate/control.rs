@@ -21,6 +21,19 @@ pub(super) struct Trial {
     pub(super) t_new: f64,
 }
 
+/// The probe of the starting-step estimate ([`Controller::initial_probe`]).
+#[derive(Debug, Clone, Copy)]
+pub(super) struct InitialProbe<const N: usize> {
+    /// The probe step.
+    h0: f64,
+    /// The weighted norm of f0.
+    d1: f64,
+    /// Where f is evaluated: t + h0 ...
+    pub(super) t1: f64,
+    /// ... and x + h0·f0.
+    pub(super) x1: SVector<f64, N>,
+}
+
 /// How an accepted step that was shortened to land on a stop informs the next proposal
 /// (a shortened step says little about the next one).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -137,7 +150,9 @@ impl Controller {
     }
 
     /// Hairer's starting step (HNW I, §II.4 "Starting step size") from (t, x) with
-    /// f0 = f(t, x), for a method of order `p`; one extra right-hand-side evaluation.
+    /// f0 = f(t, x), for a method of order `p`; one extra right-hand-side evaluation
+    /// (at the probe of [`Controller::initial_probe`], then
+    /// [`Controller::initial_finish`]; runs in lanes make the two halves themselves).
     #[allow(clippy::too_many_arguments)]
     pub(super) fn initial_step<const N: usize, S: System<N>>(
         &self,
@@ -149,26 +164,60 @@ impl Controller {
         p: u32,
         t_stop: f64,
     ) -> f64 {
+        let probe = self.initial_probe(t, x, f0, t_stop);
+        let f1 = eval(stats, sys, probe.t1, &probe.x1);
+        self.initial_finish(x, f0, &probe, &f1, p)
+    }
+
+    /// The weighted RMS norm of the starting-step estimate.
+    #[inline]
+    fn initial_rms<const N: usize>(&self, v: &SVector<f64, N>, x: &SVector<f64, N>) -> f64 {
         let (rtol, atol) = (self.rtol, self.atol);
-        let rms = |v: &SVector<f64, N>| {
-            (v.iter()
-                .zip(x.iter())
-                .map(|(a, b)| (a / (atol + rtol * b.abs())).powi(2))
-                .sum::<f64>()
-                / N as f64)
-                .sqrt()
-        };
-        let (d0, d1) = (rms(x), rms(f0));
+        (v.iter()
+            .zip(x.iter())
+            .map(|(a, b)| (a / (atol + rtol * b.abs())).powi(2))
+            .sum::<f64>()
+            / N as f64)
+            .sqrt()
+    }
+
+    /// The first half of [`Controller::initial_step`]: the explicit Euler probe
+    /// (t1, x1) = (t + h0, x + h0·f0) at which f is evaluated next.
+    pub(super) fn initial_probe<const N: usize>(
+        &self,
+        t: f64,
+        x: &SVector<f64, N>,
+        f0: &SVector<f64, N>,
+        t_stop: f64,
+    ) -> InitialProbe<N> {
+        let (d0, d1) = (self.initial_rms(x, x), self.initial_rms(f0, x));
         let mut h0 = if d0 < 1e-5 || d1 < 1e-5 {
             1e-6
         } else {
             0.01 * d0 / d1
         };
         h0 = h0.min(t_stop - t).min(self.max_step);
-        let x1 = x + f0 * h0;
-        let f1 = eval(stats, sys, t + h0, &x1);
-        let d2 = rms(&(f1 - f0)) / h0;
-        let dm = d1.max(d2);
+        InitialProbe {
+            h0,
+            d1,
+            t1: t + h0,
+            x1: x + f0 * h0,
+        }
+    }
+
+    /// The second half of [`Controller::initial_step`], from f1 = f(t1, x1) at the
+    /// probe: the starting step.
+    pub(super) fn initial_finish<const N: usize>(
+        &self,
+        x: &SVector<f64, N>,
+        f0: &SVector<f64, N>,
+        probe: &InitialProbe<N>,
+        f1: &SVector<f64, N>,
+        p: u32,
+    ) -> f64 {
+        let h0 = probe.h0;
+        let d2 = self.initial_rms(&(f1 - f0), x) / h0;
+        let dm = probe.d1.max(d2);
         let h1 = if dm <= 1e-15 {
             (h0 * 1e-3).max(1e-6)
         } else {

@@ -1,12 +1,12 @@
 //! Explicit Runge–Kutta steps over any [`Tableau`]: fixed step, or adaptive with the
 //! embedded error estimate and FSAL reuse.
 
-use super::control::{growth, ratio, AfterStop, Controller, Trial};
+use super::control::{growth, ratio, AfterStop, Controller, InitialProbe, Trial};
 use super::tableau::{self, ConstTableau, Tableau};
 use super::{
     all_finite, eval, EmbeddedStages, FixedStages, Method, Settings, Stats, StepError, System,
 };
-use crate::model::real::Real;
+use crate::model::real::{Lanes, Real, LANES};
 use nalgebra::SVector;
 
 /// A right-hand side on state arrays, for [`rk_stages_array`]. Implementations mark
@@ -75,6 +75,68 @@ pub(crate) fn rk_stages_array<T: Real, const M: usize, const S: usize, F: ConstT
     (x_new, err, k[S - 1])
 }
 
+/// A right-hand side of runs in SIMD lanes, each lane at its own time, for
+/// [`rk_stages_lanes`] (marked `#[inline(always)]` as [`ArrayRhs`]).
+pub(crate) trait LanesRhs<T, const M: usize> {
+    /// dx/dt of lane l at (t\[l\], lane l of x).
+    fn rhs_lanes(&self, t: [f64; LANES], x: &[T; M]) -> [T; M];
+}
+
+/// [`rk_stages_array`] for runs in lanes that each take a step of their own: lane l
+/// steps from t\[l\] to t_new\[l\] = t\[l\] + h\[l\]. Per lane the IEEE operations of
+/// [`rk_stages_array`] (h·a_ij formed per lane, then the same products and sums), so
+/// lane l equals the single run's step of (t\[l\], h\[l\]) bit for bit.
+#[inline(always)]
+pub(crate) fn rk_stages_lanes<T: Lanes, const M: usize, const S: usize, F: ConstTableau<S>>(
+    t: [f64; LANES],
+    t_new: [f64; LANES],
+    h: [f64; LANES],
+    x: &[T; M],
+    k0: [T; M],
+    rhs: &impl LanesRhs<T, M>,
+) -> ([T; M], [T; M], [T; M]) {
+    let tab = &F::TAB;
+    let h_times = |c: f64| T::from(std::array::from_fn(|l| h[l] * c));
+    let mut k = [k0; S];
+    for i in 1..S {
+        let mut xi = *x;
+        for (j, kj) in k.iter().enumerate().take(i) {
+            let a = tab.a[i][j];
+            if a != 0.0 {
+                let ha = h_times(a);
+                for n in 0..M {
+                    xi[n] = kj[n] * ha + xi[n];
+                }
+            }
+        }
+        let ti = std::array::from_fn(|l| {
+            if tab.c[i] == 1.0 {
+                t_new[l]
+            } else {
+                t[l] + tab.c[i] * h[l]
+            }
+        });
+        k[i] = rhs.rhs_lanes(ti, &xi);
+    }
+    let mut x_new = *x;
+    let mut err = [T::splat(0.0); M];
+    for (i, ki) in k.iter().enumerate() {
+        if tab.b[i] != 0.0 {
+            let hb = h_times(tab.b[i]);
+            for n in 0..M {
+                x_new[n] = ki[n] * hb + x_new[n];
+            }
+        }
+        if tab.e[i] != 0.0 {
+            let he = h_times(tab.e[i]);
+            for n in 0..M {
+                err[n] = ki[n] * he + err[n];
+            }
+        }
+    }
+    (x_new, err, k[S - 1])
+}
+
 /// The explicit Runge–Kutta stepper: the method's tableau (chosen by `method`), its
 /// stage storage (up to 7 stages) and the FSAL derivative at the current point. Fixed
 /// steps (euler, rk4; rk23/rk45/rk45-fehlberg given a step) take `h_fixed`; adaptive
@@ -91,6 +153,8 @@ pub(super) struct ErkStepper<const N: usize> {
     /// f(t, x) at the current point, valid when `f_valid`.
     f0: SVector<f64, N>,
     f_valid: bool,
+    /// Where a step made in lanes stands ([`ErkStepper::lane_need`]).
+    lane: LaneStep<N>,
 }
 
 impl<const N: usize> ErkStepper<N> {
@@ -104,6 +168,7 @@ impl<const N: usize> ErkStepper<N> {
             k: [SVector::zeros(); 7],
             f0: SVector::zeros(),
             f_valid: false,
+            lane: LaneStep::default(),
         }
     }
 
@@ -378,34 +443,225 @@ impl<const N: usize> ErkStepper<N> {
             let h0 = ctl.initial_step(stats, sys, *t, x, &f0, tab.order, t_stop);
             ctl.start(h0);
         }
-        let q = tab.err_order as f64;
         let mut grow_limit = 5.0;
         loop {
             let trial = ctl.trial(*t, t_stop);
             let (x_new, e) = stages(self, stats, sys, *t, x, &trial);
-            let finite = all_finite(&x_new);
-            let err = if finite {
-                ctl.err_norm(&e, x, &x_new)
-            } else {
-                f64::INFINITY
-            };
-            if ctl.accepts(stats, err, &trial, finite) {
-                let h_next = trial.h * ratio(growth(err, q), grow_limit);
-                ctl.accepted(&trial, h_next, AfterStop::KeepProposal);
-                if tab.fsal {
-                    self.f0 = self.k[S - 1];
-                    self.f_valid = true;
-                } else {
-                    self.f_valid = false;
-                }
-                *x = x_new;
-                *t = trial.t_new;
-                stats.accept(trial.h);
+            let (q, fsal) = (tab.err_order, tab.fsal);
+            if self.judge(
+                (q, fsal, S - 1),
+                ctl,
+                stats,
+                t,
+                x,
+                &trial,
+                x_new,
+                &e,
+                &mut grow_limit,
+            )? {
                 return Ok(());
             }
-            grow_limit = 1.0;
-            ctl.rejected(stats, *t, &trial, err, q, finite, 1.0)?;
         }
+    }
+
+    /// Accept or reject the trial step `trial` from (t, x) of a tableau with error order
+    /// q and the FSAL property `fsal`, with solution `x_new` and error estimate `e` (its
+    /// last stage in `k[last]`): on acceptance the
+    /// new point, the FSAL stage, the next proposal (growth at most `grow_limit`) and
+    /// `Ok(true)`; on rejection the next trial's step, `grow_limit` 1 and `Ok(false)`;
+    /// the controller's error when the run cannot go on.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn judge(
+        &mut self,
+        (q, fsal, last): (u32, bool, usize),
+        ctl: &mut Controller,
+        stats: &mut Stats,
+        t: &mut f64,
+        x: &mut SVector<f64, N>,
+        trial: &Trial,
+        x_new: SVector<f64, N>,
+        e: &SVector<f64, N>,
+        grow_limit: &mut f64,
+    ) -> Result<bool, StepError> {
+        let q = q as f64;
+        let finite = all_finite(&x_new);
+        let err = if finite {
+            ctl.err_norm(e, x, &x_new)
+        } else {
+            f64::INFINITY
+        };
+        if ctl.accepts(stats, err, trial, finite) {
+            let h_next = trial.h * ratio(growth(err, q), *grow_limit);
+            ctl.accepted(trial, h_next, AfterStop::KeepProposal);
+            if fsal {
+                self.f0 = self.k[last];
+                self.f_valid = true;
+            } else {
+                self.f_valid = false;
+            }
+            *x = x_new;
+            *t = trial.t_new;
+            stats.accept(trial.h);
+            return Ok(true);
+        }
+        *grow_limit = 1.0;
+        ctl.rejected(stats, *t, trial, err, q, finite, 1.0)?;
+        Ok(false)
+    }
+}
+
+/// What the next evaluation of an adaptive step made in lanes is
+/// ([`ErkStepper::lane_need`]).
+#[derive(Debug, Clone, Copy)]
+pub(crate) enum LaneNeed<const N: usize> {
+    /// f at the current point (the FSAL stage is stale).
+    F0,
+    /// f at the starting-step estimate's probe (t1, x1).
+    Start {
+        /// The probe's time.
+        t1: f64,
+        /// The probe's state.
+        x1: SVector<f64, N>,
+    },
+    /// The stages of a trial step of h to t_new, from the first stage
+    /// ([`ErkStepper::lane_f0`]).
+    Trial {
+        /// The step.
+        h: f64,
+        /// Its end (exactly the stop when it reaches it).
+        t_new: f64,
+    },
+}
+
+/// Where a lane stands inside one adaptive step (the locals of
+/// [`ErkStepper::adaptive_by`] kept between the evaluations made in lanes).
+#[derive(Debug, Clone, Copy)]
+pub(super) struct LaneStep<const N: usize> {
+    /// A step has begun (f0 and the start may be done, trials may have failed).
+    in_step: bool,
+    /// The growth limit of the step's next acceptance: 5, or 1 after a rejection.
+    grow_limit: f64,
+    /// The starting-step probe awaiting f(t1, x1).
+    probe: Option<InitialProbe<N>>,
+    /// The trial awaiting its stages.
+    trial: Option<Trial>,
+}
+
+impl<const N: usize> Default for LaneStep<N> {
+    fn default() -> Self {
+        LaneStep {
+            in_step: false,
+            grow_limit: 5.0,
+            probe: None,
+            trial: None,
+        }
+    }
+}
+
+impl<const N: usize> ErkStepper<N> {
+    /// The tableau's (order, error order, FSAL, stages) of an adaptive method.
+    fn lane_tab(&self) -> (u32, u32, bool, usize) {
+        fn of<const S: usize>(t: &Tableau<S>) -> (u32, u32, bool, usize) {
+            (t.order, t.err_order, t.fsal, S)
+        }
+        match self.method {
+            Method::Rk23 => of(&tableau::BS23),
+            Method::Rk45 => of(&tableau::DOPRI5),
+            Method::Rk45Fehlberg => of(&tableau::RKF45),
+            _ => unreachable!("lanes step the adaptive explicit methods only"),
+        }
+    }
+
+    /// The next evaluation the step from (t, x) towards `t_stop` needs, in the order of
+    /// [`ErkStepper::adaptive_by`]: f0 when stale, the starting step's probe when there
+    /// is no proposal, then trials until one is accepted.
+    pub(super) fn lane_need(
+        &mut self,
+        ctl: &Controller,
+        t: f64,
+        x: &SVector<f64, N>,
+        t_stop: f64,
+    ) -> LaneNeed<N> {
+        if !self.lane.in_step {
+            self.lane = LaneStep {
+                in_step: true,
+                ..LaneStep::default()
+            };
+        }
+        if !self.f_valid {
+            return LaneNeed::F0;
+        }
+        if !ctl.has_proposal() {
+            let probe = ctl.initial_probe(t, x, &self.f0, t_stop);
+            self.lane.probe = Some(probe);
+            return LaneNeed::Start {
+                t1: probe.t1,
+                x1: probe.x1,
+            };
+        }
+        let trial = ctl.trial(t, t_stop);
+        self.lane.trial = Some(trial);
+        LaneNeed::Trial {
+            h: trial.h,
+            t_new: trial.t_new,
+        }
+    }
+
+    /// f at the current point, asked for by [`LaneNeed::F0`] (counted).
+    pub(super) fn lane_set_f0(&mut self, stats: &mut Stats, f0: SVector<f64, N>) {
+        stats.rhs_evals += 1;
+        self.f0 = f0;
+        self.f_valid = true;
+    }
+
+    /// The first stage of the next trial: f at the current point.
+    pub(super) fn lane_f0(&self) -> &SVector<f64, N> {
+        &self.f0
+    }
+
+    /// f at the probe of [`LaneNeed::Start`] (counted): the controller starts with
+    /// the estimated step.
+    pub(super) fn lane_start(
+        &mut self,
+        ctl: &mut Controller,
+        stats: &mut Stats,
+        x: &SVector<f64, N>,
+        f1: &SVector<f64, N>,
+    ) {
+        stats.rhs_evals += 1;
+        let probe = self.lane.probe.take().expect("a probe is pending");
+        let (order, ..) = self.lane_tab();
+        let h0 = ctl.initial_finish(x, &self.f0, &probe, f1, order);
+        ctl.start(h0);
+    }
+
+    /// The stages of [`LaneNeed::Trial`] (x_new, error, last stage; the S − 1
+    /// evaluations after f0 counted here): accepted (`Ok(true)`, (t, x) advanced) or
+    /// rejected (`Ok(false)`), as [`ErkStepper::adaptive_by`] judges.
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn lane_judge(
+        &mut self,
+        ctl: &mut Controller,
+        stats: &mut Stats,
+        t: &mut f64,
+        x: &mut SVector<f64, N>,
+        x_new: SVector<f64, N>,
+        e: &SVector<f64, N>,
+        k_last: SVector<f64, N>,
+    ) -> Result<bool, StepError> {
+        let trial = self.lane.trial.take().expect("a trial is pending");
+        let (_, err_order, fsal, s) = self.lane_tab();
+        stats.rhs_evals += s as u64 - 1;
+        self.k[s - 1] = k_last;
+        let mut grow = self.lane.grow_limit;
+        let tab = (err_order, fsal, s - 1);
+        let r = self.judge(tab, ctl, stats, t, x, &trial, x_new, e, &mut grow);
+        self.lane.grow_limit = grow;
+        if matches!(r, Ok(true) | Err(_)) {
+            self.lane.in_step = false;
+        }
+        r
     }
 }
 

@@ -37,7 +37,7 @@ use adams::AdamsStepper;
 use bdf::BdfStepper;
 use control::Controller;
 use erk::ErkStepper;
-pub(crate) use erk::{rk_stages_array, ArrayRhs};
+pub(crate) use erk::{rk_stages_array, rk_stages_lanes, ArrayRhs, LaneNeed, LanesRhs};
 pub use settings::{Method, MinStepPolicy, Settings};
 
 use crate::error::Result;
@@ -312,6 +312,60 @@ where
         t_stop: f64,
     ) -> Result<(), StepError> {
         self.step(sys, t, x, t_stop)
+    }
+
+    /// A step made in lanes, one evaluation at a time (the caller makes the
+    /// evaluations of several runs together): what the step from (t, x) towards
+    /// `t_stop` (> t) needs next. Answer with [`Solver::lane_set_f0`],
+    /// [`Solver::lane_start`] or [`Solver::lane_judge`]; the arithmetic, statistics and
+    /// errors are those of [`Solver::step_own_stages`].
+    pub(crate) fn lane_need(&mut self, t: f64, x: &SVector<f64, N>, t_stop: f64) -> LaneNeed<N> {
+        match &mut self.family {
+            Family::Erk(s) => s.lane_need(&self.ctl, t, x, t_stop),
+            _ => unreachable!("lanes step the adaptive explicit methods only"),
+        }
+    }
+
+    /// f at the current point ([`LaneNeed::F0`]).
+    pub(crate) fn lane_set_f0(&mut self, f0: SVector<f64, N>) {
+        if let Family::Erk(s) = &mut self.family {
+            s.lane_set_f0(&mut self.stats, f0);
+        }
+    }
+
+    /// The first stage of the pending trial ([`LaneNeed::Trial`]): f at the current
+    /// point.
+    pub(crate) fn lane_f0(&self) -> &SVector<f64, N> {
+        match &self.family {
+            Family::Erk(s) => s.lane_f0(),
+            _ => unreachable!("lanes step the adaptive explicit methods only"),
+        }
+    }
+
+    /// f1 at the starting step's probe ([`LaneNeed::Start`]) from the current x.
+    pub(crate) fn lane_start(&mut self, x: &SVector<f64, N>, f1: &SVector<f64, N>) {
+        if let Family::Erk(s) = &mut self.family {
+            s.lane_start(&mut self.ctl, &mut self.stats, x, f1);
+        }
+    }
+
+    /// The pending trial's stages from (t, x): solution, error estimate and last stage.
+    /// `Ok(true)` when accepted ((t, x) advanced), `Ok(false)` when rejected (the next
+    /// [`Solver::lane_need`] is the retry).
+    pub(crate) fn lane_judge(
+        &mut self,
+        t: &mut f64,
+        x: &mut SVector<f64, N>,
+        x_new: SVector<f64, N>,
+        err: &SVector<f64, N>,
+        k_last: SVector<f64, N>,
+    ) -> Result<bool, StepError> {
+        match &mut self.family {
+            Family::Erk(s) => {
+                s.lane_judge(&mut self.ctl, &mut self.stats, t, x, x_new, err, k_last)
+            }
+            _ => unreachable!("lanes step the adaptive explicit methods only"),
+        }
     }
 
     /// Integrate from (t, x) to exactly `t_stop`.

@@ -26,6 +26,11 @@ fn assert_same(a: &RunOutput, b: &RunOutput, what: &str) {
 /// Runs `n` replicates of `base` in lanes and alone, asserts equality; returns how many
 /// were made in lanes.
 fn check(base: &RunSpec, n: u64, what: &str) -> usize {
+    check_outputs(base, n, what).1
+}
+
+/// [`check`], also returning the outputs (the single runs').
+fn check_outputs(base: &RunSpec, n: u64, what: &str) -> (Vec<RunOutput>, usize) {
     assert!(batchable(base), "{what}");
     let tp = trim(&beaver_mc::model::Beaver::fdc(), &base.trim).unwrap();
     let specs: Vec<RunSpec> = (0..n)
@@ -36,11 +41,13 @@ fn check(base: &RunSpec, n: u64, what: &str) -> usize {
         .collect();
     let (many, in_lanes) = simulate_many_counted(&specs, &tp).unwrap();
     assert_eq!(many.len(), specs.len());
+    let mut singles = Vec::new();
     for (s, m) in specs.iter().zip(&many) {
         let one = simulate_from(s, &tp).unwrap();
         assert_same(m, &one, &format!("{what}, replicate {}", s.replicate));
+        singles.push(one);
     }
-    in_lanes
+    (singles, in_lanes)
 }
 
 /// The reference OLOOP2 run (rk4, held noise), 6 replicates: 4 in lanes, 2 alone.
@@ -107,4 +114,39 @@ fn batch_with_a_failing_lane_equals_single_runs() {
         .collect();
     assert!(statuses.contains(&Status::EnvelopeExceeded), "{statuses:?}");
     assert_eq!(check(&base, 4, "failing lane"), 0, "made one by one");
+}
+
+/// Summary of the outputs' statuses and statistics, for the tests' diagnostics.
+fn summary(outs: &[RunOutput]) -> Vec<String> {
+    outs.iter()
+        .map(|o| {
+            format!(
+                "{:?} t={} steps={} rej={} clamp={} evals={} restarts={} | {}",
+                o.status,
+                o.t_end_s,
+                o.stats.steps,
+                o.stats.rejected,
+                o.stats.clamped_min_step,
+                o.stats.rhs_evals,
+                o.stats.restarts,
+                o.message
+            )
+        })
+        .collect()
+}
+
+#[test]
+fn explore_adaptive() {
+    for m in [Method::Rk23, Method::Rk45, Method::Rk45Fehlberg] {
+        let base = RunSpec {
+            integrator: Settings {
+                method: m,
+                ..Settings::default()
+            },
+            duration_s: 5.0,
+            ..RunSpec::default()
+        };
+        let (o, n) = check_outputs(&base, 4, "explore");
+        eprintln!("{m} {n} {:#?}", summary(&o));
+    }
 }
