@@ -1,12 +1,14 @@
 //! The reference OLOOP2 run, four replicates in SIMD lanes, in a loop, for profilers:
-//! `cargo run --release --example ref_lanes -- 5 [psd]`.
+//! `cargo run --release --example ref_lanes -- 5 [psd] [rk45]` (`rk45`: the thesis'
+//! integrator, rtol = atol = 1e-7, each lane with its own steps; else rk4 at 0.01 s).
 use beaver_mc::integrate::{Method, Settings};
 use beaver_mc::sim::batch::simulate_many_counted;
 use beaver_mc::sim::RunSpec;
 fn main() {
     // `… N psd` also computes the Welch PSD (nperseg 1024) of every channel, as the
     // reference-run bench does.
-    let with_psd = std::env::args().nth(2).as_deref() == Some("psd");
+    let with_psd = std::env::args().skip(2).any(|a| a == "psd");
+    let rk45 = std::env::args().skip(2).any(|a| a == "rk45");
     let mut welch =
         beaver_mc::stats::Welch::new(beaver_mc::stats::WelchConfig::half_overlap(1024)).unwrap();
     let mut psd = vec![0.0; 513];
@@ -15,7 +17,11 @@ fn main() {
         .and_then(|s| s.parse().ok())
         .unwrap_or(5);
     let base = RunSpec {
-        integrator: Settings::fixed(Method::Rk4, 0.01),
+        integrator: if rk45 {
+            Settings::default()
+        } else {
+            Settings::fixed(Method::Rk4, 0.01)
+        },
         ..RunSpec::default()
     };
     let tp = beaver_mc::trim::trim(&beaver_mc::model::Beaver::fdc(), &base.trim).unwrap();

@@ -586,16 +586,16 @@ struct LaneLoop {
     message: String,
     /// Ended (completed or failed): the lane takes no further part.
     done: bool,
-    rec: Recorder,
+    /// The lane is at an output time whose record is still to be made: the lanes'
+    /// records of one time are made together ([`record_due`]).
+    record_due: bool,
 }
 
 impl LaneLoop {
     /// The loop's start: the first noise sample, the record at t = 0 and the first
     /// segment.
-    fn start(plan: &LoopPlan, a: &mut Aircraft, z: Z) -> Result<Self> {
+    fn start(plan: &LoopPlan, a: &mut Aircraft, z: Z, rec: &mut Recorder) -> Result<Self> {
         let solver = Solver::<NZ>::new(plan.spec.integrator)?;
-        let n_out = (plan.t_end * plan.spec.output_rate_hz + 1e-9).floor() as usize + 1;
-        let mut rec = Recorder::with_capacity(n_out, Plant::predicts(a));
         if Plant::noise(a).is_some() {
             if plan.per_step {
                 Plant::per_step(a, solver.proposed_step());
@@ -603,7 +603,7 @@ impl LaneLoop {
                 Plant::held(a, 0, 0.0);
             }
         }
-        Plant::record(a, 0.0, &z, std::slice::from_mut(&mut rec));
+        Plant::record(a, 0.0, &z, std::slice::from_mut(rec));
         let mut me = LaneLoop {
             solver,
             z,
@@ -618,15 +618,15 @@ impl LaneLoop {
             status: Status::Completed,
             message: String::new(),
             done: false,
-            rec,
+            record_due: false,
         };
-        me.next_segment(plan, a);
+        me.next_segment(plan, a, rec);
         Ok(me)
     }
 
     /// From the head of the outer loop: the next segment with a step to take, or the
     /// end of the run.
-    fn next_segment(&mut self, plan: &LoopPlan, a: &mut Aircraft) {
+    fn next_segment(&mut self, plan: &LoopPlan, a: &mut Aircraft, rec: &mut Recorder) {
         loop {
             let t = self.t;
             if !(t < plan.t_end && !same(t, plan.t_end)) {
@@ -644,12 +644,12 @@ impl LaneLoop {
                 self.t_before = t;
                 return;
             }
-            self.end_segment(plan, a);
+            self.end_segment(plan, a, rec);
         }
     }
 
     /// At the stop: the noise sample, input edges, restart, record.
-    fn end_segment(&mut self, plan: &LoopPlan, a: &mut Aircraft) {
+    fn end_segment(&mut self, plan: &LoopPlan, a: &mut Aircraft, rec: &mut Recorder) {
         let mut restart = false;
         if same(self.t_noise, self.t_stop) {
             Plant::held(a, self.k_noise, self.t);
@@ -664,8 +664,18 @@ impl LaneLoop {
             self.solver.discontinuity();
         }
         if same(self.t_out, self.t_stop) {
-            Plant::record(a, self.t, &self.z, std::slice::from_mut(&mut self.rec));
+            // Another record due at this time (stops at the same time): that first.
+            self.record_now(a, rec);
+            self.record_due = true;
             self.k_out += 1;
+        }
+    }
+
+    /// The record due, if any, made alone.
+    fn record_now(&mut self, a: &Aircraft, rec: &mut Recorder) {
+        if self.record_due {
+            Plant::record(a, self.t, &self.z, std::slice::from_mut(rec));
+            self.record_due = false;
         }
     }
 
@@ -678,7 +688,7 @@ impl LaneLoop {
 
     /// After an accepted step: the step budget, the envelope, per-step noise, then
     /// the next step of the segment or the stop.
-    fn after_step(&mut self, plan: &LoopPlan, a: &mut Aircraft) {
+    fn after_step(&mut self, plan: &LoopPlan, a: &mut Aircraft, rec: &mut Recorder) {
         let t = self.t;
         let taken = self.solver.stats().steps + self.solver.stats().rejected;
         if taken >= super::limits::STEP_BUDGET {
@@ -702,8 +712,8 @@ impl LaneLoop {
         if t < self.t_stop {
             return;
         }
-        self.end_segment(plan, a);
-        self.next_segment(plan, a);
+        self.end_segment(plan, a, rec);
+        self.next_segment(plan, a, rec);
     }
 
     /// The failed step's status and message.
@@ -719,6 +729,32 @@ impl LaneLoop {
 
 /// For each lane in `want`, its (t, z); the lanes not wanted take those of the first
 /// wanted lane (their results are dropped), so no lane computes on an ended run's state.
+/// The records due at the end of an iteration: the four lanes' in one lane-wise call
+/// when all four are due at the same time and keep no predictions ([`Plant::record`] of
+/// the batch: per lane the single run's record), else each alone. Nothing changes a
+/// lane's (t, z) or noise between its stop and this.
+fn record_due(sys: &Batch, runs: &mut [LaneLoop], recs: &mut [Recorder]) {
+    let t0 = runs[0].t;
+    let together = runs
+        .iter()
+        .all(|r| r.record_due && r.t.to_bits() == t0.to_bits())
+        && !Plant::predicts(&sys.lanes[0]);
+    if together {
+        let mut z = ZB::zeros();
+        for (l, r) in runs.iter_mut().enumerate() {
+            for i in 0..NZ {
+                z[LANES * i + l] = r.z[i];
+            }
+            r.record_due = false;
+        }
+        Plant::record(sys, t0, &z, recs);
+    } else {
+        for ((r, a), rec) in runs.iter_mut().zip(&sys.lanes).zip(recs) {
+            r.record_now(a, rec);
+        }
+    }
+}
+
 fn fill<V: Copy>(want: [bool; LANES], v: [V; LANES]) -> [V; LANES] {
     let donor = want.iter().position(|&w| w).map_or(v[0], |l| v[l]);
     std::array::from_fn(|l| if want[l] { v[l] } else { donor })
@@ -757,9 +793,14 @@ fn integrate_adaptive_lanes(
             .map(|(_, dt)| dt),
         per_step: noise.is_some_and(|(m, _)| m != NoiseMode::Held),
     };
+    let n_out = (t_end * spec.output_rate_hz + 1e-9).floor() as usize + 1;
+    let predicts = Plant::predicts(&sys.lanes[0]);
+    let mut recs: Vec<Recorder> = (0..LANES)
+        .map(|_| Recorder::with_capacity(n_out, predicts))
+        .collect();
     let mut runs = Vec::with_capacity(LANES);
-    for (a, z) in sys.lanes.iter_mut().zip(z0) {
-        runs.push(LaneLoop::start(&plan, a, z)?);
+    for ((a, z), rec) in sys.lanes.iter_mut().zip(z0).zip(recs.iter_mut()) {
+        runs.push(LaneLoop::start(&plan, a, z, rec)?);
     }
     let tab = spec.integrator.method;
     loop {
@@ -824,7 +865,12 @@ fn integrate_adaptive_lanes(
             Method::Rk45Fehlberg => sys.trial_lanes::<6, Rkf45Tab>(t, t_new, h, &z, &k0),
             m => unreachable!("{m} is not stepped in lanes"),
         };
-        for (l, (r, a)) in runs.iter_mut().zip(sys.lanes.iter_mut()).enumerate() {
+        for (l, ((r, a), rec)) in runs
+            .iter_mut()
+            .zip(sys.lanes.iter_mut())
+            .zip(recs.iter_mut())
+            .enumerate()
+        {
             if !live[l] {
                 continue;
             }
@@ -832,16 +878,18 @@ fn integrate_adaptive_lanes(
                 .solver
                 .lane_judge(&mut r.t, &mut r.z, x_new[l], &err[l], k_last[l])
             {
-                Ok(true) => r.after_step(&plan, a),
+                Ok(true) => r.after_step(&plan, a, rec),
                 Ok(false) => {}
                 Err(e) => r.step_failed(e),
             }
         }
+        record_due(sys, &mut runs, &mut recs);
     }
     Ok(runs
         .into_iter()
-        .map(|r| {
-            let (channels, predicted_ms) = r.rec.finish();
+        .zip(recs)
+        .map(|(r, rec)| {
+            let (channels, predicted_ms) = rec.finish();
             RunOutput {
                 status: r.status,
                 message: r.message,

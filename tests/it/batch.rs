@@ -171,8 +171,9 @@ fn differ<T: PartialEq>(outs: &[RunOutput], f: impl Fn(&RunOutput) -> T) -> bool
 /// rejections, a different number in each lane.
 ///
 /// Caught (mutated, run, reverted): every lane stepping with lane 0's h in
-/// `rk_stages_lanes` (rk23: channels differ from sample 1); the growth limit not reset
-/// to 5 at each step (rk23: statistics differ).
+/// `rk_stages_lanes`; the growth limit of a lane not reset to 5 at each step
+/// (`lane_need`: rk23's statistics differ); the f0 evaluation's result given to every
+/// live lane, not only to those that asked (the others got another lane's derivative).
 #[test]
 fn adaptive_lanes_equal_single_runs_for_each_method() {
     for m in [Method::Rk23, Method::Rk45, Method::Rk45Fehlberg] {
@@ -194,9 +195,9 @@ fn adaptive_lanes_equal_single_runs_for_each_method() {
 /// in each lane, so the lanes are at different times within an iteration — each equal
 /// to its single run (oracle) bit for bit.
 ///
-/// Caught (mutated, run, reverted): lane 0's h in every lane; the F0 evaluation
-/// applied to every live lane, not only to those whose FSAL stage was stale (the
-/// evaluation counts differ).
+/// Caught (mutated, run, reverted): lane 0's h in every lane; the f0 evaluation's
+/// result given to every live lane, not only to those whose FSAL stage was stale
+/// (steps and rejections differ).
 #[test]
 fn adaptive_lanes_out_of_step_equal_single_runs() {
     for m in [Method::Rk45, Method::Rk23] {
@@ -220,8 +221,10 @@ fn adaptive_lanes_out_of_step_equal_single_runs() {
 /// step_size_too_small at its own time while the others go on. Oracle: the single runs,
 /// bit for bit (statuses and messages included).
 ///
-/// Caught (mutated, run, reverted): a failed lane left live (its loop stepped on after
-/// the error: statistics and records differ).
+/// Caught (mutated, run, reverted): lane 0's h in every lane; the f0 result given to
+/// every live lane. Not caught, and harmless: leaving the acceptance loop after a
+/// lane's failure (the later lanes' trials are then made again, identically, in the
+/// next iteration).
 #[test]
 fn adaptive_lanes_at_the_min_step_equal_single_runs() {
     let mut base = adaptive(Method::Rk23, 1e-7, 5.0);
@@ -281,8 +284,8 @@ fn adaptive_lanes_with_inputs_and_gusts_equal_single_runs() {
 /// 0.24 s, the other three complete). Oracle: the single runs, bit for bit (statuses
 /// and messages included).
 ///
-/// Caught (mutated, run, reverted): an ended lane not masked out of the acceptance
-/// (its loop goes on: statistics and records differ).
+/// Caught (mutated, run, reverted): a lane outside the envelope left live (its status
+/// set but its loop going on: t_end and statistics differ).
 #[test]
 fn adaptive_lanes_that_end_early_equal_single_runs() {
     let mut base = adaptive(Method::Rk45, 1e-7, 20.0);
@@ -328,7 +331,8 @@ fn adaptive_lanes_that_end_early_equal_single_runs() {
 /// bit for bit (predictions included).
 ///
 /// Caught (mutated, run, reverted): the hold of the sample passed to the predictor
-/// measured from the segment's start instead of the step's (`predicted_ms` differ).
+/// measured from the segment's start instead of the step's (`t_before` not moved on
+/// after an accepted step).
 #[test]
 fn adaptive_lanes_with_per_step_noise_equal_single_runs() {
     for noise in [
@@ -348,6 +352,7 @@ fn adaptive_lanes_with_per_step_noise_equal_single_runs() {
 
 /// Four runs that are not of one cell (here: two tolerances) are made one by one, each
 /// equal to its single run (oracle).
+
 #[test]
 fn adaptive_runs_of_mixed_cells_are_made_alone() {
     let base = adaptive(Method::Rk45, 1e-7, 2.0);
