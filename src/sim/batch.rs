@@ -629,7 +629,9 @@ impl LaneLoop {
     fn next_segment(&mut self, plan: &LoopPlan, a: &mut Aircraft, rec: &mut Recorder) {
         loop {
             let t = self.t;
-            if !(t < plan.t_end && !same(t, plan.t_end)) {
+            // The condition of `integrate`'s outer loop, as written there.
+            let go_on = t < plan.t_end && !same(t, plan.t_end);
+            if !go_on {
                 self.done = true;
                 return;
             }

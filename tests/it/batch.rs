@@ -352,6 +352,9 @@ fn adaptive_lanes_with_per_step_noise_equal_single_runs() {
 
 /// Four runs that are not of one cell (here: two tolerances) are made one by one, each
 /// equal to its single run (oracle).
+///
+/// Caught (mutated, run, reverted): the one-cell check of `simulate_lanes` dropped (the
+/// lanes then all take the first run's tolerances).
 
 #[test]
 fn adaptive_runs_of_mixed_cells_are_made_alone() {
