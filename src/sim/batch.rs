@@ -11,6 +11,13 @@
 //! bit (tested). When a lane leaves the envelope or diverges, the batch is abandoned and
 //! its runs are made one by one, so statuses and messages are the scalar ones too.
 //!
+//! Adaptive explicit methods (rk23, rk45, rk45-fehlberg) take steps of their own in
+//! each run; four such runs of a cell are made in lanes too, each lane keeping the
+//! whole state of its run's integration loop (`LaneLoop`: time, solver, stops, noise,
+//! record, status), the lanes advancing in lockstep iterations of lane-wise evaluations
+//! (`integrate_adaptive_lanes`). There a lane that fails simply ends; the others go
+//! on, and every output equals its single run bit for bit (tested).
+//!
 //! The batch computes its steps itself (`FixedStages::fixed_stages`: all stages, the
 //! model inlined, in one function compiled with AVX when the CPU has it) and leaves the
 //! step policy and statistics to the solver (`Solver::step_own_fixed`). The stages are
@@ -40,9 +47,10 @@ use nalgebra::SVector;
 pub const NB: usize = NZ * LANES;
 type ZB = SVector<f64, NB>;
 
-/// Can runs of `spec` be made in lanes? Fixed-step euler or rk4; no turbulence, or held
-/// noise through constant-coefficient Dryden filters (the von Kármán filters are
-/// evaluated per run in closed form, [`super::turb`]).
+/// Can runs of `spec` be made in lanes? Fixed-step euler or rk4 with no turbulence or
+/// held noise through constant-coefficient Dryden filters (the von Kármán filters are
+/// evaluated per run in closed form, [`super::turb`]); adaptive rk23, rk45 or
+/// rk45-fehlberg with no turbulence or held or per-step noise through those filters.
 pub fn batchable(spec: &RunSpec) -> bool {
     let fixed = matches!(spec.integrator.method, Method::Euler | Method::Rk4)
         && spec.integrator.step.is_some();
