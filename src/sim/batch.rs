@@ -84,7 +84,8 @@ fn adaptive(spec: &RunSpec) -> bool {
 fn turb_per_lane_ok(spec: &RunSpec) -> bool {
     match &spec.turbulence {
         None => true,
-        Some(t) => t.filter == FilterVariant::Constant && t.spectrum.is_dryden(),
+        // Rotational gusts add states the lanes do not carry ([`super::NZR`]).
+        Some(t) => t.filter == FilterVariant::Constant && t.spectrum.is_dryden() && !t.rotational,
     }
 }
 
@@ -605,14 +606,14 @@ impl LaneLoop {
     /// segment.
     fn start(plan: &LoopPlan, a: &mut Aircraft, z: Z, rec: &mut Recorder) -> Result<Self> {
         let solver = Solver::<NZ>::new(plan.spec.integrator)?;
-        if Plant::noise(a).is_some() {
+        if a.noise().is_some() {
             if plan.per_step {
-                Plant::per_step(a, solver.proposed_step());
+                a.per_step(solver.proposed_step());
             } else {
-                Plant::held(a, 0, 0.0);
+                a.held(0, 0.0);
             }
         }
-        Plant::record(a, 0.0, &z, std::slice::from_mut(rec));
+        Plant::<NZ>::record(a, 0.0, &z, std::slice::from_mut(rec));
         let mut me = LaneLoop {
             solver,
             z,
@@ -650,7 +651,7 @@ impl LaneLoop {
                 .map_or(f64::INFINITY, |dt| self.k_noise as f64 * dt);
             let t_ev = plan.events.get(self.k_ev).copied().unwrap_or(f64::INFINITY);
             self.t_stop = self.t_out.min(self.t_noise).min(t_ev).min(plan.t_end);
-            Plant::set_t_mid(a, 0.5 * (t + self.t_stop));
+            a.set_t_mid(0.5 * (t + self.t_stop));
             if t < self.t_stop {
                 self.t_before = t;
                 return;
@@ -663,7 +664,7 @@ impl LaneLoop {
     fn end_segment(&mut self, plan: &LoopPlan, a: &mut Aircraft, rec: &mut Recorder) {
         let mut restart = false;
         if same(self.t_noise, self.t_stop) {
-            Plant::held(a, self.k_noise, self.t);
+            a.held(self.k_noise, self.t);
             self.k_noise += 1;
             restart = true;
         }
@@ -685,7 +686,7 @@ impl LaneLoop {
     /// The record due, if any, made alone.
     fn record_now(&mut self, a: &Aircraft, rec: &mut Recorder) {
         if self.record_due {
-            Plant::record(a, self.t, &self.z, std::slice::from_mut(rec));
+            Plant::<NZ>::record(a, self.t, &self.z, std::slice::from_mut(rec));
             self.record_due = false;
         }
     }
@@ -710,13 +711,13 @@ impl LaneLoop {
                 ),
             );
         }
-        if let Some(v) = Plant::check(a, &self.z, &plan.spec.envelope) {
+        if let Some(v) = Plant::<NZ>::check(a, &self.z, &plan.spec.envelope) {
             return self.fail(v.status, format!("{} at t = {t:.4} s", v.why));
         }
         if plan.per_step {
-            Plant::per_step_taken(a, t - self.t_before);
+            a.per_step_taken(t - self.t_before);
             let h = self.solver.proposed_step();
-            Plant::per_step(a, h);
+            a.per_step(h);
             self.solver.discontinuity();
         }
         self.t_before = t;
@@ -749,7 +750,7 @@ fn record_due(sys: &Batch, runs: &mut [LaneLoop], recs: &mut [Recorder]) {
     let together = runs
         .iter()
         .all(|r| r.record_due && r.t.to_bits() == t0.to_bits())
-        && !Plant::predicts(&sys.lanes[0]);
+        && !sys.lanes[0].predicts();
     if together {
         let mut z = ZB::zeros();
         for (l, r) in runs.iter_mut().enumerate() {
@@ -793,7 +794,7 @@ fn integrate_adaptive_lanes(
         .collect();
     events.sort_by(f64::total_cmp);
     events.dedup();
-    let noise = Plant::noise(&sys.lanes[0]);
+    let noise = sys.lanes[0].noise();
     let plan = LoopPlan {
         spec,
         events,
@@ -805,7 +806,7 @@ fn integrate_adaptive_lanes(
         per_step: noise.is_some_and(|(m, _)| m != NoiseMode::Held),
     };
     let n_out = (t_end * spec.output_rate_hz + 1e-9).floor() as usize + 1;
-    let predicts = Plant::predicts(&sys.lanes[0]);
+    let predicts = sys.lanes[0].predicts();
     let mut recs: Vec<Recorder> = (0..LANES)
         .map(|_| Recorder::with_capacity(n_out, predicts))
         .collect();
@@ -948,7 +949,7 @@ mod tests {
             let mut sa = Solver::<NB>::new(specs[0].integrator).unwrap();
             let mut sb = Solver::<NB>::new(specs[0].integrator).unwrap();
             for k in 0..300u64 {
-                Plant::held(&mut sys, k, ta);
+                sys.held(k, ta);
                 let t_stop = (k + 1) as f64 * h;
                 sys.set_t_mid(0.5 * (ta + t_stop));
                 sa.step(&mut sys, &mut ta, &mut za, t_stop).unwrap();
