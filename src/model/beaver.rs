@@ -258,10 +258,8 @@ impl Beaver {
         let m_ = qs * CBAR_M * (cm_a + cm_p);
         let nn = qs * B_M * (cn_a + cn_p);
 
-        let (sa, ca) = alpha.sin_cos();
-        let (sb, cb) = beta.sin_cos();
-        let (st, ct) = theta.sin_cos();
-        let (sphi, cphi) = phi.sin_cos();
+        // α, β, θ, φ together (for one run: on SIMD lanes, the same bits as one by one).
+        let [(sa, ca), (sb, cb), (st, ct), (sphi, cphi)] = T::sin_cos4([alpha, beta, theta, phi]);
         let (spsi, cpsi) = psi.sin_cos();
 
         // Gravity and Fwind (docs/design/model.md §6.1).

@@ -25,6 +25,13 @@ pub trait Real:
     fn splat(c: f64) -> Self;
     /// (sin x, cos x) as [`super::trig::sin_cos`].
     fn sin_cos(self) -> (Self, Self);
+    /// [`Real::sin_cos`] of four values, each the same bits as alone. For `f64` the four
+    /// angles go through the kernels on SIMD lanes at once (one evaluation of the
+    /// polynomials instead of four); lane types take them one after another.
+    #[inline(always)]
+    fn sin_cos4(a: [Self; 4]) -> [(Self, Self); 4] {
+        a.map(Self::sin_cos)
+    }
     /// Does `pred` hold for every lane's value?
     fn all_lanes(self, pred: impl Fn(f64) -> bool) -> bool;
     /// `f` of each lane's value.
@@ -42,6 +49,12 @@ impl Real for f64 {
     #[inline(always)]
     fn sin_cos(self) -> (Self, Self) {
         super::trig::sin_cos(self)
+    }
+    #[inline(always)]
+    fn sin_cos4(a: [f64; 4]) -> [(f64, f64); 4] {
+        // On [`F64x4`] (two SSE2 registers; VEX-encoded inside the model's AVX frame): a
+        // nested AVX dispatch here cost more than the 256-bit registers saved.
+        sin_cos4_on::<F64x4>(a)
     }
     #[inline(always)]
     fn all_lanes(self, pred: impl Fn(f64) -> bool) -> bool {
@@ -379,6 +392,15 @@ fn lanes_sin_cos<T: Real>(x: T, a: [f64; LANES], wrap: fn([f64; LANES]) -> T) ->
         }
         (wrap(s), wrap(c))
     }
+}
+
+/// (sin, cos) of the four values `a` on the lanes of `T` (lane i: the bits of
+/// [`super::trig::sin_cos`] of `a[i]`, by [`lanes_sin_cos`]).
+#[inline(always)]
+fn sin_cos4_on<T: Lanes>(a: [f64; LANES]) -> [(f64, f64); LANES] {
+    let (s, c) = lanes_sin_cos(T::from(a), a, T::from);
+    let (s, c): ([f64; LANES], [f64; LANES]) = (s.into(), c.into());
+    std::array::from_fn(|i| (s[i], c[i]))
 }
 
 /// [`Real::gather`] for lanes of values `a`: the four rows, transposed.
