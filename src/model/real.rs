@@ -30,7 +30,15 @@ pub trait Real:
     /// polynomials instead of four); lane types take them one after another.
     #[inline(always)]
     fn sin_cos4(a: [Self; 4]) -> [(Self, Self); 4] {
-        a.map(Self::sin_cos)
+        // Written out, not `a.map(Self::sin_cos)`: `map` is not inlined into the AVX
+        // frame of the lane batch, and the AVX lane operations then run out of line
+        // (measured: the lane run 1.86× the instructions).
+        [
+            a[0].sin_cos(),
+            a[1].sin_cos(),
+            a[2].sin_cos(),
+            a[3].sin_cos(),
+        ]
     }
     /// Does `pred` hold for every lane's value?
     fn all_lanes(self, pred: impl Fn(f64) -> bool) -> bool;
