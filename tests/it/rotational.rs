@@ -269,3 +269,51 @@ fn cli_rotational_refuses_what_it_does_not_support() {
         "{e}"
     );
 }
+
+/// The linear model (OLOOP1-L) with the rotational gusts: its runs integrate
+/// ẋ = A δx + B δu + B_rot g_rot, and its response verdicts — always gated for a linear
+/// cell, the theory being exact up to the integrator — pass against the response model
+/// with the same rotational inputs (32 × 120 s); the nonlinear twin's departure from it
+/// stays small (|mean ln var ratio| < 0.1 on every response channel). At 16 replicates
+/// the lowest sub-band of α and q of this seed's first runs reaches −0.10 (a fluctuation:
+/// 256 replicates give |band power| ≤ 0.03 and worst sub-band ≥ −0.016 in the linear
+/// cell with and without rotational gusts alike). Defect tried: the linear run without
+/// its B_rot term (the linear cell's verdicts FAIL).
+#[test]
+fn theory_val_linear_model_with_rotational_gusts() {
+    let c = Campaign::parse(
+        &spec(
+            "rotational = true\n[operating_point]\nmodel = [\"nonlinear\", \"linear\"]",
+            32,
+        ),
+        "linrot.toml",
+    )
+    .unwrap();
+    let out = std::env::temp_dir().join(format!("beaver-it-linrot-{}", std::process::id()));
+    assert_eq!(run_fresh(&c, &out).failed(), 0);
+    let a = analyze(&out, &AnalyzeOptions::default()).unwrap();
+    let lin: Vec<_> = a
+        .results
+        .iter()
+        .filter(|r| r.cell_index == 1 && r.kind == VerdictKind::Response)
+        .collect();
+    assert_eq!(lin.len(), 5);
+    for r in lin {
+        let v = r
+            .verdict
+            .as_ref()
+            .unwrap_or_else(|| panic!("{}: {}", r.channel, r.note));
+        assert!(v.pass, "linear cell {}: {:?}", r.channel, v.checks);
+    }
+    assert!(a.pass, "{:?}", a.lacking_evidence);
+    assert!(!a.departures.is_empty());
+    for d in &a.departures {
+        assert!(
+            d.log_variance_ratio.abs() < 0.1,
+            "{}: {}",
+            d.channel,
+            d.log_variance_ratio
+        );
+    }
+    let _ = std::fs::remove_dir_all(&out);
+}
