@@ -785,15 +785,7 @@ fn integrate_adaptive_lanes(
 ) -> Result<Vec<RunOutput>> {
     let spec = &specs[0];
     let t_end = spec.duration_s;
-    let mut events: Vec<f64> = spec
-        .inputs
-        .iter()
-        .flat_map(|i| i.events())
-        .chain(spec.gusts.iter().flat_map(|g| g.events()))
-        .filter(|&e| e > 0.0 && e < t_end)
-        .collect();
-    events.sort_by(f64::total_cmp);
-    events.dedup();
+    let events = spec.event_times();
     let noise = sys.lanes[0].noise();
     let plan = LoopPlan {
         spec,

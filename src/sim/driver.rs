@@ -301,17 +301,8 @@ where
 {
     let mut solver = Solver::<N>::new(spec.integrator)?;
 
-    // Event times: input edges inside (0, T), sorted.
     let t_end = spec.duration_s;
-    let mut events: Vec<f64> = spec
-        .inputs
-        .iter()
-        .flat_map(|i| i.events())
-        .chain(spec.gusts.iter().flat_map(|g| g.events()))
-        .filter(|&e| e > 0.0 && e < t_end)
-        .collect();
-    events.sort_by(f64::total_cmp);
-    events.dedup();
+    let events = spec.event_times();
     let out_dt = 1.0 / spec.output_rate_hz;
     let n_out = (t_end * spec.output_rate_hz + 1e-9).floor() as usize + 1;
     let mut records: Vec<Recorder> = (0..sys.lanes())

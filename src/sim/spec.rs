@@ -254,6 +254,22 @@ impl Default for RunSpec {
 }
 
 impl RunSpec {
+    /// Event times: the edges of the control inputs and discrete gusts inside
+    /// (0, duration), sorted, each once (the integration never steps across them).
+    pub fn event_times(&self) -> Vec<f64> {
+        let t_end = self.duration_s;
+        let mut events: Vec<f64> = self
+            .inputs
+            .iter()
+            .flat_map(|i| i.events())
+            .chain(self.gusts.iter().flat_map(|g| g.events()))
+            .filter(|&e| e > 0.0 && e < t_end)
+            .collect();
+        events.sort_by(f64::total_cmp);
+        events.dedup();
+        events
+    }
+
     /// Does the run have rotational gusts?
     pub fn rotational(&self) -> bool {
         self.turbulence.as_ref().is_some_and(|t| t.rotational)
