@@ -4,7 +4,10 @@
 use super::applicability::{
     gust_applicability, response_applicability, GustTheory, NoResponseTheory, NotApplicable,
 };
-use super::reference::{fixed_state_of, gust_reference, response_reference, rotational_reference};
+use super::reference::{
+    exact_psd, fit_max_abs_log, fixed_state_of, gust_reference, response_reference,
+    rotational_reference, RotTheory,
+};
 use super::{AnalyzeOptions, ChannelResult, Frame, VerdictKind};
 use crate::campaign::expand::Cell;
 use crate::dataset::reader::RunSummary;
@@ -15,9 +18,10 @@ use crate::stats::response::{is_response_channel, ResponseModel};
 use crate::stats::Welch;
 use crate::trim::TrimPoint;
 use crate::turbulence::per_step::{sample_variance, PerStepProcess};
-use crate::turbulence::rotational::RotAxis;
-use crate::turbulence::spectra::{autocovariance, psd_per_hz};
-use crate::turbulence::Axis;
+use crate::turbulence::rotational::{filter_state_space, RotAxis};
+use crate::turbulence::spectra::autocovariance;
+use crate::turbulence::von_karman::{self, ModalFilter};
+use crate::turbulence::{Axis, Spectrum};
 use std::collections::BTreeMap;
 
 /// Largest |ln(filter/exact)| a von Kármán cell's filters may have over the drawn bins
@@ -145,14 +149,26 @@ pub fn judge_cell(
                 judge_gust(frame, welch, opts, cell, data, a, axis, &series, &mut res)?
             }
             (None, Some(rot)) => {
-                let GustTheory::BandLimited(applies) = a else {
-                    // Refused at validation (rotational gusts need held noise).
-                    res.note = "rotational gusts have a theory for held noise only".into();
-                    results.push(res);
-                    continue;
+                let t = cell.run.turbulence.as_ref().expect("applies: turbulent");
+                let theory = match a {
+                    GustTheory::BandLimited(applies) => RotTheory::Held {
+                        applies,
+                        noise_dt_s: t.noise_dt_s,
+                    },
+                    GustTheory::PerStepFixed { h_s, mstep, scaled } => RotTheory::PerStepFixed {
+                        h_s,
+                        mstep,
+                        scaled,
+                        stationary: t.start == FilterStart::Stationary,
+                    },
+                    GustTheory::PerStepVariable => {
+                        res.note = "per-step noise with variable steps: the runs keep predicted mean squares of u, v, w only, none of the rotational gusts; no theory".into();
+                        results.push(res);
+                        continue;
+                    }
                 };
                 judge_rotational(
-                    frame, welch, opts, cell, data, applies, rot, &series, &mut res,
+                    frame, welch, opts, cell, data, theory, rot, &series, &mut res,
                 )?
             }
             (None, None) => {
@@ -266,34 +282,52 @@ fn judge_gust(
         GustTheory::PerStepFixed { h_s, mstep, scaled } => {
             let v = cell.speed_mps;
             let stationary = t.start == FilterStart::Stationary;
-            let ps = PerStepProcess::new(&params, axis, v, h_s, mstep, scaled, stationary);
-            let expected = ps.expected_welch(welch, frame.fs_hz, frame.skip, frame.n_samples);
-            let r = ps.stationary_autocovariance(frame.cfg.nperseg.max(frame.n_samples));
-            let ms = ps.expected_mean_square(frame.skip, frame.n_samples);
-            let ms0 = ps.expected_mean_square(frame.skip, n0.max(1));
+            let ps = match t.spectrum {
+                Spectrum::Dryden => PerStepStats::of(
+                    &PerStepProcess::new(&params, axis, v, h_s, mstep, scaled, stationary),
+                    frame,
+                    welch,
+                    n0,
+                ),
+                Spectrum::VonKarman => PerStepStats::of(
+                    &PerStepProcess::from_state_space(
+                        &filter_state_space(&params, t.spectrum, axis, v),
+                        h_s,
+                        mstep,
+                        scaled,
+                        stationary,
+                    ),
+                    frame,
+                    welch,
+                    n0,
+                ),
+            };
             let reference = Reference {
-                r: Some(&r),
-                expected: &expected,
-                sigma: ms.sqrt(),
+                r: Some(&ps.r),
+                expected: &ps.expected,
+                sigma: ps.ms.sqrt(),
                 startup: startup_ok.then_some(Startup {
                     mean_squares: &startup_ms,
-                    expected: ms0,
+                    expected: ps.ms0,
                     n: n0,
                 }),
                 tol: Tolerances::GUST,
-                expected_mean_square: Some(ms),
+                expected_mean_square: Some(ps.ms),
             };
-            let verdict = compare(series, &reference, welch);
+            let mut verdict = compare(series, &reference, welch);
             // Φ(f) at the process's intensity s²·h (the continuous law it approaches).
             let intensity = h_s * sample_variance(scaled, h_s);
             res.v_theory_mps = v;
-            res.variance_ratio_predicted = ms / s2;
-            res.continuous = frame
-                .freqs
-                .iter()
-                .map(|&f| psd_per_hz(&params, axis, f, v) * intensity)
-                .collect();
-            res.expected = expected;
+            res.variance_ratio_predicted = ps.ms / s2;
+            res.continuous = exact_psd(frame, &params, axis, v, t.spectrum);
+            if !t.spectrum.is_dryden() {
+                let f = ModalFilter::new(&params, axis, v);
+                let fit = fit_max_abs_log(frame, |f_hz| f.psd_per_hz(f_hz), &res.continuous);
+                res.spectrum_fit_max_abs_log = fit;
+                judge_fit(&mut verdict, fit);
+            }
+            res.continuous.iter_mut().for_each(|x| *x *= intensity);
+            res.expected = ps.expected;
             res.note = format!(
                 "per-step noise at a fixed step {h_s} s: the per-step process from its {} start",
                 t.start.name()
@@ -316,8 +350,12 @@ fn judge_gust(
             // (the steps are far below the correlation time where this theory is used).
             let r: Vec<f64> = (0..frame.cfg.nperseg.max(frame.n_samples))
                 .map(|i| {
-                    autocovariance(&params, axis, i as f64 / frame.fs_hz, v) * ms
-                        / params.sigma()[a].powi(2)
+                    let tau = i as f64 / frame.fs_hz;
+                    let r = match t.spectrum {
+                        Spectrum::Dryden => autocovariance(&params, axis, tau, v),
+                        Spectrum::VonKarman => von_karman::autocovariance(&params, axis, tau, v),
+                    };
+                    r * ms / params.sigma()[a].powi(2)
                 })
                 .collect();
             let reference = Reference {
@@ -333,6 +371,33 @@ fn judge_gust(
             res.informative = true;
             res.note = "per-step noise with variable steps: mean square and mean against the runs' own predictions over their steps, informative (an adaptive controller's steps depend on the samples they hold); no spectral theory".into();
             Ok(compare(series, &reference, welch))
+        }
+    }
+}
+
+/// What the judge needs of a per-step process at a fixed step ([`PerStepProcess`]).
+struct PerStepStats {
+    /// Expected Welch estimate of the records.
+    expected: Vec<f64>,
+    /// Stationary autocovariance at the output lags.
+    r: Vec<f64>,
+    /// Expected mean square of the records, and of the first `n0` samples.
+    ms: f64,
+    ms0: f64,
+}
+
+impl PerStepStats {
+    fn of<const D: usize>(
+        ps: &PerStepProcess<D>,
+        frame: &Frame,
+        welch: &mut Welch,
+        n0: usize,
+    ) -> Self {
+        PerStepStats {
+            expected: ps.expected_welch(welch, frame.fs_hz, frame.skip, frame.n_samples),
+            r: ps.stationary_autocovariance(frame.cfg.nperseg.max(frame.n_samples)),
+            ms: ps.expected_mean_square(frame.skip, frame.n_samples),
+            ms0: ps.expected_mean_square(frame.skip, n0.max(1)),
         }
     }
 }
@@ -372,7 +437,7 @@ fn judge_rotational(
     opts: &AnalyzeOptions,
     cell: &Cell,
     data: &CellRuns,
-    applies: super::applicability::Applies,
+    theory: RotTheory,
     rot: RotAxis,
     series: &CellSeries,
     res: &mut ChannelResult,
@@ -384,27 +449,10 @@ fn judge_rotational(
     } else {
         cell.speed_mps
     };
-    let (gr, variance) = rotational_reference(
-        frame,
-        welch,
-        &params,
-        rot,
-        v,
-        t.noise_dt_s,
-        applies,
-        t.spectrum,
-    )?;
+    let (gr, variance) = rotational_reference(frame, welch, &params, rot, v, theory, t.spectrum)?;
     // The observed ratio against the simulated parameters' own variance.
-    let (_, own_variance) = rotational_reference(
-        frame,
-        welch,
-        &t.params,
-        rot,
-        v,
-        t.noise_dt_s,
-        applies,
-        t.spectrum,
-    )?;
+    let (_, own_variance) =
+        rotational_reference(frame, welch, &t.params, rot, v, theory, t.spectrum)?;
     res.variance_ratio_observed = series.mean_squares.iter().sum::<f64>()
         / series.mean_squares.len().max(1) as f64
         / own_variance;
@@ -425,8 +473,9 @@ fn judge_rotational(
     res.continuous = gr.continuous;
     res.expected = gr.expected;
     res.note = format!(
-        "rotational gust ({}): the filter of docs/rotational-gusts.md driven by the cell's held noise",
-        t.spectrum.name()
+        "rotational gust ({}): the filter of docs/rotational-gusts.md driven by the cell's {} noise",
+        t.spectrum.name(),
+        t.noise.name()
     );
     Ok(verdict)
 }

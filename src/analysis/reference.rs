@@ -11,6 +11,7 @@ use crate::sim::Spectrum;
 use crate::stats::response::{is_response_channel, ResponseModel};
 use crate::stats::Welch;
 use crate::trim::TrimPoint;
+use crate::turbulence::per_step::{sample_variance, PerStepProcess};
 use crate::turbulence::rotational::{self, RotAxis};
 use crate::turbulence::spectra::{psd_per_hz, sampled_autocovariance};
 use crate::turbulence::von_karman::{self, ModalFilter};
@@ -56,20 +57,9 @@ pub fn gust_reference(
     };
     let r: Vec<f64> = r_fine.iter().step_by(applies.mstep).copied().collect();
     let expected = welch.expected(&r, frame.fs_hz)?;
-    let continuous: Vec<f64> = frame
-        .freqs
-        .iter()
-        .map(|&f| match spectrum {
-            Spectrum::Dryden => psd_per_hz(params, axis, f, v_mps),
-            Spectrum::VonKarman => von_karman::psd_per_hz(params, axis, f, v_mps),
-        })
-        .collect();
+    let continuous = exact_psd(frame, params, axis, v_mps, spectrum);
     let fit_max_abs_log = vk.map_or(f64::NAN, |f| {
-        let nb = frame.freqs.len().saturating_sub(1);
-        (2..nb)
-            .map(|j| (f.psd_per_hz(frame.freqs[j]) / continuous[j]).ln().abs())
-            // NaN when there is no bin to measure it on (never a perfect 0).
-            .fold(f64::NAN, f64::max)
+        fit_max_abs_log(frame, |f_hz| f.psd_per_hz(f_hz), &continuous)
     });
     Ok(GustReference {
         r,
@@ -80,8 +70,38 @@ pub fn gust_reference(
     })
 }
 
+/// The continuous one-sided PSD per Hz of the standard's `spectrum` for gust `axis` at
+/// every bin of the frame (Dryden, or the exact von Kármán form).
+pub fn exact_psd(
+    frame: &Frame,
+    params: &DrydenParams,
+    axis: Axis,
+    v_mps: f64,
+    spectrum: Spectrum,
+) -> Vec<f64> {
+    frame
+        .freqs
+        .iter()
+        .map(|&f| match spectrum {
+            Spectrum::Dryden => psd_per_hz(params, axis, f, v_mps),
+            Spectrum::VonKarman => von_karman::psd_per_hz(params, axis, f, v_mps),
+        })
+        .collect()
+}
+
+/// The largest |ln(filter/exact)| of a realised filter's continuous PSD `filter_psd`
+/// against the `exact` one over the drawn bins (DC and Nyquist left out); NaN when there
+/// is no bin to measure it on (never a perfect 0).
+pub fn fit_max_abs_log(frame: &Frame, filter_psd: impl Fn(f64) -> f64, exact: &[f64]) -> f64 {
+    let nb = frame.freqs.len().saturating_sub(1);
+    (2..nb)
+        .map(|j| (filter_psd(frame.freqs[j]) / exact[j]).ln().abs())
+        .fold(f64::NAN, f64::max)
+}
+
 /// The gust reference of rotational gust `rot` ([`crate::turbulence::rotational`]): the
-/// expected Welch estimate of its filter as simulated (driven by the cell's held noise),
+/// expected Welch estimate of its filter as simulated (driven by the cell's held noise,
+/// or by per-step noise at a fixed step), and the variance of the process,
 /// the standard's continuous Φ beside it, and — von Kármán q, r — the largest
 /// |ln(filter/standard)| over the drawn bins (Dryden and p: exact, NaN).
 #[allow(clippy::too_many_arguments)]
@@ -91,29 +111,51 @@ pub fn rotational_reference(
     params: &DrydenParams,
     rot: RotAxis,
     v_mps: f64,
-    noise_dt_s: f64,
-    applies: Applies,
+    theory: RotTheory,
     spectrum: Spectrum,
 ) -> Result<(GustReference, f64)> {
     let b = crate::model::params::B_M;
     let ss = rotational::state_space(params, spectrum, rot, v_mps, b);
-    let count = frame.cfg.nperseg.max(frame.n_samples) * applies.mstep;
-    let r_fine = ss.sampled_autocovariance(noise_dt_s, applies.model, count);
-    let r: Vec<f64> = r_fine.iter().step_by(applies.mstep).copied().collect();
-    let expected = welch.expected(&r, frame.fs_hz)?;
-    let continuous: Vec<f64> = frame
+    let mut continuous: Vec<f64> = frame
         .freqs
         .iter()
         .map(|&f| rotational::psd_per_hz(params, spectrum, rot, f, v_mps, b))
         .collect();
     let exact_filter = spectrum.is_dryden() || rot == RotAxis::P;
-    let nb = frame.freqs.len().saturating_sub(1);
     let fit_max_abs_log = if exact_filter {
         f64::NAN
     } else {
-        (2..nb)
-            .map(|j| (ss.psd_per_hz(frame.freqs[j]) / continuous[j]).ln().abs())
-            .fold(f64::NAN, f64::max)
+        fit_max_abs_log(frame, |f_hz| ss.psd_per_hz(f_hz), &continuous)
+    };
+    let (r, expected, variance) = match theory {
+        RotTheory::Held {
+            applies,
+            noise_dt_s,
+        } => {
+            let count = frame.cfg.nperseg.max(frame.n_samples) * applies.mstep;
+            let r_fine = ss.sampled_autocovariance(noise_dt_s, applies.model, count);
+            let r: Vec<f64> = r_fine.iter().step_by(applies.mstep).copied().collect();
+            let expected = welch.expected(&r, frame.fs_hz)?;
+            (r, expected, ss.variance())
+        }
+        RotTheory::PerStepFixed {
+            h_s,
+            mstep,
+            scaled,
+            stationary,
+        } => {
+            let ps = PerStepProcess::from_state_space(&ss, h_s, mstep, scaled, stationary);
+            let expected = ps.expected_welch(welch, frame.fs_hz, frame.skip, frame.n_samples);
+            let r = ps.stationary_autocovariance(frame.cfg.nperseg.max(frame.n_samples));
+            // Φ(f) at the process's intensity s²·h (the continuous law it approaches).
+            let intensity = h_s * sample_variance(scaled, h_s);
+            continuous.iter_mut().for_each(|x| *x *= intensity);
+            (
+                r,
+                expected,
+                ps.expected_mean_square(frame.skip, frame.n_samples),
+            )
+        }
     };
     let gr = GustReference {
         r,
@@ -122,7 +164,30 @@ pub fn rotational_reference(
         v_mps,
         fit_max_abs_log,
     };
-    Ok((gr, ss.variance()))
+    Ok((gr, variance))
+}
+
+/// The process a rotational gust's reference is made for ([`rotational_reference`]).
+#[derive(Debug, Clone, Copy)]
+pub enum RotTheory {
+    /// Held noise (the filters driven by noise held over `noise_dt_s`).
+    Held {
+        /// How the band-limited theory applies.
+        applies: Applies,
+        /// Noise sample time [s].
+        noise_dt_s: f64,
+    },
+    /// Per-step noise at a fixed step ([`PerStepProcess`]).
+    PerStepFixed {
+        /// Step [s].
+        h_s: f64,
+        /// Steps per output interval.
+        mstep: usize,
+        /// `per-step-scaled` rather than `per-step`.
+        scaled: bool,
+        /// From the per-step process's stationary state (else from zero).
+        stationary: bool,
+    },
 }
 
 /// The fixed state of `cell` whose channel `channel` is, if it is one.

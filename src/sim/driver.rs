@@ -6,6 +6,7 @@
 use super::aircraft::{Aircraft, Inputs};
 use super::channels::{channel_index, CHANNELS};
 use super::spec::{Envelope, NoiseMode, RunSpec, Status};
+use super::turb::AIR_PATH;
 use super::{ix, NZ, NZR};
 use crate::error::{Error, Result};
 use crate::integrate::{all_finite, Solver, Stats, StepError, System};
@@ -91,10 +92,11 @@ pub(super) trait Plant<const N: usize>: System<N> {
     fn lanes(&self) -> usize;
     /// The turbulence's noise mode and sample time, if any.
     fn noise(&self) -> Option<(NoiseMode, f64)>;
-    /// Held noise / discrete filter: the sample of the segment starting at sample k.
-    fn held(&mut self, k: u64, t: f64);
-    /// Per-step noise: a fresh sample (for a step of h).
-    fn per_step(&mut self, h: Option<f64>);
+    /// Held noise / discrete filter: the sample of the segment starting at sample k, at
+    /// (t, z).
+    fn held(&mut self, k: u64, t: f64, z: &SVector<f64, N>);
+    /// Per-step noise: a fresh sample at (t, z) (for a step of h).
+    fn per_step(&mut self, t: f64, z: &SVector<f64, N>, h: Option<f64>);
     /// Per-step noise: the sample in force was held over an accepted step of `h_s`.
     fn per_step_taken(&mut self, _h_s: f64) {}
     /// Does the plant predict its gusts' mean squares ([`Recorder`] keeps them)?
@@ -135,14 +137,17 @@ impl Aircraft<'_> {
             .as_ref()
             .map(|t| (t.spec.noise, t.spec.noise_dt_s))
     }
-    pub(super) fn held(&mut self, k: u64, t: f64) {
+    /// `air_path_m`: the run's z[[`AIR_PATH`]] (the distance flown through the air, in
+    /// runs whose von Kármán filters vary with the airspeed; unused otherwise).
+    pub(super) fn held(&mut self, k: u64, t: f64, air_path_m: f64) {
         if let Some(tb) = self.turb.as_mut() {
-            tb.held(k, t);
+            tb.held(k, t, air_path_m);
         }
     }
-    pub(super) fn per_step(&mut self, h: Option<f64>) {
+    /// `air_path_m` as in [`Aircraft::held`].
+    pub(super) fn per_step(&mut self, t: f64, air_path_m: f64, h: Option<f64>) {
         if let Some(tb) = self.turb.as_mut() {
-            tb.per_step(h);
+            tb.per_step(t, air_path_m, h);
         }
     }
     pub(super) fn set_t_mid(&mut self, t_mid: f64) {
@@ -165,11 +170,11 @@ impl<const N: usize> Plant<N> for Aircraft<'_> {
     fn noise(&self) -> Option<(NoiseMode, f64)> {
         Aircraft::noise(self)
     }
-    fn held(&mut self, k: u64, t: f64) {
-        Aircraft::held(self, k, t)
+    fn held(&mut self, k: u64, t: f64, z: &SVector<f64, N>) {
+        Aircraft::held(self, k, t, z[AIR_PATH])
     }
-    fn per_step(&mut self, h: Option<f64>) {
-        Aircraft::per_step(self, h)
+    fn per_step(&mut self, t: f64, z: &SVector<f64, N>, h: Option<f64>) {
+        Aircraft::per_step(self, t, z[AIR_PATH], h)
     }
     fn set_t_mid(&mut self, t_mid: f64) {
         Aircraft::set_t_mid(self, t_mid)
@@ -317,9 +322,9 @@ where
     // First noise sample / per-step sample.
     if noise.is_some() {
         if per_step {
-            sys.per_step(solver.proposed_step());
+            sys.per_step(0.0, z, solver.proposed_step());
         } else {
-            sys.held(0, 0.0);
+            sys.held(0, 0.0, z);
         }
     }
     let mut t = 0.0f64;
@@ -361,13 +366,13 @@ where
             if per_step {
                 sys.per_step_taken(t - t_before);
                 let h = solver.proposed_step();
-                sys.per_step(h);
+                sys.per_step(t, z, h);
                 solver.discontinuity();
             }
         }
         let mut restart = false;
         if same(t_noise, t_stop) {
-            sys.held(k_noise, t);
+            sys.held(k_noise, t, z);
             k_noise += 1;
             restart = true;
         }

@@ -354,22 +354,11 @@ impl RunSpec {
                     format!("filter '{}' reproduces a discrete Dryden form and has no von Kármán counterpart; use spectrum = dryden, or filter = constant or discrete", t.filter.name()),
                 ));
             }
-            // What a feature does not support yet: the key at fault (the noise first).
-            let refuse = |what: &str| {
-                let (key, got) = if t.noise != NoiseMode::Held {
-                    ("turbulence.noise", format!("noise '{}'", t.noise.name()))
-                } else {
-                    ("turbulence.filter", format!("filter '{}'", t.filter.name()))
-                };
-                Err(Error::invalid(key, format!("{what}, got {got}")))
-            };
-            if t.spectrum == Spectrum::VonKarman
-                && (t.noise != NoiseMode::Held || t.filter == FilterVariant::Varying)
-            {
-                return refuse("spectrum 'von-karman' is implemented for held noise through the constant or the discrete filter so far (noise = held, filter = constant or discrete)");
-            }
-            if t.rotational && (t.noise != NoiseMode::Held || t.filter.is_sampled()) {
-                return refuse("rotational gusts are implemented for held noise through the continuous filters so far (noise = held, filter = constant or varying; von Kármán: constant)");
+            if t.rotational && t.filter.is_sampled() {
+                return Err(Error::invalid(
+                    "turbulence.filter",
+                    format!("rotational gusts are implemented for the continuous filters (constant or varying), got filter '{}'", t.filter.name()),
+                ));
             }
             if t.filter.is_sampled() && t.noise != NoiseMode::Held {
                 return Err(Error::invalid(

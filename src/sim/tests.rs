@@ -57,7 +57,7 @@ fn own_adaptive_steps_equal_generic_solver_steps_bit_for_bit() {
             let (mut ta, mut tb) = (0.0, 0.0);
             let mut steps = 0;
             for k in 0..300u64 {
-                sys.held(k, ta);
+                sys.held(k, ta, za[12]);
                 let t_stop = (k + 1) as f64 * 0.01;
                 sys.set_t_mid(0.5 * (ta + t_stop));
                 // A new noise sample: the derivative at the segment start changes.
@@ -135,9 +135,9 @@ fn own_fixed_steps_equal_generic_solver_steps_bit_for_bit() {
             let per_step = matches!(turb, Some((_, NoiseMode::PerStepScaled)));
             for k in 0..300u64 {
                 if per_step {
-                    sys.per_step(Some(h));
+                    sys.per_step(ta, za[12], Some(h));
                 } else {
-                    sys.held(k, ta);
+                    sys.held(k, ta, za[12]);
                 }
                 let t_stop = (k + 1) as f64 * h;
                 sys.set_t_mid(0.5 * (ta + t_stop));

@@ -16,7 +16,7 @@ use crate::turbulence::dryden::{
     coeffs_u, coeffs_vw, stationary_u, stationary_vw, Coeffs, Discrete2,
 };
 use crate::turbulence::generators::Recursion;
-use crate::turbulence::per_step::{cholesky2, stationary_covariance, Predictor};
+use crate::turbulence::per_step::{cholesky2, sample_variance, stationary_covariance, Predictor};
 use crate::turbulence::rotational::{state_space, RotAxis, RotCoeffs};
 use crate::turbulence::Axis;
 use crate::turbulence::{NoiseStream, Stream};
@@ -93,16 +93,30 @@ impl Generators {
 /// form: with the noise w held over a segment from t₀, each state is
 /// ξ_i(t₀ + τ) = w + (ξ_i(t₀) − w) e^(−ω_i τ), exact at any τ. Integrating them instead
 /// would make an explicit integrator unstable (the fastest pole is ≈ 1 260 V/L).
+///
+/// Airspeed-varying filters: ω_i(V) = ω_i(V₀)·V/V₀ and c_i(V) = c_i(V₀)·√(V₀/V) (the
+/// poles scale with V/L, the gain σ√(L/V) with V^(−1/2)), so ξ̇_i = ω_i(V)(w − ξ_i) has
+/// the closed form above in the clock θ = s/V₀ instead of t, s = ∫V dt the distance
+/// flown through the air (integrated in z[[`AIR_PATH`]]): exact for any V(t).
 struct VonKarman {
     f: [ModalFilter; 3],
     /// States at the start of the segment in force.
     xi: [[f64; MAX_STATES]; 3],
-    /// Start of the segment in force [s].
+    /// The clock at the start of the segment in force: t [s], or s/V₀ [s] (varying).
     t0: f64,
     /// The discrete variant: exact samples of the continuous process every noise_dt,
     /// the gust interpolated linearly between them (as the Dryden discrete filter).
     disc: Option<VkDiscrete>,
+    /// Airspeed-varying coefficients (the clock is the air path).
+    varying: bool,
+    /// The airspeed the filters `f` are made for [m/s].
+    v0: f64,
 }
+
+/// In von Kármán runs the Dryden filters' slots z[12..17] are unused; with the
+/// airspeed-varying filter z[12] integrates the distance flown through the air,
+/// ṡ = V [m] (the filters' clock, [`VonKarman`]).
+pub(super) const AIR_PATH: usize = 12;
 
 /// Exact discretisation of the von Kármán filters ([`ModalFilter::exact_discrete`]).
 struct VkDiscrete {
@@ -142,35 +156,51 @@ fn output(f: &ModalFilter, xi: &[f64; MAX_STATES]) -> f64 {
 }
 
 impl VonKarman {
-    /// Gust and gust rate of axis `a` at time `t`, noise `w` in force.
+    /// The filters' clock at time `t` with air path `air_path_m` ([`VonKarman`]).
+    fn clock(&self, t: f64, air_path_m: f64) -> f64 {
+        if self.varying {
+            air_path_m / self.v0
+        } else {
+            t
+        }
+    }
+
+    /// Gust and gust rate of axis `a` at time `t`, clock `theta`, airspeed `v` (read by
+    /// the varying filters only), noise `w` in force.
     #[inline(always)]
-    fn eval(&self, a: usize, t: f64, w: f64) -> (f64, f64) {
+    fn eval(&self, a: usize, t: f64, theta: f64, v: f64, w: f64) -> (f64, f64) {
         let (f, x0) = (&self.f[a], &self.xi[a]);
         if let Some(d) = &self.disc {
             let g0 = output(f, x0);
             let gd = (output(f, &d.xi_next[a]) - g0) / d.dt;
             return (g0 + gd * (t - self.t0), gd);
         }
-        let tau = t - self.t0;
+        let tau = theta - self.t0;
         let (mut g, mut gd) = (0.0, 0.0);
         for i in 0..f.n {
             let d = (x0[i] - w) * (-f.omega[i] * tau).exp();
             g += f.c[i] * (w + d);
             gd -= f.c[i] * f.omega[i] * d;
         }
+        if self.varying {
+            // c_i(V) = c_i(V₀)√(V₀/V); the rate also carries dθ/dt = V/V₀ (the terms in
+            // V̇ are left out, as the varying Dryden filters leave them out).
+            let k = (self.v0 / v).sqrt();
+            return (g * k, gd * k * (v / self.v0));
+        }
         (g, gd)
     }
 
-    /// Advance every state to `t` under the noise `w` in force.
-    fn advance(&mut self, t: f64, w: [f64; 3]) {
-        let tau = t - self.t0;
+    /// Advance every state to clock `theta` under the noise `w` in force.
+    fn advance(&mut self, theta: f64, w: [f64; 3]) {
+        let tau = theta - self.t0;
         for a in 0..3 {
             let f = &self.f[a];
             for i in 0..f.n {
                 self.xi[a][i] = w[a] + (self.xi[a][i] - w[a]) * (-f.omega[i] * tau).exp();
             }
         }
-        self.t0 = t;
+        self.t0 = theta;
     }
 }
 
@@ -217,6 +247,8 @@ impl Turb {
                 xi: [[0.0; MAX_STATES]; 3],
                 t0: 0.0,
                 disc,
+                varying: spec.filter == FilterVariant::Varying,
+                v0,
             }
         });
         let gen = spec.filter.form().map(|form| Generators {
@@ -251,6 +283,18 @@ impl Turb {
 
     fn per_step_mode(&self) -> bool {
         self.spec.noise != NoiseMode::Held && self.disc.is_none()
+    }
+
+    /// Per-step noise at a fixed step h: (h, k) such that the per-step process's
+    /// stationary covariance is k times that of the same filters driven by noise held
+    /// over h with unit intensity (variance 1/h): k = h · the sample variance
+    /// ([`sample_variance`]: 1 for `per-step-scaled`, h for `per-step`).
+    fn per_step_hold(&self) -> Option<(f64, f64)> {
+        let h = self.fixed_step.filter(|_| self.per_step_mode())?;
+        Some((
+            h,
+            h * sample_variance(self.spec.noise == NoiseMode::PerStepScaled, h),
+        ))
     }
 
     /// The stationary state covariance the filters start from: of the held-noise
@@ -309,9 +353,10 @@ impl Turb {
         let mut init = NoiseStream::new(seed, replicate, Stream::InitRot);
         for rot in RotAxis::ALL {
             let ss = state_space(&self.spec.params, self.spec.spectrum, rot, self.v0, B_M);
-            let cov = match &self.vk {
-                None => ss.stationary_continuous(),
-                Some(_) => ss.stationary_zoh(self.spec.noise_dt_s),
+            let cov = match (&self.vk, self.per_step_hold()) {
+                (_, Some((h, k))) => ss.stationary_zoh(h) * k,
+                (None, None) => ss.stationary_continuous(),
+                (Some(_), None) => ss.stationary_zoh(self.spec.noise_dt_s),
             };
             let axis = match rot {
                 RotAxis::P => None,
@@ -349,25 +394,33 @@ impl Turb {
             NoiseStream::new(seed, replicate, Stream::InitV),
             NoiseStream::new(seed, replicate, Stream::InitW),
         ];
+        let hold = self.per_step_hold();
+        let per_step_constant = self.per_step_mode() && self.spec.filter == FilterVariant::Constant;
         if let Some(vk) = self.vk.as_mut() {
             // The stationary state at the sample instants of the process as made: of the
-            // filters driven by noise held over noise_dt, or (discrete) of the continuous
-            // process; x = S n with S Sᵀ = P, one draw per state.
+            // filters driven by noise held over noise_dt (or per-step noise over the
+            // fixed step), or (discrete) of the continuous process; x = S n with
+            // S Sᵀ = P, one draw per state.
             vk.t0 = 0.0;
+            let mut p0 = vk.f.map(|f| DMatrix::zeros(f.n, f.n));
             vk.xi = [[0.0; MAX_STATES]; 3];
             if stationary {
                 for (a, f) in vk.f.iter().enumerate() {
-                    let p = if vk.disc.is_some() {
-                        f.stationary_continuous()
-                    } else {
-                        f.stationary_zoh(self.spec.noise_dt_s)
+                    let p = match (vk.disc.is_some(), hold) {
+                        (true, _) => f.stationary_continuous(),
+                        (false, Some((h, k))) => f.stationary_zoh(h) * k,
+                        (false, None) => f.stationary_zoh(self.spec.noise_dt_s),
                     };
                     let s = sqrt_psd(&p);
                     let n: Vec<f64> = (0..f.n).map(|_| init[a].next()).collect();
                     for i in 0..f.n {
                         vk.xi[a][i] = (0..f.n).map(|k| s[(i, k)] * n[k]).sum();
                     }
+                    p0[a] = p;
                 }
+            }
+            if per_step_constant {
+                self.pred = Some(Predictor::von_karman(&vk.f, &p0));
             }
             if let Some(d) = vk.disc.as_ref() {
                 let next = d.step(&vk.f, &vk.xi, &mut self.streams);
@@ -441,8 +494,9 @@ impl Turb {
         out
     }
 
-    /// Held noise / discrete: the sample for the segment starting at sample k.
-    pub(super) fn held(&mut self, k: u64, t: f64) {
+    /// Held noise / discrete: the sample for the segment starting at sample k (at time
+    /// `t`, air path `air_path_m`: z[[`AIR_PATH`]]).
+    pub(super) fn held(&mut self, k: u64, t: f64, air_path_m: f64) {
         if let Some(gn) = self.gen.as_mut() {
             if k > 0 {
                 gn.g = gn.g_next;
@@ -469,7 +523,7 @@ impl Turb {
                     vk.t0 = t;
                     return;
                 }
-                vk.advance(t, self.w);
+                vk.advance(vk.clock(t, air_path_m), self.w);
             }
             let s = 1.0 / self.spec.noise_dt_s.sqrt();
             for a in 0..3 {
@@ -489,15 +543,23 @@ impl Turb {
         }
     }
 
-    /// Per-step modes: a fresh sample (scaled by 1/√h when asked).
-    pub(super) fn per_step(&mut self, h: Option<f64>) {
+    /// Per-step modes: a fresh sample (scaled by 1/√h when asked) for the step from
+    /// time `t` (air path `air_path_m`); the von Kármán filters first advanced to it
+    /// under the sample of the step before.
+    pub(super) fn per_step(&mut self, t: f64, air_path_m: f64, h: Option<f64>) {
         let s = match (self.spec.noise, h) {
             (NoiseMode::PerStepScaled, Some(h)) if h > 0.0 => 1.0 / h.sqrt(),
             _ => 1.0,
         };
+        if let Some(vk) = self.vk.as_mut() {
+            vk.advance(vk.clock(t, air_path_m), self.w);
+        }
         self.var_w = s * s;
         for a in 0..3 {
             self.w[a] = self.streams[a].next() * s;
+        }
+        if let Some(r) = self.rot.as_mut() {
+            r.w_p = r.stream.next() * s;
         }
     }
 
@@ -542,13 +604,19 @@ impl Turb {
             return (g, gd);
         }
         if let Some(vk) = &self.vk {
+            for d in dz.iter_mut().skip(12).take(5) {
+                *d = 0.0;
+            }
+            let (theta, v) = if vk.varying {
+                dz[AIR_PATH] = z[ix::V];
+                (z[AIR_PATH] / vk.v0, z[ix::V])
+            } else {
+                (t, vk.v0)
+            };
             let mut g = [0.0; 3];
             let mut gd = [0.0; 3];
             for a in 0..3 {
-                (g[a], gd[a]) = vk.eval(a, t, self.w[a]);
-            }
-            for d in dz.iter_mut().skip(12).take(5) {
-                *d = 0.0;
+                (g[a], gd[a]) = vk.eval(a, t, theta, v, self.w[a]);
             }
             return (g, gd);
         }
@@ -622,4 +690,95 @@ pub(super) fn continuous_filters<T: crate::model::real::Real>(
         gd[a] = x2 * c[a].b0 + x2d * c[a].b1;
     }
     (dx, g, gd)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::spec::Spectrum;
+
+    /// The airspeed-varying von Kármán filters against an independent computation: the
+    /// modal ODE ξ̇_i = ω_i(V)(w − ξ_i) integrated by RK4 at 1/200 of a noise sample
+    /// under a prescribed V(t) = 45 + 12 sin(0.7 t), with ω_i(V) and the gust
+    /// g = Σ c_i(V) ξ_i of the filter built from scratch at the current V
+    /// ([`ModalFilter::new`]), the rate Σ c_i(V) ξ̇_i. The engine's closed form in the
+    /// air path s = ∫V dt (given exactly) agrees to 1e-9 of the gust's scale over 300
+    /// samples. Defects tried: the gains scaled by V₀/V instead of √(V₀/V); the rate
+    /// without its factor V/V₀; the clock t instead of s/V₀ (each fails).
+    #[test]
+    fn theory_val_varying_von_karman_is_the_filter_at_the_current_airspeed() {
+        let spec = TurbulenceSpec {
+            spectrum: Spectrum::VonKarman,
+            filter: FilterVariant::Varying,
+            start: FilterStart::Zero,
+            ..TurbulenceSpec::oloop2()
+        };
+        let v = |t: f64| 45.0 + 12.0 * (0.7 * t).sin();
+        let s_of = |t: f64| 45.0 * t + 12.0 / 0.7 * (1.0 - (0.7 * t).cos());
+        let mut tb = Turb::new(&spec, v(0.0), 3, 1, None);
+        let mut z = SVector::<f64, { crate::sim::NZ }>::zeros();
+        tb.init(&mut z, 3, 1);
+        let filters = |v: f64| Axis::ALL.map(|a| ModalFilter::new(&spec.params, a, v));
+        let dt = spec.noise_dt_s;
+        let mut xi = [[0.0; MAX_STATES]; 3];
+        let sub = 200;
+        let hs = dt / sub as f64;
+        let (mut worst, mut scale) = (0.0f64, 0.0f64);
+        for k in 0..300u64 {
+            let t0 = k as f64 * dt;
+            tb.held(k, t0, s_of(t0));
+            let w = tb.w;
+            let xdot = |t: f64, x: &[[f64; MAX_STATES]; 3]| {
+                let f = filters(v(t));
+                let mut d = [[0.0; MAX_STATES]; 3];
+                for a in 0..3 {
+                    for i in 0..f[a].n {
+                        d[a][i] = f[a].omega[i] * (w[a] - x[a][i]);
+                    }
+                }
+                d
+            };
+            for j in 0..sub {
+                let t = t0 + j as f64 * hs;
+                let add = |x: &[[f64; MAX_STATES]; 3], d: &[[f64; MAX_STATES]; 3], c: f64| {
+                    let mut y = *x;
+                    for a in 0..3 {
+                        for i in 0..MAX_STATES {
+                            y[a][i] += c * d[a][i];
+                        }
+                    }
+                    y
+                };
+                let k1 = xdot(t, &xi);
+                let k2 = xdot(t + hs / 2.0, &add(&xi, &k1, hs / 2.0));
+                let k3 = xdot(t + hs / 2.0, &add(&xi, &k2, hs / 2.0));
+                let k4 = xdot(t + hs, &add(&xi, &k3, hs));
+                for a in 0..3 {
+                    for i in 0..MAX_STATES {
+                        xi[a][i] +=
+                            hs / 6.0 * (k1[a][i] + 2.0 * k2[a][i] + 2.0 * k3[a][i] + k4[a][i]);
+                    }
+                }
+            }
+            // Compare inside the segment's end (the noise w still in force).
+            let t1 = t0 + dt;
+            z[ix::V] = v(t1);
+            z[AIR_PATH] = s_of(t1);
+            let mut dz = SVector::<f64, { crate::sim::NZ }>::zeros();
+            let (g, gd) = tb.eval(t1, &z, &mut dz);
+            assert_eq!(dz[AIR_PATH], v(t1));
+            let f = filters(v(t1));
+            let d = xdot(t1, &xi);
+            for a in 0..3 {
+                let g_ref: f64 = (0..f[a].n).map(|i| f[a].c[i] * xi[a][i]).sum();
+                let gd_ref: f64 = (0..f[a].n).map(|i| f[a].c[i] * d[a][i]).sum();
+                scale = scale.max(g_ref.abs());
+                worst = worst
+                    .max((g[a] - g_ref).abs())
+                    .max((gd[a] - gd_ref).abs() * dt);
+            }
+        }
+        assert!(scale > 0.1, "{scale}");
+        assert!(worst < 1e-9 * scale, "{worst} of {scale}");
+    }
 }

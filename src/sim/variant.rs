@@ -23,6 +23,7 @@ use super::aircraft::Aircraft;
 use super::aircraft::Inputs;
 use super::driver::{check_envelope, integrate, push_row, Plant, Recorder, RunOutput, Violation};
 use super::spec::{Envelope, NoiseMode, RunSpec};
+use super::turb::AIR_PATH;
 use super::NZR;
 use crate::error::Result;
 use crate::fixed::FixedStates;
@@ -152,11 +153,11 @@ impl<const N: usize> Plant<N> for Variant<'_> {
     fn noise(&self) -> Option<(NoiseMode, f64)> {
         self.air.noise()
     }
-    fn held(&mut self, k: u64, t: f64) {
-        self.air.held(k, t);
+    fn held(&mut self, k: u64, t: f64, z: &SVector<f64, N>) {
+        self.air.held(k, t, z[AIR_PATH]);
     }
-    fn per_step(&mut self, h: Option<f64>) {
-        self.air.per_step(h);
+    fn per_step(&mut self, t: f64, z: &SVector<f64, N>, h: Option<f64>) {
+        self.air.per_step(t, z[AIR_PATH], h);
     }
     fn set_t_mid(&mut self, t_mid: f64) {
         self.air.t_mid = t_mid;

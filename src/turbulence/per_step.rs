@@ -23,9 +23,11 @@
 //! scaled by s²·h — for per-step noise the time-weighted law σ²·Σh²/Σh.
 
 use super::dryden::DrydenParams;
+use super::rotational::StateSpace;
 use super::spectra::{discrete_lyapunov, state_form, zoh, Axis};
+use super::von_karman::{ModalFilter, MAX_STATES};
 use crate::stats::Welch;
-use nalgebra::{Matrix2, Vector2};
+use nalgebra::{DMatrix, Matrix2, SMatrix, SVector, Vector2};
 
 /// Variance of the sample drawn for a step of length `h_s`: 1 for `per-step`, 1/h for
 /// `per-step-scaled`.
@@ -48,10 +50,57 @@ struct AxisCov {
     last: Option<(f64, Matrix2<f64>, Vector2<f64>)>,
 }
 
+/// One von Kármán axis of a [`Predictor`]: the modal filter's covariance, whose hold
+/// has the closed form Φ = diag(e^(−ω_i h)), Γ_i = 1 − e^(−ω_i h).
+#[derive(Debug, Clone, Copy)]
+struct ModalCov {
+    f: ModalFilter,
+    p: [[f64; MAX_STATES]; MAX_STATES],
+    /// φ_i of the last hold (a fixed step reuses them).
+    last: Option<(f64, [f64; MAX_STATES])>,
+}
+
+impl ModalCov {
+    fn step(&mut self, h_s: f64, var: f64) {
+        let n = self.f.n;
+        let phi = match self.last {
+            Some((h, phi)) if h == h_s => phi,
+            _ => {
+                let mut phi = [0.0; MAX_STATES];
+                for (p, w) in phi.iter_mut().zip(&self.f.omega).take(n) {
+                    *p = (-w * h_s).exp();
+                }
+                self.last = Some((h_s, phi));
+                phi
+            }
+        };
+        for i in 0..n {
+            for j in 0..n {
+                self.p[i][j] =
+                    phi[i] * self.p[i][j] * phi[j] + (1.0 - phi[i]) * (1.0 - phi[j]) * var;
+            }
+        }
+    }
+
+    fn mean_square(&self) -> f64 {
+        let (c, n) = (&self.f.c, self.f.n);
+        (0..n)
+            .map(|i| c[i] * (0..n).map(|j| c[j] * self.p[i][j]).sum::<f64>())
+            .sum()
+    }
+}
+
+/// The axes of a [`Predictor`]: the Dryden filters or the von Kármán ones.
+#[derive(Debug, Clone)]
+enum Axes {
+    Dryden(Box<[AxisCov; 3]>),
+    Modal(Box<[ModalCov; 3]>),
+}
+
 /// The filter covariance of one run, propagated over its accepted steps.
 #[derive(Debug, Clone)]
 pub struct Predictor {
-    axes: [AxisCov; 3],
+    axes: Axes,
 }
 
 impl Predictor {
@@ -68,12 +117,42 @@ impl Predictor {
                 last: None,
             }
         });
-        Predictor { axes }
+        Predictor {
+            axes: Axes::Dryden(Box::new(axes)),
+        }
+    }
+
+    /// For the von Kármán filters `f` (constant coefficients), starting from the state
+    /// covariance `p0` per axis (n × n, n the axis's states).
+    pub fn von_karman(f: &[ModalFilter; 3], p0: &[DMatrix<f64>; 3]) -> Self {
+        let axes = std::array::from_fn(|a| {
+            let mut p = [[0.0; MAX_STATES]; MAX_STATES];
+            for (i, row) in p.iter_mut().enumerate().take(f[a].n) {
+                for (j, x) in row.iter_mut().enumerate().take(f[a].n) {
+                    *x = p0[a][(i, j)];
+                }
+            }
+            ModalCov {
+                f: f[a],
+                p,
+                last: None,
+            }
+        });
+        Predictor {
+            axes: Axes::Modal(Box::new(axes)),
+        }
     }
 
     /// A sample of variance `var` was held over an accepted step of `h_s`.
     pub fn step(&mut self, h_s: f64, var: f64) {
-        for ax in &mut self.axes {
+        let axes = match &mut self.axes {
+            Axes::Dryden(axes) => axes,
+            Axes::Modal(axes) => {
+                axes.iter_mut().for_each(|ax| ax.step(h_s, var));
+                return;
+            }
+        };
+        for ax in axes.iter_mut() {
             let (phi, gamma) = match ax.last {
                 Some((h, phi, gamma)) if h == h_s => (phi, gamma),
                 _ => {
@@ -88,7 +167,10 @@ impl Predictor {
 
     /// The expected mean square of the gusts u, v, w now [m²/s²].
     pub fn mean_squares(&self) -> [f64; 3] {
-        self.axes.map(|ax| (ax.c.transpose() * ax.p * ax.c)[(0, 0)])
+        match &self.axes {
+            Axes::Dryden(axes) => axes.map(|ax| (ax.c.transpose() * ax.p * ax.c)[(0, 0)]),
+            Axes::Modal(axes) => axes.map(|ax| ax.mean_square()),
+        }
     }
 }
 
@@ -118,17 +200,24 @@ pub fn cholesky2(p: &Matrix2<f64>) -> Matrix2<f64> {
     Matrix2::new(l11, 0.0, l21, l22)
 }
 
-/// The per-step process of one axis at a fixed step, sampled at the output interval.
+/// Most states of a per-step process built from a [`StateSpace`]: a von Kármán axis (6)
+/// with a rotational gust's lag (1).
+pub const MAX_PS: usize = MAX_STATES + 1;
+
+/// The per-step process of one gust at a fixed step, sampled at the output interval:
+/// D states — a Dryden axis (2, the default), or any filter given as a [`StateSpace`]
+/// ([`PerStepProcess::from_state_space`], padded to [`MAX_PS`] with states that never
+/// move: Φ, Q and c zero there).
 #[derive(Debug, Clone, Copy)]
-pub struct PerStepProcess {
-    f: Matrix2<f64>,
-    q: Matrix2<f64>,
-    c: Vector2<f64>,
-    p0: Matrix2<f64>,
-    p_inf: Matrix2<f64>,
+pub struct PerStepProcess<const D: usize = 2> {
+    f: SMatrix<f64, D, D>,
+    q: SMatrix<f64, D, D>,
+    c: SVector<f64, D>,
+    p0: SMatrix<f64, D, D>,
+    p_inf: SMatrix<f64, D, D>,
 }
 
-impl PerStepProcess {
+impl PerStepProcess<2> {
     /// The gust of `axis` (filters of `params` at `v_mps`) with a fixed step `h_s`,
     /// `mstep` steps per output interval, from the stationary state of the process as
     /// made (`stationary`) or from zero.
@@ -144,18 +233,58 @@ impl PerStepProcess {
         let (a, b, c) = state_form(params, axis, v_mps);
         let (phi, gamma) = zoh(&a, &b, h_s);
         let q1 = gamma * gamma.transpose() * sample_variance(scaled, h_s);
-        let (mut f, mut q) = (Matrix2::identity(), Matrix2::zeros());
+        let p_inf = discrete_lyapunov(&phi, &q1);
+        Self::from_hold(phi, q1, c, p_inf, mstep, stationary)
+    }
+}
+
+impl PerStepProcess<MAX_PS> {
+    /// The output of `ss` (driven by the per-step noise) with a fixed step `h_s`, `mstep`
+    /// steps per output interval, from the stationary state of the process as made or
+    /// from zero. At most [`MAX_PS`] states.
+    pub fn from_state_space(
+        ss: &StateSpace,
+        h_s: f64,
+        mstep: usize,
+        scaled: bool,
+        stationary: bool,
+    ) -> Self {
+        let n = ss.a.nrows();
+        assert!(n <= MAX_PS, "a per-step process of {n} states");
+        // zoh: Q = ΓΓᵀ/h (held noise of variance 1/h); per-step: ΓΓᵀ·s².
+        let k = h_s * sample_variance(scaled, h_s);
+        let (phi, q) = ss.zoh(h_s);
+        let p_inf = ss.stationary_zoh(h_s) * k;
+        let pad = |m: &DMatrix<f64>| {
+            SMatrix::from_fn(|i, j| if i < n && j < n { m[(i, j)] } else { 0.0 })
+        };
+        let c = SVector::from_fn(|i, _| if i < n { ss.c[i] } else { 0.0 });
+        Self::from_hold(pad(&phi), pad(&(q * k)), c, pad(&p_inf), mstep, stationary)
+    }
+}
+
+impl<const D: usize> PerStepProcess<D> {
+    /// From one step's hold: x' = Φ x + v, Cov v = `q1`, output c, stationary
+    /// covariance `p_inf`.
+    fn from_hold(
+        phi: SMatrix<f64, D, D>,
+        q1: SMatrix<f64, D, D>,
+        c: SVector<f64, D>,
+        p_inf: SMatrix<f64, D, D>,
+        mstep: usize,
+        stationary: bool,
+    ) -> Self {
+        let (mut f, mut q) = (SMatrix::identity(), SMatrix::zeros());
         for _ in 0..mstep {
             q = phi * q * phi.transpose() + q1;
             f = phi * f;
         }
-        let p_inf = discrete_lyapunov(&phi, &q1);
-        let p0 = if stationary { p_inf } else { Matrix2::zeros() };
+        let p0 = if stationary { p_inf } else { SMatrix::zeros() };
         PerStepProcess { f, q, c, p0, p_inf }
     }
 
     /// The state covariance at output samples 0, 1, …, n − 1 (sample 0 at t = 0).
-    fn covariances(&self, n: usize) -> Vec<Matrix2<f64>> {
+    fn covariances(&self, n: usize) -> Vec<SMatrix<f64, D, D>> {
         let mut out = Vec::with_capacity(n);
         let mut p = self.p0;
         for _ in 0..n {

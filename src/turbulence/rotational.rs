@@ -155,8 +155,14 @@ pub struct StateSpace {
     pub c: DVector<f64>,
 }
 
-/// The translational filter of `axis` as the engine runs it, in state form.
-fn axis_filter(params: &DrydenParams, spectrum: Spectrum, axis: Axis, v_mps: f64) -> StateSpace {
+/// The translational filter of `axis` as the engine runs it, in state form (Dryden: the
+/// u filter padded to two states by `state_form`; von Kármán: the modal states).
+pub fn filter_state_space(
+    params: &DrydenParams,
+    spectrum: Spectrum,
+    axis: Axis,
+    v_mps: f64,
+) -> StateSpace {
     match spectrum {
         Spectrum::Dryden => {
             let (a, b, c) = state_form(params, axis, v_mps);
@@ -202,7 +208,7 @@ pub fn state_space(
         RotAxis::Q => (Axis::W, k.a_q, -1.0),
         RotAxis::R => (Axis::V, k.a_r, 1.0),
     };
-    let f = axis_filter(params, spectrum, axis, v_mps);
+    let f = filter_state_space(params, spectrum, axis, v_mps);
     let n = f.a.nrows();
     // ġ = Cᵀ(A x + B n); lag: ẏ = a (sign·ġ/V − y).
     let g = sign * a_lag * k.inv_v;
@@ -444,7 +450,7 @@ mod tests {
                 let ss = state_space(&p, spectrum, rot, V, B_M);
                 let n = ss.a.nrows();
                 let pc = ss.stationary_continuous();
-                let f = axis_filter(&p, spectrum, axis, V);
+                let f = filter_state_space(&p, spectrum, axis, V);
                 let mut cg = DVector::zeros(n);
                 cg.rows_mut(0, n - 1).copy_from(&f.c);
                 let delta = 1.0 / RotCoeffs::new(&p, V, B_M).a_q;

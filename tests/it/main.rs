@@ -20,3 +20,4 @@ mod rotational;
 mod slurm;
 mod turbulence;
 mod von_karman;
+mod von_karman_modes;

@@ -247,7 +247,6 @@ fn cli_rotational_refuses_what_it_does_not_support() {
     let bin = env!("CARGO_BIN_EXE_beaver-mc");
     for args in [
         vec!["--filter", "discrete"],
-        vec!["--noise", "per-step", "--start", "zero"],
         vec!["--filter", "hdbk-1797-discrete"],
     ] {
         let out = std::process::Command::new(bin)

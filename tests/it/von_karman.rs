@@ -184,8 +184,10 @@ fn theory_val_von_karman_discrete_filter() {
     let _ = std::fs::remove_dir_all(&out);
 }
 
-/// A von Kármán spectrum with per-step noise or the varying filter is a one-line error
-/// naming the key (not a silently wrong run).
+/// What the von Kármán spectrum has no counterpart for — another tool's discrete Dryden
+/// form — and an unknown spectrum are one-line errors naming the key (not a silently
+/// wrong run). (Per-step noise and the varying filter are supported:
+/// `von_karman_modes`.)
 #[test]
 fn cli_von_karman_refuses_what_it_does_not_support() {
     use crate::cli::beaver;
@@ -193,20 +195,14 @@ fn cli_von_karman_refuses_what_it_does_not_support() {
         "simulate",
         "--spectrum",
         "von-karman",
-        "--noise",
-        "per-step",
-    ]);
-    assert_eq!(code, 2, "{err}");
-    assert!(err.contains("von-karman") && err.contains("noise"), "{err}");
-    let (code, _, err) = beaver(&[
-        "simulate",
-        "--spectrum",
-        "von-karman",
         "--filter",
-        "varying",
+        "hdbk-1797-discrete",
     ]);
     assert_eq!(code, 2, "{err}");
-    assert!(err.contains("filter"), "{err}");
+    assert!(
+        err.contains("turbulence.filter") && err.contains("von K"),
+        "{err}"
+    );
     let (code, _, err) = beaver(&["simulate", "--spectrum", "kolmogorov"]);
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("dryden, von-karman"), "{err}");

@@ -188,9 +188,9 @@ impl LaneLoop {
         let solver = Solver::<NZ>::new(plan.spec.integrator)?;
         if a.noise().is_some() {
             if plan.per_step {
-                a.per_step(solver.proposed_step());
+                a.per_step(0.0, z[AIR_PATH], solver.proposed_step());
             } else {
-                a.held(0, 0.0);
+                a.held(0, 0.0, z[AIR_PATH]);
             }
         }
         Plant::<NZ>::record(a, 0.0, &z, std::slice::from_mut(rec));
@@ -244,7 +244,7 @@ impl LaneLoop {
     fn end_segment(&mut self, plan: &LoopPlan, a: &mut Aircraft, rec: &mut Recorder) {
         let mut restart = false;
         if same(self.t_noise, self.t_stop) {
-            a.held(self.k_noise, self.t);
+            a.held(self.k_noise, self.t, self.z[AIR_PATH]);
             self.k_noise += 1;
             restart = true;
         }
@@ -297,7 +297,7 @@ impl LaneLoop {
         if plan.per_step {
             a.per_step_taken(t - self.t_before);
             let h = self.solver.proposed_step();
-            a.per_step(h);
+            a.per_step(t, self.z[AIR_PATH], h);
             self.solver.discontinuity();
         }
         self.t_before = t;

@@ -30,7 +30,7 @@ use super::driver::{
     Violation,
 };
 use super::spec::{Envelope, FilterVariant, NoiseMode, RunSpec, Status};
-use super::turb::continuous_filters;
+use super::turb::{continuous_filters, AIR_PATH};
 use super::{ix, NZ, Z};
 use crate::error::Result;
 use crate::integrate::tableau::ConstTableau;
@@ -266,14 +266,16 @@ impl Plant<NB> for Batch<'_> {
     fn noise(&self) -> Option<(NoiseMode, f64)> {
         self.lanes[0].noise()
     }
-    fn held(&mut self, k: u64, t: f64) {
+    // The lanes never run filters that read the air path (von Kármán filters are not
+    // batched, `turb_per_lane_ok`), so it is passed as zero.
+    fn held(&mut self, k: u64, t: f64, _z: &ZB) {
         for a in &mut self.lanes {
-            a.held(k, t);
+            a.held(k, t, 0.0);
         }
     }
-    fn per_step(&mut self, h: Option<f64>) {
+    fn per_step(&mut self, t: f64, _z: &ZB, h: Option<f64>) {
         for a in &mut self.lanes {
-            a.per_step(h);
+            a.per_step(t, 0.0, h);
         }
     }
     fn set_t_mid(&mut self, t_mid: f64) {
@@ -461,7 +463,7 @@ mod tests {
             let mut sa = Solver::<NB>::new(specs[0].integrator).unwrap();
             let mut sb = Solver::<NB>::new(specs[0].integrator).unwrap();
             for k in 0..300u64 {
-                sys.held(k, ta);
+                sys.held(k, ta, &za);
                 let t_stop = (k + 1) as f64 * h;
                 sys.set_t_mid(0.5 * (ta + t_stop));
                 sa.step(&mut sys, &mut ta, &mut za, t_stop).unwrap();

@@ -1,0 +1,217 @@
+//! von Kármán turbulence and the rotational gusts in the other noise modes and filters
+//! (issue 20): per-step noise at a fixed step judged against the per-step process of
+//! the filters as simulated, the airspeed-varying von Kármán filters, wrong intensities
+//! caught.
+
+use crate::common::{run_fresh, runs_table};
+use beaver_mc::analysis::{analyze, Analysis, AnalyzeOptions, VerdictKind};
+use beaver_mc::campaign::Campaign;
+use beaver_mc::dataset::parquet::f64_column;
+use beaver_mc::turbulence::DrydenParams;
+
+fn tmp(name: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("beaver-it-vkm-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+const PER_STEP: &str = r#"
+[campaign]
+name = "vk-per-step"
+seed = 7
+replicates = 32
+duration = 60.0
+output_rate = 20.0
+[campaign.psd]
+nperseg = 256
+channels = ["ug_mps", "vg_mps", "wg_mps", "pg_radps", "qg_radps", "rg_radps"]
+[turbulence]
+spectrum = ["dryden", "von-karman"]
+noise = ["per-step", "per-step-scaled"]
+start = ["auto", "zero"]
+rotational = ROT
+[integrator]
+method = "rk4"
+step = 0.01
+"#;
+
+/// Every gust verdict of `a` (cells `cells`, or all) passes, gated, with the checks a
+/// per-step cell has; the von Kármán cells carry the gating `spectrum_fit` check.
+fn assert_gust_verdicts_pass(a: &Analysis, c: &Campaign) -> usize {
+    let mut n = 0;
+    for r in a.results.iter().filter(|r| r.kind == VerdictKind::Gust) {
+        let cell = &c.cells[r.cell_index as usize];
+        let v = r
+            .verdict
+            .as_ref()
+            .unwrap_or_else(|| panic!("cell {} {}: {}", r.cell_index, r.channel, r.note));
+        let bad: Vec<_> = v.checks.iter().filter(|c| !c.pass).collect();
+        assert!(v.pass, "cell {} {}: {bad:?}", r.cell_index, r.channel);
+        assert!(!r.informative && r.applicable);
+        assert!(v.checks.iter().any(|c| c.name == "coverage"));
+        let translational = r.channel.starts_with(['u', 'v', 'w']);
+        assert_eq!(
+            v.checks.iter().any(|c| c.name == "startup"),
+            translational,
+            "{}",
+            r.channel
+        );
+        let vk = cell.spectrum.name() == "von-karman";
+        let fit = v.checks.iter().find(|c| c.name == "spectrum_fit");
+        let exact = !vk || r.channel == "pg_radps";
+        assert_eq!(fit.is_none(), exact, "cell {} {}", r.cell_index, r.channel);
+        if let Some(f) = fit {
+            assert!(f.value > 0.0 && f.value <= 0.0146, "{}", f.value);
+        }
+        n += 1;
+    }
+    n
+}
+
+/// With σ × 1.1 in the theory every gust verdict of the cells `cells` fails.
+fn assert_sigma_x_1_1_fails(out: &std::path::Path, cells: &[u64]) {
+    let wrong = analyze(
+        out,
+        &AnalyzeOptions {
+            theory_override: Some(
+                DrydenParams::new([1.1; 3], [150.0; 3], Default::default()).unwrap(),
+            ),
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let judged: Vec<_> = wrong
+        .results
+        .iter()
+        .filter(|r| cells.contains(&r.cell_index) && r.kind == VerdictKind::Gust)
+        .collect();
+    assert_eq!(judged.len(), 6 * cells.len());
+    for r in judged {
+        let v = r.verdict.as_ref().unwrap();
+        assert!(
+            !v.pass,
+            "cell {} {}: σ × 1.1 passed",
+            r.cell_index, r.channel
+        );
+    }
+}
+
+/// Per-step noise (`per-step`, `per-step-scaled`) at a fixed step, stationary (auto) and
+/// zero start, Dryden and von Kármán, with the rotational gusts: 32 × 60 s per cell,
+/// every gust verdict (u, v, w with their start-up test; p, q, r) passes against the
+/// per-step process of the filters as simulated (`PerStepProcess::from_state_space`:
+/// the modal von Kármán filters, the rotational filters with the w, v filters ahead
+/// of their lags), the von Kármán cells' filters within the fit's 0.0146 of the exact
+/// spectrum; σ × 1.1 fails every verdict of the von Kármán cells; and the rotational
+/// cells' translational gusts are those of the same campaign without them, bit for
+/// bit (the p filter draws from its own stream).
+///
+/// Defects tried (each fails): the von Kármán cells judged against the Dryden per-step
+/// process; the engine not advancing the von Kármán states to each new sample
+/// (`Turb::per_step` without `advance`); the p filter's per-step sample left unscaled in
+/// `per-step-scaled`; the von Kármán per-step start drawn from the held-noise stationary
+/// state at noise_dt instead of the per-step process's own.
+#[test]
+fn theory_val_per_step_von_karman_and_rotational() {
+    let c = Campaign::parse(&PER_STEP.replace("ROT", "true"), "vkps.toml").unwrap();
+    assert_eq!(c.n_cells(), 8);
+    let out = tmp("ps");
+    assert_eq!(run_fresh(&c, &out).failed(), 0);
+    let a = analyze(&out, &AnalyzeOptions::default()).unwrap();
+    assert_eq!(assert_gust_verdicts_pass(&a, &c), 48);
+    assert!(a.pass, "{:?}", a.lacking_evidence);
+    let vk: Vec<u64> = c
+        .cells
+        .iter()
+        .filter(|cl| cl.spectrum.name() == "von-karman")
+        .map(|cl| cl.cell_index)
+        .collect();
+    assert_eq!(vk.len(), 4);
+    assert_sigma_x_1_1_fails(&out, &vk);
+    // The translational gusts do not see the rotational ones' stream.
+    let c0 = Campaign::parse(
+        &PER_STEP
+            .replace("ROT", "false")
+            .replace("replicates = 32", "replicates = 4")
+            .replace(r#", "pg_radps", "qg_radps", "rg_radps""#, ""),
+        "vkps0.toml",
+    )
+    .unwrap();
+    let out0 = tmp("ps0");
+    assert_eq!(run_fresh(&c0, &out0).failed(), 0);
+    let (with, without) = (runs_table(&out), runs_table(&out0));
+    for ch in ["ug_mps_var", "vg_mps_var", "wg_mps_var"] {
+        let (m, p) = (
+            f64_column(&with, ch).unwrap(),
+            f64_column(&without, ch).unwrap(),
+        );
+        // Run 8r + k is cell k of replicate r in both.
+        for i in 0..32 {
+            assert_eq!(m[i].to_bits(), p[i].to_bits(), "{ch} run {i}");
+        }
+    }
+    let _ = std::fs::remove_dir_all(&out);
+    let _ = std::fs::remove_dir_all(&out0);
+}
+
+/// The airspeed-varying von Kármán filters (held noise, 0.01 s), with and without the
+/// rotational gusts, beside the constant ones: 32 × 120 s per cell, every gust verdict
+/// passes against the filters at the cell's mean airspeed, σ × 1.1 fails every verdict
+/// of the varying rotational cell, and the varying cells' gusts differ from the
+/// constant ones' (the coefficients follow V) while their variances stay within 2 %.
+/// The closed form itself is checked against an independent integration of the
+/// time-varying filter in `sim::turb::tests`; defect tried here: the varying cells run
+/// with the constant filters (the difference assertion fails).
+#[test]
+fn theory_val_varying_von_karman_filters() {
+    let spec = r#"
+[campaign]
+name = "vk-varying"
+seed = 11
+replicates = 32
+duration = 120.0
+output_rate = 50.0
+[campaign.psd]
+nperseg = 512
+channels = ["ug_mps", "vg_mps", "wg_mps", "pg_radps", "qg_radps", "rg_radps"]
+[turbulence]
+spectrum = "von-karman"
+filter = ["constant", "varying"]
+rotational = true
+[integrator]
+method = "rk4"
+step = 0.01
+"#;
+    let c = Campaign::parse(spec, "vkvar.toml").unwrap();
+    let out = tmp("var");
+    assert_eq!(run_fresh(&c, &out).failed(), 0);
+    let a = analyze(&out, &AnalyzeOptions::default()).unwrap();
+    assert_eq!(assert_gust_verdicts_pass(&a, &c), 12);
+    assert!(a.pass, "{:?}", a.lacking_evidence);
+    let varying = c
+        .cells
+        .iter()
+        .find(|cl| cl.filter.name() == "varying")
+        .unwrap()
+        .cell_index;
+    assert_sigma_x_1_1_fails(&out, &[varying]);
+    let t = runs_table(&out);
+    for ch in ["ug_mps_var", "wg_mps_var"] {
+        let v = f64_column(&t, ch).unwrap();
+        let k = varying as usize;
+        let (mut differ, mut sum_c, mut sum_v) = (0, 0.0, 0.0);
+        for r in 0..32 {
+            let (cst, var) = (v[2 * r + 1 - k], v[2 * r + k]);
+            differ += usize::from(cst != var);
+            sum_c += cst;
+            sum_v += var;
+        }
+        assert_eq!(differ, 32, "{ch}");
+        assert!(
+            (sum_v / sum_c - 1.0).abs() < 0.02,
+            "{ch}: {}",
+            sum_v / sum_c
+        );
+    }
+    let _ = std::fs::remove_dir_all(&out);
+}
