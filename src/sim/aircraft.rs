@@ -90,7 +90,7 @@ impl<'a> Aircraft<'a> {
             None => ([0.0; 3], [0.0; 3]),
         };
         let rot = match &self.turb {
-            Some(tb) if N == NZR => tb.rot_eval(z, dz, &gd),
+            Some(tb) if N == NZR => tb.rot_eval(t, z, dz, &gd),
             _ => [0.0; 3],
         };
         for a in 0..3 {

@@ -354,10 +354,10 @@ impl RunSpec {
                     format!("filter '{}' reproduces a discrete Dryden form and has no von Kármán counterpart; use spectrum = dryden, or filter = constant or discrete", t.filter.name()),
                 ));
             }
-            if t.rotational && t.filter.is_sampled() {
+            if t.rotational && t.filter.form().is_some() {
                 return Err(Error::invalid(
                     "turbulence.filter",
-                    format!("rotational gusts are implemented for the continuous filters (constant or varying), got filter '{}'", t.filter.name()),
+                    format!("rotational gusts are implemented for the engine's filters (constant, varying, discrete), not for another tool's form, got filter '{}'", t.filter.name()),
                 ));
             }
             if t.filter.is_sampled() && t.noise != NoiseMode::Held {

@@ -39,6 +39,10 @@ pub enum Stream {
     TurbP = 6,
     /// Stationary initial state of the rotational filters.
     InitRot = 7,
+    /// Discrete filter: the q_g lag's own innovations (beside the w filter's).
+    TurbQ = 8,
+    /// Discrete filter: the r_g lag's own innovations (beside the v filter's).
+    TurbR = 9,
 }
 
 /// Number of stream slots reserved per replicate (room for future streams).

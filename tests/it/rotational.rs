@@ -246,8 +246,8 @@ fn rotational_false_is_bit_identical_and_gusts_unchanged() {
 fn cli_rotational_refuses_what_it_does_not_support() {
     let bin = env!("CARGO_BIN_EXE_beaver-mc");
     for args in [
-        vec!["--filter", "discrete"],
         vec!["--filter", "hdbk-1797-discrete"],
+        vec!["--filter", "jsbsim-tustin"],
     ] {
         let out = std::process::Command::new(bin)
             .args(["simulate", "--rotational", "--duration", "1", "--out"])

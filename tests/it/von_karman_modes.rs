@@ -35,12 +35,18 @@ method = "rk4"
 step = 0.01
 "#;
 
-/// Every gust verdict of `a` (cells `cells`, or all) passes, gated, with the checks a
-/// per-step cell has; the von Kármán cells carry the gating `spectrum_fit` check.
+/// Every gust verdict of `a` passes, gated, with a coverage check and (u, v, w) a start-up
+/// test; the von Kármán cells carry the gating `spectrum_fit` check; rotational channels
+/// of cells without them are not applicable. Returns the verdicts counted.
 fn assert_gust_verdicts_pass(a: &Analysis, c: &Campaign) -> usize {
     let mut n = 0;
     for r in a.results.iter().filter(|r| r.kind == VerdictKind::Gust) {
         let cell = &c.cells[r.cell_index as usize];
+        let translational = r.channel.starts_with(['u', 'v', 'w']);
+        if !translational && !cell.rotational {
+            assert!(r.verdict.is_none() && r.note.contains("no rotational gusts"));
+            continue;
+        }
         let v = r
             .verdict
             .as_ref()
@@ -49,7 +55,6 @@ fn assert_gust_verdicts_pass(a: &Analysis, c: &Campaign) -> usize {
         assert!(v.pass, "cell {} {}: {bad:?}", r.cell_index, r.channel);
         assert!(!r.informative && r.applicable);
         assert!(v.checks.iter().any(|c| c.name == "coverage"));
-        let translational = r.channel.starts_with(['u', 'v', 'w']);
         assert_eq!(
             v.checks.iter().any(|c| c.name == "startup"),
             translational,
@@ -212,6 +217,71 @@ step = 0.01
             "{ch}: {}",
             sum_v / sum_c
         );
+    }
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+/// The rotational gusts with the discrete filter (Dryden and von Kármán): exact samples
+/// of the augmented filters drawn jointly with the translational samples, judged against
+/// the exact sampled autocovariance of those filters; 32 × 120 s per cell: every gust
+/// verdict passes, σ × 1.1 fails every verdict of the rotational cells, and their
+/// translational gusts are bit-identical to the cells without rotational gusts (the lags'
+/// own innovations come from their own streams). The construction of the step is
+/// checked against the augmented discretisation in `sim::turb::rot::tests`. Defects
+/// tried here (each fails): the lag innovations independent of the translational ones
+/// (G = 0); the lag without the translational states' transition (Φ_yx = 0).
+#[test]
+fn theory_val_discrete_filter_rotational_gusts() {
+    let spec = r#"
+[campaign]
+name = "rot-discrete"
+seed = 5
+replicates = 32
+duration = 120.0
+output_rate = 50.0
+[campaign.psd]
+nperseg = 512
+channels = ["ug_mps", "vg_mps", "wg_mps", "pg_radps", "qg_radps", "rg_radps"]
+[turbulence]
+spectrum = ["dryden", "von-karman"]
+filter = "discrete"
+rotational = [false, true]
+[integrator]
+method = "rk4"
+step = 0.01
+"#;
+    let c = Campaign::parse(spec, "rotdisc.toml").unwrap();
+    assert_eq!(c.n_cells(), 4);
+    let out = tmp("disc");
+    assert_eq!(run_fresh(&c, &out).failed(), 0);
+    let a = analyze(&out, &AnalyzeOptions::default()).unwrap();
+    // Translational gusts in every cell, rotational ones in the two rotational cells.
+    assert_eq!(assert_gust_verdicts_pass(&a, &c), 3 * 4 + 3 * 2);
+    assert!(a.pass, "{:?}", a.lacking_evidence);
+    let rot: Vec<u64> = c
+        .cells
+        .iter()
+        .filter(|cl| cl.rotational)
+        .map(|cl| cl.cell_index)
+        .collect();
+    assert_sigma_x_1_1_fails(&out, &rot);
+    let t = runs_table(&out);
+    for ch in ["ug_mps_var", "vg_mps_var", "wg_mps_var"] {
+        let v = f64_column(&t, ch).unwrap();
+        for cl in &c.cells {
+            let Some(twin) = c.cells.iter().find(|o| {
+                o.rotational != cl.rotational && o.spectrum == cl.spectrum && !o.rotational
+            }) else {
+                continue;
+            };
+            for r in 0..32 {
+                let (i, j) = (
+                    4 * r + cl.cell_index as usize,
+                    4 * r + twin.cell_index as usize,
+                );
+                assert_eq!(v[i].to_bits(), v[j].to_bits(), "{ch} run {i} vs {j}");
+            }
+        }
     }
     let _ = std::fs::remove_dir_all(&out);
 }

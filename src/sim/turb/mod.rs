@@ -6,8 +6,14 @@
 //! ([`VonKarman`]). The rotational gusts ([`Rotational`]) are three more continuous
 //! states, z[17..20], in runs that have them.
 
+mod modal;
+mod rot;
+
 use crate::turbulence::von_karman::{sqrt_psd, ModalFilter, MAX_STATES};
+pub(super) use modal::AIR_PATH;
+use modal::{VkDiscrete, VonKarman};
 use nalgebra::DMatrix;
+use rot::{RotDiscrete, Rotational};
 
 use super::ix;
 use super::spec::{FilterStart, FilterVariant, NoiseMode, TurbulenceSpec};
@@ -17,7 +23,7 @@ use crate::turbulence::dryden::{
 };
 use crate::turbulence::generators::Recursion;
 use crate::turbulence::per_step::{cholesky2, sample_variance, stationary_covariance, Predictor};
-use crate::turbulence::rotational::{state_space, RotAxis, RotCoeffs};
+use crate::turbulence::rotational::RotCoeffs;
 use crate::turbulence::Axis;
 use crate::turbulence::{NoiseStream, Stream};
 use nalgebra::{Matrix2, SVector, Vector2};
@@ -49,21 +55,10 @@ pub(super) struct Turb {
     gen: Option<Generators>,
     /// Rotational gusts, when the run has them.
     rot: Option<Rotational>,
+    /// Discrete filters: the innovations η of the last sample drawn, per axis (the
+    /// rotational gusts' samples follow them).
+    eta: [[f64; MAX_STATES]; 3],
 }
-
-/// The rotational gusts of a run (module [`crate::turbulence::rotational`]): the p_g
-/// filter driven by its own held noise, the q_g and r_g lags driven by the rates of the
-/// w and v gusts; states z[17] = p_g, z[18] = q_g, z[19] = r_g.
-struct Rotational {
-    /// Constants at the trim airspeed (constant filters).
-    c0: RotCoeffs,
-    stream: NoiseStream,
-    /// Held noise in force at the p_g filter's input.
-    w_p: f64,
-}
-
-/// First state of the rotational gusts in z.
-pub(super) const ROT0: usize = 17;
 
 /// Another tool's discrete form ([`crate::turbulence::generators`]) run every noise_dt,
 /// the gust interpolated linearly between its samples (as the discrete filter).
@@ -86,121 +81,6 @@ impl Generators {
             self.x[a] = r.phi * self.x[a] + r.gamma * eta;
             g
         })
-    }
-}
-
-/// The von Kármán filters of a run in modal form ([`ModalFilter`]), evaluated in closed
-/// form: with the noise w held over a segment from t₀, each state is
-/// ξ_i(t₀ + τ) = w + (ξ_i(t₀) − w) e^(−ω_i τ), exact at any τ. Integrating them instead
-/// would make an explicit integrator unstable (the fastest pole is ≈ 1 260 V/L).
-///
-/// Airspeed-varying filters: ω_i(V) = ω_i(V₀)·V/V₀ and c_i(V) = c_i(V₀)·√(V₀/V) (the
-/// poles scale with V/L, the gain σ√(L/V) with V^(−1/2)), so ξ̇_i = ω_i(V)(w − ξ_i) has
-/// the closed form above in the clock θ = s/V₀ instead of t, s = ∫V dt the distance
-/// flown through the air (integrated in z[[`AIR_PATH`]]): exact for any V(t).
-struct VonKarman {
-    f: [ModalFilter; 3],
-    /// States at the start of the segment in force.
-    xi: [[f64; MAX_STATES]; 3],
-    /// The clock at the start of the segment in force: t [s], or s/V₀ [s] (varying).
-    t0: f64,
-    /// The discrete variant: exact samples of the continuous process every noise_dt,
-    /// the gust interpolated linearly between them (as the Dryden discrete filter).
-    disc: Option<VkDiscrete>,
-    /// Airspeed-varying coefficients (the clock is the air path).
-    varying: bool,
-    /// The airspeed the filters `f` are made for [m/s].
-    v0: f64,
-}
-
-/// In von Kármán runs the Dryden filters' slots z[12..17] are unused; with the
-/// airspeed-varying filter z[12] integrates the distance flown through the air,
-/// ṡ = V [m] (the filters' clock, [`VonKarman`]).
-pub(super) const AIR_PATH: usize = 12;
-
-/// Exact discretisation of the von Kármán filters ([`ModalFilter::exact_discrete`]).
-struct VkDiscrete {
-    phi: [[f64; MAX_STATES]; 3],
-    /// Square roots of the per-sample noise covariances.
-    s: [DMatrix<f64>; 3],
-    /// States at the next sample.
-    xi_next: [[f64; MAX_STATES]; 3],
-    dt: f64,
-}
-
-impl VkDiscrete {
-    /// The states one sample after `xi`, drawing one N(0, 1) per state from each axis
-    /// stream.
-    fn step(
-        &self,
-        f: &[ModalFilter; 3],
-        xi: &[[f64; MAX_STATES]; 3],
-        streams: &mut [NoiseStream; 3],
-    ) -> [[f64; MAX_STATES]; 3] {
-        let mut out = [[0.0; MAX_STATES]; 3];
-        for a in 0..3 {
-            let n = f[a].n;
-            let eta: Vec<f64> = (0..n).map(|_| streams[a].next()).collect();
-            for i in 0..n {
-                out[a][i] = self.phi[a][i] * xi[a][i]
-                    + (0..n).map(|k| self.s[a][(i, k)] * eta[k]).sum::<f64>();
-            }
-        }
-        out
-    }
-}
-
-/// The gust of a modal filter with states `xi`.
-fn output(f: &ModalFilter, xi: &[f64; MAX_STATES]) -> f64 {
-    (0..f.n).map(|i| f.c[i] * xi[i]).sum()
-}
-
-impl VonKarman {
-    /// The filters' clock at time `t` with air path `air_path_m` ([`VonKarman`]).
-    fn clock(&self, t: f64, air_path_m: f64) -> f64 {
-        if self.varying {
-            air_path_m / self.v0
-        } else {
-            t
-        }
-    }
-
-    /// Gust and gust rate of axis `a` at time `t`, clock `theta`, airspeed `v` (read by
-    /// the varying filters only), noise `w` in force.
-    #[inline(always)]
-    fn eval(&self, a: usize, t: f64, theta: f64, v: f64, w: f64) -> (f64, f64) {
-        let (f, x0) = (&self.f[a], &self.xi[a]);
-        if let Some(d) = &self.disc {
-            let g0 = output(f, x0);
-            let gd = (output(f, &d.xi_next[a]) - g0) / d.dt;
-            return (g0 + gd * (t - self.t0), gd);
-        }
-        let tau = theta - self.t0;
-        let (mut g, mut gd) = (0.0, 0.0);
-        for i in 0..f.n {
-            let d = (x0[i] - w) * (-f.omega[i] * tau).exp();
-            g += f.c[i] * (w + d);
-            gd -= f.c[i] * f.omega[i] * d;
-        }
-        if self.varying {
-            // c_i(V) = c_i(V₀)√(V₀/V); the rate also carries dθ/dt = V/V₀ (the terms in
-            // V̇ are left out, as the varying Dryden filters leave them out).
-            let k = (self.v0 / v).sqrt();
-            return (g * k, gd * k * (v / self.v0));
-        }
-        (g, gd)
-    }
-
-    /// Advance every state to clock `theta` under the noise `w` in force.
-    fn advance(&mut self, theta: f64, w: [f64; 3]) {
-        let tau = theta - self.t0;
-        for a in 0..3 {
-            let f = &self.f[a];
-            for i in 0..f.n {
-                self.xi[a][i] = w[a] + (self.xi[a][i] - w[a]) * (-f.omega[i] * tau).exp();
-            }
-        }
-        self.t0 = theta;
     }
 }
 
@@ -257,10 +137,21 @@ impl Turb {
             g: [0.0; 3],
             g_next: [0.0; 3],
         });
+        // The discrete filter's translational innovations S η of v and w, which the
+        // rotational samples follow.
+        let innovations = match (&disc, vk.as_ref().and_then(|vk| vk.disc.as_ref())) {
+            (Some(d), _) => {
+                Some([1, 2].map(|a| DMatrix::from_fn(2, 2, |i, j| d[a].chol_q[(i, j)])))
+            }
+            (None, Some(d)) => Some([d.s[1].clone(), d.s[2].clone()]),
+            (None, None) => None,
+        };
         let rot = spec.rotational.then(|| Rotational {
             c0: RotCoeffs::new(p, v0, B_M),
             stream: NoiseStream::new(seed, replicate, Stream::TurbP),
             w_p: 0.0,
+            disc: innovations
+                .map(|[s_v, s_w]| RotDiscrete::new(spec, v0, &s_v, &s_w, seed, replicate)),
         });
         Turb {
             rot,
@@ -278,6 +169,7 @@ impl Turb {
             var_w: 1.0,
             fixed_step,
             v0,
+            eta: [[0.0; MAX_STATES]; 3],
         }
     }
 
@@ -336,56 +228,6 @@ impl Turb {
         self.init_rotational(z, seed, replicate);
     }
 
-    /// The rotational states z[17..20]: zero, or (stationary start) drawn from their
-    /// stationary distribution given the w and v filter states already drawn (x_r =
-    /// P_rx P_xx⁺ x + √(P_rr − P_rx P_xx⁺ P_xr) n, one draw each from the stream
-    /// InitRot), with the covariance of the augmented filter the translational states
-    /// were drawn from: continuous for Dryden, at the sample instants for von Kármán.
-    fn init_rotational<const N: usize>(
-        &mut self,
-        z: &mut SVector<f64, N>,
-        seed: u64,
-        replicate: u64,
-    ) {
-        if self.rot.is_none() || self.spec.start != FilterStart::Stationary {
-            return;
-        }
-        let mut init = NoiseStream::new(seed, replicate, Stream::InitRot);
-        for rot in RotAxis::ALL {
-            let ss = state_space(&self.spec.params, self.spec.spectrum, rot, self.v0, B_M);
-            let cov = match (&self.vk, self.per_step_hold()) {
-                (_, Some((h, k))) => ss.stationary_zoh(h) * k,
-                (None, None) => ss.stationary_continuous(),
-                (Some(_), None) => ss.stationary_zoh(self.spec.noise_dt_s),
-            };
-            let axis = match rot {
-                RotAxis::P => None,
-                RotAxis::Q => Some(2),
-                RotAxis::R => Some(1),
-            };
-            let x: Vec<f64> = match (axis, &self.vk) {
-                (None, _) => vec![],
-                (Some(a), Some(vk)) => vk.xi[a][..vk.f[a].n].to_vec(),
-                (Some(a), None) => vec![z[12 + 2 * a - 1], z[12 + 2 * a]],
-            };
-            let m = x.len();
-            let (mean, var) = if m == 0 {
-                (0.0, cov[(0, 0)])
-            } else {
-                let pxx = cov.view((0, 0), (m, m)).into_owned();
-                let pxy = cov.view((0, m), (m, 1)).into_owned();
-                let tol = 1e-14 * pxx.amax();
-                let pinv = pxx
-                    .pseudo_inverse(tol)
-                    .expect("a covariance has a pseudo-inverse");
-                let gain = pxy.transpose() * pinv;
-                let mean: f64 = (0..m).map(|j| gain[(0, j)] * x[j]).sum();
-                (mean, cov[(m, m)] - (gain * pxy)[(0, 0)])
-            };
-            z[ROT0 + rot.index()] = mean + var.max(0.0).sqrt() * init.next();
-        }
-    }
-
     /// Initial state of the translational filters.
     fn init_filters<const N: usize>(&mut self, z: &mut SVector<f64, N>, seed: u64, replicate: u64) {
         let stationary = self.spec.start == FilterStart::Stationary;
@@ -423,7 +265,7 @@ impl Turb {
                 self.pred = Some(Predictor::von_karman(&vk.f, &p0));
             }
             if let Some(d) = vk.disc.as_ref() {
-                let next = d.step(&vk.f, &vk.xi, &mut self.streams);
+                let next = d.step(&vk.f, &vk.xi, &mut self.streams, &mut self.eta);
                 vk.disc.as_mut().expect("discrete").xi_next = next;
             }
             return;
@@ -490,6 +332,7 @@ impl Turb {
                 Vector2::new(self.streams[a].next(), self.streams[a].next())
             };
             out[a] = d[a].phi * x[a] + d[a].chol_q * eta;
+            self.eta[a][..2].copy_from_slice(eta.as_slice());
         }
         out
     }
@@ -510,17 +353,19 @@ impl Turb {
                 self.dx = self.dx_next;
                 let x = self.dx;
                 self.dx_next = self.disc_step(&x);
+                self.rot_held(t);
             }
             self.t_k = t;
         } else {
             if let Some(vk) = self.vk.as_mut() {
                 if let Some(d) = vk.disc.as_ref() {
+                    vk.t0 = t;
                     if k > 0 {
                         vk.xi = d.xi_next;
-                        let next = d.step(&vk.f, &vk.xi, &mut self.streams);
+                        let next = d.step(&vk.f, &vk.xi, &mut self.streams, &mut self.eta);
                         vk.disc.as_mut().expect("discrete").xi_next = next;
+                        self.rot_held(t);
                     }
-                    vk.t0 = t;
                     return;
                 }
                 vk.advance(vk.clock(t, air_path_m), self.w);
@@ -640,32 +485,6 @@ impl Turb {
     }
 }
 
-impl Turb {
-    /// The rotational gusts [p_g q_g r_g] at state z, their state derivatives into dz,
-    /// from the translational gust rates `gd` ([`Rotational`]); zero without them.
-    #[inline(always)]
-    pub(super) fn rot_eval<const N: usize>(
-        &self,
-        z: &SVector<f64, N>,
-        dz: &mut SVector<f64, N>,
-        gd: &[f64; 3],
-    ) -> [f64; 3] {
-        let Some(r) = &self.rot else {
-            return [0.0; 3];
-        };
-        let c = if self.spec.filter == FilterVariant::Varying {
-            RotCoeffs::new(&self.spec.params, z[ix::V], B_M)
-        } else {
-            r.c0
-        };
-        let g = [z[ROT0], z[ROT0 + 1], z[ROT0 + 2]];
-        dz[ROT0] = c.k_p * r.w_p - c.a_p * g[0];
-        dz[ROT0 + 1] = c.a_q * (-gd[2] * c.inv_v - g[1]);
-        dz[ROT0 + 2] = c.a_r * (gd[1] * c.inv_v - g[2]);
-        g
-    }
-}
-
 /// The continuous Dryden filters with coefficients `c` (u, v, w), white noise `w` in
 /// force and states `x` = z[12..17] (u: x; v, w: x1, x2): state derivatives, gust
 /// velocities and gust rates — for one run (`f64`) or runs in lanes.
@@ -690,95 +509,4 @@ pub(super) fn continuous_filters<T: crate::model::real::Real>(
         gd[a] = x2 * c[a].b0 + x2d * c[a].b1;
     }
     (dx, g, gd)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::sim::spec::Spectrum;
-
-    /// The airspeed-varying von Kármán filters against an independent computation: the
-    /// modal ODE ξ̇_i = ω_i(V)(w − ξ_i) integrated by RK4 at 1/200 of a noise sample
-    /// under a prescribed V(t) = 45 + 12 sin(0.7 t), with ω_i(V) and the gust
-    /// g = Σ c_i(V) ξ_i of the filter built from scratch at the current V
-    /// ([`ModalFilter::new`]), the rate Σ c_i(V) ξ̇_i. The engine's closed form in the
-    /// air path s = ∫V dt (given exactly) agrees to 1e-9 of the gust's scale over 300
-    /// samples. Defects tried: the gains scaled by V₀/V instead of √(V₀/V); the rate
-    /// without its factor V/V₀; the clock t instead of s/V₀ (each fails).
-    #[test]
-    fn theory_val_varying_von_karman_is_the_filter_at_the_current_airspeed() {
-        let spec = TurbulenceSpec {
-            spectrum: Spectrum::VonKarman,
-            filter: FilterVariant::Varying,
-            start: FilterStart::Zero,
-            ..TurbulenceSpec::oloop2()
-        };
-        let v = |t: f64| 45.0 + 12.0 * (0.7 * t).sin();
-        let s_of = |t: f64| 45.0 * t + 12.0 / 0.7 * (1.0 - (0.7 * t).cos());
-        let mut tb = Turb::new(&spec, v(0.0), 3, 1, None);
-        let mut z = SVector::<f64, { crate::sim::NZ }>::zeros();
-        tb.init(&mut z, 3, 1);
-        let filters = |v: f64| Axis::ALL.map(|a| ModalFilter::new(&spec.params, a, v));
-        let dt = spec.noise_dt_s;
-        let mut xi = [[0.0; MAX_STATES]; 3];
-        let sub = 200;
-        let hs = dt / sub as f64;
-        let (mut worst, mut scale) = (0.0f64, 0.0f64);
-        for k in 0..300u64 {
-            let t0 = k as f64 * dt;
-            tb.held(k, t0, s_of(t0));
-            let w = tb.w;
-            let xdot = |t: f64, x: &[[f64; MAX_STATES]; 3]| {
-                let f = filters(v(t));
-                let mut d = [[0.0; MAX_STATES]; 3];
-                for a in 0..3 {
-                    for i in 0..f[a].n {
-                        d[a][i] = f[a].omega[i] * (w[a] - x[a][i]);
-                    }
-                }
-                d
-            };
-            for j in 0..sub {
-                let t = t0 + j as f64 * hs;
-                let add = |x: &[[f64; MAX_STATES]; 3], d: &[[f64; MAX_STATES]; 3], c: f64| {
-                    let mut y = *x;
-                    for a in 0..3 {
-                        for i in 0..MAX_STATES {
-                            y[a][i] += c * d[a][i];
-                        }
-                    }
-                    y
-                };
-                let k1 = xdot(t, &xi);
-                let k2 = xdot(t + hs / 2.0, &add(&xi, &k1, hs / 2.0));
-                let k3 = xdot(t + hs / 2.0, &add(&xi, &k2, hs / 2.0));
-                let k4 = xdot(t + hs, &add(&xi, &k3, hs));
-                for a in 0..3 {
-                    for i in 0..MAX_STATES {
-                        xi[a][i] +=
-                            hs / 6.0 * (k1[a][i] + 2.0 * k2[a][i] + 2.0 * k3[a][i] + k4[a][i]);
-                    }
-                }
-            }
-            // Compare inside the segment's end (the noise w still in force).
-            let t1 = t0 + dt;
-            z[ix::V] = v(t1);
-            z[AIR_PATH] = s_of(t1);
-            let mut dz = SVector::<f64, { crate::sim::NZ }>::zeros();
-            let (g, gd) = tb.eval(t1, &z, &mut dz);
-            assert_eq!(dz[AIR_PATH], v(t1));
-            let f = filters(v(t1));
-            let d = xdot(t1, &xi);
-            for a in 0..3 {
-                let g_ref: f64 = (0..f[a].n).map(|i| f[a].c[i] * xi[a][i]).sum();
-                let gd_ref: f64 = (0..f[a].n).map(|i| f[a].c[i] * d[a][i]).sum();
-                scale = scale.max(g_ref.abs());
-                worst = worst
-                    .max((g[a] - g_ref).abs())
-                    .max((gd[a] - gd_ref).abs() * dt);
-            }
-        }
-        assert!(scale > 0.1, "{scale}");
-        assert!(worst < 1e-9 * scale, "{worst} of {scale}");
-    }
 }
