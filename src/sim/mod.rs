@@ -18,7 +18,8 @@
 //!
 //! # Files
 //! [`spec`] what a run is; [`channels`] the recorded channels (one typed table);
-//! `turb` the Dryden filters and their noise; `aircraft` the aircraft + filters as one
+//! `turb` the turbulence filters (Dryden; von Kármán in `turb::modal`; the rotational
+//! gusts in `turb::rot`) and their noise; `aircraft` the aircraft + filters as one
 //! ODE system; `driver` the integration loop and the recorder; [`batch`] four runs in
 //! SIMD lanes; [`signals`] control inputs and discrete gusts; [`variant`] fixed states
 //! and the linear model; [`initial`] saved initial conditions.

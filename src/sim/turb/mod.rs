@@ -1,10 +1,11 @@
 //! The turbulence coupling of a run: the three Dryden filters (continuous, in the
 //! integrated state z[12..17], or exactly discretised outside it), their noise streams
 //! and initial state, and how the noise of each mode is fed to them
-//! (module [`super`] says how noise meets the integrator). The von Kármán filters
-//! (held noise) are evaluated in closed form between noise samples instead
-//! ([`VonKarman`]). The rotational gusts ([`Rotational`]) are three more continuous
-//! states, z[17..20], in runs that have them.
+//! (module [`super`] says how noise meets the integrator). The von Kármán filters are
+//! evaluated in closed form between noise samples (held or per-step) instead, or
+//! discretised exactly ([`VonKarman`], file `modal.rs`). The rotational gusts
+//! ([`Rotational`], file `rot.rs`) are three more continuous states, z[17..20], in runs
+//! that have them — or, with the discrete filter, exact samples outside the integrator.
 
 mod modal;
 mod rot;
