@@ -425,11 +425,12 @@ fn mean_speed(data: &CellRuns) -> f64 {
         / data.done.len() as f64
 }
 
-/// One rotational gust against its filter's expected Welch estimate (held noise; the
-/// constant filters at the trim airspeed, the varying ones at the cell's mean airspeed),
-/// with — von Kármán q and r — the gating `spectrum_fit` check of the filters against the
-/// standard's spectrum. No start-up test (the start-up mean squares are kept for the
-/// translational gusts only).
+/// One rotational gust against its filter's expected Welch estimate (held noise or the
+/// discrete filter: the band-limited theory; per-step noise at a fixed step: the
+/// per-step process; the constant filters at the trim airspeed, the varying ones at the
+/// cell's mean airspeed), with its start-up test (the mean square of its first start-up
+/// window, as for u, v, w) and — von Kármán q and r — the gating `spectrum_fit` check of
+/// the filters against the standard's spectrum.
 #[allow(clippy::too_many_arguments)]
 fn judge_rotational(
     frame: &Frame,
@@ -449,10 +450,16 @@ fn judge_rotational(
     } else {
         cell.speed_mps
     };
-    let (gr, variance) = rotational_reference(frame, welch, &params, rot, v, theory, t.spectrum)?;
+    // The start-up window: the 4th to 6th of the cell's start-up channels.
+    let k = 3 + rot.index();
+    let startup_ms: Vec<f64> = data.done.iter().map(|r| data.runs[r].startup[k]).collect();
+    let n0 = frame.startup_samples[cell.cell_index as usize].map_or(0, |n| n[k]);
+    let startup_ok = n0 > 0 && n0 <= frame.n_samples && startup_ms.iter().all(|x| x.is_finite());
+    let (gr, variance, startup_expected) =
+        rotational_reference(frame, welch, &params, rot, v, theory, t.spectrum, n0)?;
     // The observed ratio against the simulated parameters' own variance.
-    let (_, own_variance) =
-        rotational_reference(frame, welch, &t.params, rot, v, theory, t.spectrum)?;
+    let (_, own_variance, _) =
+        rotational_reference(frame, welch, &t.params, rot, v, theory, t.spectrum, n0)?;
     res.variance_ratio_observed = series.mean_squares.iter().sum::<f64>()
         / series.mean_squares.len().max(1) as f64
         / own_variance;
@@ -460,7 +467,11 @@ fn judge_rotational(
         r: Some(&gr.r),
         expected: &gr.expected,
         sigma: variance.sqrt(),
-        startup: None,
+        startup: startup_ok.then_some(Startup {
+            mean_squares: &startup_ms,
+            expected: startup_expected,
+            n: n0,
+        }),
         tol: Tolerances::GUST,
         expected_mean_square: None,
     };

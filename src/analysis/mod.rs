@@ -180,8 +180,9 @@ pub struct Frame {
     pub segments: usize,
     /// Channels with a theory that the dataset has PSDs of.
     pub theory: Vec<&'static str>,
-    /// Samples of each cell's start-up windows (u, v, w).
-    pub startup_samples: Vec<Option<[usize; 3]>>,
+    /// Samples of each cell's start-up windows ([`crate::campaign::STARTUP_CHANNELS`]: u,
+    /// v, w, then p, q, r — 0 where the cell has no rotational gusts).
+    pub startup_samples: Vec<Option<[usize; 6]>>,
 }
 
 impl Frame {

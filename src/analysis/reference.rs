@@ -101,7 +101,8 @@ pub fn fit_max_abs_log(frame: &Frame, filter_psd: impl Fn(f64) -> f64, exact: &[
 
 /// The gust reference of rotational gust `rot` ([`crate::turbulence::rotational`]): the
 /// expected Welch estimate of its filter as simulated (driven by the cell's held noise,
-/// or by per-step noise at a fixed step), and the variance of the process,
+/// or by per-step noise at a fixed step), the variance of the process and the expected
+/// mean square of the first `startup_n` samples after the warm-up,
 /// the standard's continuous Φ beside it, and — von Kármán q, r — the largest
 /// |ln(filter/standard)| over the drawn bins (Dryden and p: exact, NaN).
 #[allow(clippy::too_many_arguments)]
@@ -113,7 +114,8 @@ pub fn rotational_reference(
     v_mps: f64,
     theory: RotTheory,
     spectrum: Spectrum,
-) -> Result<(GustReference, f64)> {
+    startup_n: usize,
+) -> Result<(GustReference, f64, f64)> {
     let b = crate::model::params::B_M;
     let ss = rotational::state_space(params, spectrum, rot, v_mps, b);
     let mut continuous: Vec<f64> = frame
@@ -127,7 +129,7 @@ pub fn rotational_reference(
     } else {
         fit_max_abs_log(frame, |f_hz| ss.psd_per_hz(f_hz), &continuous)
     };
-    let (r, expected, variance) = match theory {
+    let (r, expected, variance, startup) = match theory {
         RotTheory::Held {
             applies,
             noise_dt_s,
@@ -136,7 +138,8 @@ pub fn rotational_reference(
             let r_fine = ss.sampled_autocovariance(noise_dt_s, applies.model, count);
             let r: Vec<f64> = r_fine.iter().step_by(applies.mstep).copied().collect();
             let expected = welch.expected(&r, frame.fs_hz)?;
-            (r, expected, ss.variance())
+            let (variance, startup) = (ss.variance(), r[0]);
+            (r, expected, variance, startup)
         }
         RotTheory::PerStepFixed {
             h_s,
@@ -150,11 +153,9 @@ pub fn rotational_reference(
             // Φ(f) at the process's intensity s²·h (the continuous law it approaches).
             let intensity = h_s * sample_variance(scaled, h_s);
             continuous.iter_mut().for_each(|x| *x *= intensity);
-            (
-                r,
-                expected,
-                ps.expected_mean_square(frame.skip, frame.n_samples),
-            )
+            let variance = ps.expected_mean_square(frame.skip, frame.n_samples);
+            let startup = ps.expected_mean_square(frame.skip, startup_n.max(1));
+            (r, expected, variance, startup)
         }
     };
     let gr = GustReference {
@@ -164,7 +165,7 @@ pub fn rotational_reference(
         v_mps,
         fit_max_abs_log,
     };
-    Ok((gr, variance))
+    Ok((gr, variance, startup))
 }
 
 /// The process a rotational gust's reference is made for ([`rotational_reference`]).

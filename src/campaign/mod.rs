@@ -43,7 +43,7 @@ use std::path::Path;
 pub use crate::dataset::manifest::{check_out, utc_now, write_manifest};
 pub use crate::dataset::{committed_blocks, BlockMarker, NUMERICS_VERSION};
 pub use executor::{execute, ExecOptions, Observer, Summary};
-pub use rows::startup_samples;
+pub use rows::{startup_samples, STARTUP_CHANNELS};
 pub(crate) use trims::trims;
 pub(crate) use trims::trims_checked;
 

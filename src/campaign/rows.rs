@@ -3,7 +3,7 @@
 
 use super::Campaign;
 use crate::dataset::schema::RunRecord;
-use crate::sim::{RunOutput, Status, GUST_CHANNELS};
+use crate::sim::{RunOutput, Status, GUST_CHANNELS, ROT_CHANNELS};
 use crate::stats::Welch;
 
 /// Statistics of a recorded channel after the warm-up: mean, variance (about the
@@ -23,13 +23,29 @@ fn channel_stats(x: &[f64]) -> [f64; 4] {
     [mean, var, lo, hi]
 }
 
-/// Samples of the start-up window of each gust axis for `cell` (none without turbulence).
-pub fn startup_samples(c: &Campaign, cell: u64) -> Option<[usize; 3]> {
+/// Channels with a start-up mean square: the gusts u, v, w, then the rotational gusts
+/// p, q, r (kept only in campaigns that have them, NaN in cells without them).
+pub const STARTUP_CHANNELS: [&str; 6] = [
+    GUST_CHANNELS[0],
+    GUST_CHANNELS[1],
+    GUST_CHANNELS[2],
+    ROT_CHANNELS[0],
+    ROT_CHANNELS[1],
+    ROT_CHANNELS[2],
+];
+
+/// Samples of the start-up window T/N_eff = 2∫ρ² of each [`STARTUP_CHANNELS`] entry for
+/// `cell` (none without turbulence; 0 for the rotational gusts of a cell without them):
+/// the filters' own, as simulated (Dryden, the von Kármán modal filters, the augmented
+/// rotational filters).
+pub fn startup_samples(c: &Campaign, cell: u64) -> Option<[usize; 6]> {
+    use crate::turbulence::rotational::{self, RotAxis};
     let cl = &c.cells[cell as usize];
     let t = cl.run.turbulence.as_ref()?;
     let fs = c.spec.campaign.output_rate;
-    Some(crate::turbulence::Axis::ALL.map(|a| {
-        let w = match t.spectrum {
+    let samples = |w: f64| ((w * fs).round() as usize).max(1);
+    let gust = crate::turbulence::Axis::ALL.map(|a| {
+        samples(match t.spectrum {
             crate::sim::Spectrum::Dryden => {
                 crate::turbulence::spectra::startup_window_s(&t.params, a, cl.speed_mps)
             }
@@ -37,19 +53,27 @@ pub fn startup_samples(c: &Campaign, cell: u64) -> Option<[usize; 3]> {
                 crate::turbulence::von_karman::ModalFilter::new(&t.params, a, cl.speed_mps)
                     .startup_window_s()
             }
-        };
-        ((w * fs).round() as usize).max(1)
-    }))
+        })
+    });
+    let rot = RotAxis::ALL.map(|r| {
+        if !t.rotational {
+            return 0;
+        }
+        let b = crate::model::params::B_M;
+        let ss = rotational::state_space(&t.params, t.spectrum, r, cl.speed_mps, b);
+        samples(rotational::startup_window_s(&ss))
+    });
+    Some([gust[0], gust[1], gust[2], rot[0], rot[1], rot[2]])
 }
 
-fn startup_mean_squares(c: &Campaign, cell: u64, out: &RunOutput, skip: usize) -> [f64; 3] {
+fn startup_mean_squares(c: &Campaign, cell: u64, out: &RunOutput, skip: usize) -> [f64; 6] {
     let Some(n) = startup_samples(c, cell) else {
-        return [f64::NAN; 3];
+        return [f64::NAN; 6];
     };
-    let mut ms = [f64::NAN; 3];
-    for (a, ch) in GUST_CHANNELS.iter().enumerate() {
+    let mut ms = [f64::NAN; 6];
+    for (a, ch) in STARTUP_CHANNELS.iter().enumerate() {
         let x = out.channel(ch).unwrap_or(&[]);
-        if let Some(w) = x.get(skip..skip + n[a]) {
+        if let Some(w) = x.get(skip..skip + n[a]).filter(|w| !w.is_empty()) {
             ms[a] = w.iter().map(|v| v * v).sum::<f64>() / n[a] as f64;
         }
     }

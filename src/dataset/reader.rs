@@ -36,7 +36,7 @@ pub struct RunSummary {
     /// (mean, variance) after the warm-up of each channel asked for.
     pub stats: BTreeMap<String, (f64, f64)>,
     /// Mean square of ug, vg, wg over the start-up window.
-    pub startup: [f64; 3],
+    pub startup: [f64; 6],
     /// The run's own predicted mean square of ug, vg, wg after the warm-up (per-step
     /// noise; NaN otherwise, and in datasets of builds before the column existed).
     pub predicted: [f64; 3],
@@ -119,9 +119,11 @@ impl Dataset {
                         col::<Float64Array>(b, &stat_column(ch, Stat::Var))?,
                     ));
                 }
-                let mut startup_cols = Vec::with_capacity(3);
-                for g in GUST_CHANNELS {
-                    startup_cols.push(col::<Float64Array>(b, &startup_column(g))?);
+                // u, v, w always; p, q, r where the campaign has rotational gusts.
+                let mut startup_cols = Vec::with_capacity(6);
+                for (k, g) in crate::campaign::STARTUP_CHANNELS.iter().enumerate() {
+                    let c = col::<Float64Array>(b, &startup_column(g));
+                    startup_cols.push(if k < 3 { Some(c?) } else { c.ok() });
                 }
                 let optional = |name: fn(&str) -> String| -> Vec<Option<&Float64Array>> {
                     GUST_CHANNELS
@@ -135,11 +137,11 @@ impl Dataset {
                         .iter()
                         .map(|(ch, m, v)| (ch.to_string(), (f64_at(m, i), f64_at(v, i))))
                         .collect();
-                    let startup = std::array::from_fn(|a| f64_at(startup_cols[a], i));
                     let at = |cols: &[Option<&Float64Array>], a: usize| {
                         cols[a].map_or(f64::NAN, |c| f64_at(c, i))
                     };
                     let predicted = std::array::from_fn(|a| at(&predicted_cols, a));
+                    let startup = std::array::from_fn(|a| at(&startup_cols, a));
                     let summary = RunSummary {
                         cell: ci.value(i),
                         status: st.value(i).to_string(),

@@ -80,7 +80,7 @@ pub struct RunRecord {
     /// Mean, var, min, max per channel (CHANNELS without time_s), after the warm-up.
     pub ch_stats: Vec<[f64; 4]>,
     /// Mean square of ug, vg, wg over the start-up window (docs/design/turbulence.md §3.1 test 7).
-    pub startup_ms: [f64; 3],
+    pub startup_ms: [f64; 6],
     /// Per-step noise through constant filters: the run's own predicted mean square of
     /// ug, vg, wg after the warm-up ([`crate::turbulence::per_step::Predictor`]); NaN
     /// otherwise.
@@ -216,7 +216,13 @@ fn runs_table(c: &Campaign, rows: &[RunRecord]) -> Table {
             Col::F64OrNull(rows.iter().map(|r| r.predicted_ms[a]).collect()),
         );
     }
-    for (a, ch) in GUST_CHANNELS.iter().enumerate() {
+    // The rotational gusts' start-up mean squares only in campaigns that have them.
+    let n_startup = if c.rotational() { 6 } else { 3 };
+    for (a, ch) in crate::campaign::STARTUP_CHANNELS
+        .iter()
+        .enumerate()
+        .take(n_startup)
+    {
         t.push(
             startup_column(ch),
             Col::F64(rows.iter().map(|r| r.startup_ms[a]).collect()),

@@ -35,8 +35,8 @@ method = "rk4"
 step = 0.01
 "#;
 
-/// Every gust verdict of `a` passes, gated, with a coverage check and (u, v, w) a start-up
-/// test; the von Kármán cells carry the gating `spectrum_fit` check; rotational channels
+/// Every gust verdict of `a` passes, gated, with a coverage check and a start-up test
+/// (the rotational gusts' too); the von Kármán cells carry the gating `spectrum_fit` check; rotational channels
 /// of cells without them are not applicable. Returns the verdicts counted.
 fn assert_gust_verdicts_pass(a: &Analysis, c: &Campaign) -> usize {
     let mut n = 0;
@@ -55,9 +55,8 @@ fn assert_gust_verdicts_pass(a: &Analysis, c: &Campaign) -> usize {
         assert!(v.pass, "cell {} {}: {bad:?}", r.cell_index, r.channel);
         assert!(!r.informative && r.applicable);
         assert!(v.checks.iter().any(|c| c.name == "coverage"));
-        assert_eq!(
+        assert!(
             v.checks.iter().any(|c| c.name == "startup"),
-            translational,
             "{}",
             r.channel
         );
