@@ -75,6 +75,50 @@ pub(super) fn ratio(g: f64, max_fac: f64) -> f64 {
     (0.9 * g).clamp(0.2, max_fac)
 }
 
+/// [`all_finite`](super::all_finite) of x_new and [`Controller::err_norm`] (∞ when
+/// x_new is not finite) of `L` runs at once, each with its tolerances `tol[l]` = (rtol,
+/// atol), the vectors laid out state-major (element i of lane l at `L·i + l`, as the
+/// runs in SIMD lanes keep them). Per lane exactly the IEEE operations of the
+/// single run's: the scale atol + rtol·max(|x|, |x_new|), the quotient |e| / scale, the
+/// running max. Where `err_norm` returns ∞ at the first NaN quotient, this notes it and
+/// keeps going (a NaN never enters `f64::max`'s result), so the loop has no exit and
+/// runs over the lanes side by side; the max of the non-NaN quotients, all ≥ +0, does
+/// not depend on their order.
+#[inline(always)]
+pub(crate) fn err_norm_lanes<const L: usize>(
+    tol: [(f64, f64); L],
+    e: &[f64],
+    x: &[f64],
+    x_new: &[f64],
+) -> ([bool; L], [f64; L]) {
+    let n = e.len() / L;
+    debug_assert!(e.len() == n * L && x.len() == n * L && x_new.len() == n * L);
+    let mut finite = [true; L];
+    let mut nan = [false; L];
+    let mut m = [0.0f64; L];
+    for i in 0..n {
+        for l in 0..L {
+            let k = L * i + l;
+            let (rtol, atol) = tol[l];
+            #[allow(clippy::eq_op)]
+            let fin = x_new[k] - x_new[k] == 0.0;
+            finite[l] &= fin;
+            let sc = atol + rtol * x[k].abs().max(x_new[k].abs());
+            let r = e[k].abs() / sc;
+            nan[l] |= r.is_nan();
+            m[l] = m[l].max(r);
+        }
+    }
+    let err = std::array::from_fn(|l| {
+        if finite[l] && !nan[l] {
+            m[l]
+        } else {
+            f64::INFINITY
+        }
+    });
+    (finite, err)
+}
+
 /// Limit `h` so that the step ends exactly at `t_stop` when it would reach (within 1 %)
 /// or pass it. Returns (h, reaches_stop).
 fn fit(h: f64, t: f64, t_stop: f64) -> (f64, bool) {
@@ -147,6 +191,11 @@ impl Controller {
             m = m.max(r);
         }
         m
+    }
+
+    /// The tolerances (rtol, atol) of the error norm ([`err_norm_lanes`]).
+    pub(super) fn tolerances(&self) -> (f64, f64) {
+        (self.rtol, self.atol)
     }
 
     /// Hairer's starting step (HNW I, §II.4 "Starting step size") from (t, x) with
@@ -348,5 +397,53 @@ impl Controller {
                 h_wanted_s: h_wanted,
             }),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::SVector;
+
+    /// [`err_norm_lanes`] equals [`all_finite`](super::super::all_finite) and
+    /// [`Controller::err_norm`] of each lane alone bit for bit, with NaN quotients,
+    /// infinite and NaN solutions and a zero error among the lanes.
+    #[test]
+    fn lane_error_norms_equal_single_ones() {
+        const N: usize = 5;
+        let settings = Settings {
+            rtol: 1e-7,
+            atol: 1e-9,
+            ..Settings::default()
+        };
+        let ctl = Controller::new(&settings);
+        let mut lanes: [[SVector<f64, N>; 3]; 4] = [[SVector::zeros(); 3]; 4];
+        for (l, v) in lanes.iter_mut().enumerate() {
+            for i in 0..N {
+                let s = (l * N + i) as f64;
+                v[0][i] = 1e-9 * (s * 0.7).sin(); // e
+                v[1][i] = (s * 1.3).cos() * 10f64.powi(i as i32 - 2); // x
+                v[2][i] = v[1][i] + 1e-6 * (s * 0.3).sin(); // x_new
+            }
+        }
+        lanes[1][0][2] = f64::NAN; // a NaN quotient
+        lanes[2][2][4] = f64::INFINITY; // x_new not finite
+        lanes[3][0] = SVector::zeros(); // a zero error
+        let layout =
+            |j: usize| -> Vec<f64> { (0..N * 4).map(|k| lanes[k % 4][j][k / 4]).collect() };
+        let tol = [ctl.tolerances(); 4];
+        let (finite, err) = err_norm_lanes(tol, &layout(0), &layout(1), &layout(2));
+        for (l, v) in lanes.iter().enumerate() {
+            let fin = super::super::all_finite(&v[2]);
+            let want = if fin {
+                ctl.err_norm(&v[0], &v[1], &v[2])
+            } else {
+                f64::INFINITY
+            };
+            assert_eq!(finite[l], fin, "lane {l}");
+            assert_eq!(err[l].to_bits(), want.to_bits(), "lane {l}");
+        }
+        assert_eq!(finite, [true, true, false, true]);
+        assert!(err[1].is_infinite() && err[3] == 0.0 && err[0] > 0.0);
     }
 }

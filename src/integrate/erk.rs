@@ -466,10 +466,10 @@ impl<const N: usize> ErkStepper<N> {
 
     /// Accept or reject the trial step `trial` from (t, x) of a tableau with error order
     /// q and the FSAL property `fsal`, with solution `x_new` and error estimate `e` (its
-    /// last stage in `k[last]`): on acceptance the
-    /// new point, the FSAL stage, the next proposal (growth at most `grow_limit`) and
-    /// `Ok(true)`; on rejection the next trial's step, `grow_limit` 1 and `Ok(false)`;
-    /// the controller's error when the run cannot go on.
+    /// last stage in `k[last]`): on acceptance the new point, the FSAL stage, the next
+    /// proposal (growth at most `grow_limit`) and `Ok(true)`; on rejection the next
+    /// trial's step, `grow_limit` 1 and `Ok(false)`; the controller's error when the run
+    /// cannot go on.
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
     fn judge(
@@ -484,23 +484,43 @@ impl<const N: usize> ErkStepper<N> {
         e: &SVector<f64, N>,
         grow_limit: &mut f64,
     ) -> Result<bool, StepError> {
-        let q = q as f64;
         let finite = all_finite(&x_new);
         let err = if finite {
             ctl.err_norm(e, x, &x_new)
         } else {
             f64::INFINITY
         };
+        if self.decide((q, fsal), ctl, stats, t, trial, err, finite, grow_limit)? {
+            if fsal {
+                self.f0 = self.k[last];
+            }
+            *x = x_new;
+            return Ok(true);
+        }
+        Ok(false)
+    }
+
+    /// The scalar half of [`ErkStepper::judge`], given the trial's error norm `err` and
+    /// whether its solution is `finite`: on acceptance t, the next proposal, the FSAL
+    /// flag and the statistics (the caller moves the state and the FSAL stage).
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn decide(
+        &mut self,
+        (q, fsal): (u32, bool),
+        ctl: &mut Controller,
+        stats: &mut Stats,
+        t: &mut f64,
+        trial: &Trial,
+        err: f64,
+        finite: bool,
+        grow_limit: &mut f64,
+    ) -> Result<bool, StepError> {
+        let q = q as f64;
         if ctl.accepts(stats, err, trial, finite) {
             let h_next = trial.h * ratio(growth(err, q), *grow_limit);
             ctl.accepted(trial, h_next, AfterStop::KeepProposal);
-            if fsal {
-                self.f0 = self.k[last];
-                self.f_valid = true;
-            } else {
-                self.f_valid = false;
-            }
-            *x = x_new;
+            self.f_valid = fsal;
             *t = trial.t_new;
             stats.accept(trial.h);
             return Ok(true);
@@ -513,19 +533,14 @@ impl<const N: usize> ErkStepper<N> {
 
 /// What the next evaluation of an adaptive step made in lanes is
 /// ([`ErkStepper::lane_need`]).
-#[derive(Debug, Clone, Copy)]
-pub(crate) enum LaneNeed<const N: usize> {
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) enum LaneNeed {
     /// f at the current point (the FSAL stage is stale).
     F0,
-    /// f at the starting-step estimate's probe (t1, x1).
-    Start {
-        /// The probe's time.
-        t1: f64,
-        /// The probe's state.
-        x1: SVector<f64, N>,
-    },
-    /// The stages of a trial step of h to t_new, from the first stage
-    /// ([`ErkStepper::lane_f0`]).
+    /// f at the starting-step estimate's probe ([`ErkStepper::lane_probe`] says
+    /// where).
+    Start,
+    /// The stages of a trial step of h to t_new, from the first stage f0.
     Trial {
         /// The step.
         h: f64,
@@ -559,6 +574,12 @@ impl<const N: usize> Default for LaneStep<N> {
     }
 }
 
+/// Steps made in lanes: the caller keeps the state x and the FSAL stage f0 of every
+/// lane (state-major, side by side, so that the lane-wise calls read them in place;
+/// the stepper's own `f0` is unused), makes the evaluations and the error norm
+/// ([`super::control::err_norm_lanes`]) of all lanes together, and moves the accepted
+/// lanes' solutions and last stages into place; the stepper takes every decision of
+/// [`ErkStepper::adaptive_by`], in its order.
 impl<const N: usize> ErkStepper<N> {
     /// The tableau's (order, error order, FSAL, stages) of an adaptive method.
     fn lane_tab(&self) -> (u32, u32, bool, usize) {
@@ -573,16 +594,11 @@ impl<const N: usize> ErkStepper<N> {
         }
     }
 
-    /// The next evaluation the step from (t, x) towards `t_stop` needs, in the order of
+    /// The next evaluation the step from t towards `t_stop` needs, in the order of
     /// [`ErkStepper::adaptive_by`]: f0 when stale, the starting step's probe when there
     /// is no proposal, then trials until one is accepted.
-    pub(super) fn lane_need(
-        &mut self,
-        ctl: &Controller,
-        t: f64,
-        x: &SVector<f64, N>,
-        t_stop: f64,
-    ) -> LaneNeed<N> {
+    #[inline]
+    pub(super) fn lane_need(&mut self, ctl: &Controller, t: f64, t_stop: f64) -> LaneNeed {
         if !self.lane.in_step {
             self.lane = LaneStep {
                 in_step: true,
@@ -593,12 +609,7 @@ impl<const N: usize> ErkStepper<N> {
             return LaneNeed::F0;
         }
         if !ctl.has_proposal() {
-            let probe = ctl.initial_probe(t, x, &self.f0, t_stop);
-            self.lane.probe = Some(probe);
-            return LaneNeed::Start {
-                t1: probe.t1,
-                x1: probe.x1,
-            };
+            return LaneNeed::Start;
         }
         let trial = ctl.trial(t, t_stop);
         self.lane.trial = Some(trial);
@@ -608,55 +619,64 @@ impl<const N: usize> ErkStepper<N> {
         }
     }
 
-    /// f at the current point, asked for by [`LaneNeed::F0`] (counted).
-    pub(super) fn lane_set_f0(&mut self, stats: &mut Stats, f0: SVector<f64, N>) {
+    /// The probe (t1, x1) of [`LaneNeed::Start`] from (t, x) with f0 = f(t, x).
+    pub(super) fn lane_probe(
+        &mut self,
+        ctl: &Controller,
+        t: f64,
+        x: &SVector<f64, N>,
+        f0: &SVector<f64, N>,
+        t_stop: f64,
+    ) -> (f64, SVector<f64, N>) {
+        let probe = ctl.initial_probe(t, x, f0, t_stop);
+        self.lane.probe = Some(probe);
+        (probe.t1, probe.x1)
+    }
+
+    /// f at the current point, asked for by [`LaneNeed::F0`], is in place (counted).
+    #[inline]
+    pub(super) fn lane_set_f0(&mut self, stats: &mut Stats) {
         stats.rhs_evals += 1;
-        self.f0 = f0;
         self.f_valid = true;
     }
 
-    /// The first stage of the next trial: f at the current point.
-    pub(super) fn lane_f0(&self) -> &SVector<f64, N> {
-        &self.f0
-    }
-
-    /// f at the probe of [`LaneNeed::Start`] (counted): the controller starts with
-    /// the estimated step.
+    /// f1 = f at the probe of [`LaneNeed::Start`] (counted) from (x, f0): the
+    /// controller starts with the estimated step.
     pub(super) fn lane_start(
         &mut self,
         ctl: &mut Controller,
         stats: &mut Stats,
         x: &SVector<f64, N>,
+        f0: &SVector<f64, N>,
         f1: &SVector<f64, N>,
     ) {
         stats.rhs_evals += 1;
         let probe = self.lane.probe.take().expect("a probe is pending");
         let (order, ..) = self.lane_tab();
-        let h0 = ctl.initial_finish(x, &self.f0, &probe, f1, order);
+        let h0 = ctl.initial_finish(x, f0, &probe, f1, order);
         ctl.start(h0);
     }
 
-    /// The stages of [`LaneNeed::Trial`] (x_new, error, last stage; the S − 1
-    /// evaluations after f0 counted here): accepted (`Ok(true)`, (t, x) advanced) or
-    /// rejected (`Ok(false)`), as [`ErkStepper::adaptive_by`] judges.
-    #[allow(clippy::too_many_arguments)]
+    /// The stages of [`LaneNeed::Trial`] are made (the S − 1 evaluations after f0
+    /// counted here), with the error norm `err` of a solution that is `finite` or not:
+    /// accepted (`Ok(true)`, t advanced: the caller moves the solution and the last
+    /// stage, the next f0 when FSAL, into place) or rejected (`Ok(false)`), as
+    /// [`ErkStepper::adaptive_by`] judges.
+    #[inline]
     pub(super) fn lane_judge(
         &mut self,
         ctl: &mut Controller,
         stats: &mut Stats,
         t: &mut f64,
-        x: &mut SVector<f64, N>,
-        x_new: SVector<f64, N>,
-        e: &SVector<f64, N>,
-        k_last: SVector<f64, N>,
+        err: f64,
+        finite: bool,
     ) -> Result<bool, StepError> {
         let trial = self.lane.trial.take().expect("a trial is pending");
         let (_, err_order, fsal, s) = self.lane_tab();
         stats.rhs_evals += s as u64 - 1;
-        self.k[s - 1] = k_last;
         let mut grow = self.lane.grow_limit;
-        let tab = (err_order, fsal, s - 1);
-        let r = self.judge(tab, ctl, stats, t, x, &trial, x_new, e, &mut grow);
+        let tab = (err_order, fsal);
+        let r = self.decide(tab, ctl, stats, t, &trial, err, finite, &mut grow);
         self.lane.grow_limit = grow;
         if matches!(r, Ok(true) | Err(_)) {
             self.lane.in_step = false;

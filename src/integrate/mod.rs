@@ -35,6 +35,7 @@ pub mod tableau;
 
 use adams::AdamsStepper;
 use bdf::BdfStepper;
+pub(crate) use control::err_norm_lanes;
 use control::Controller;
 use erk::ErkStepper;
 pub(crate) use erk::{rk_stages_array, rk_stages_lanes, ArrayRhs, LaneNeed, LanesRhs};
@@ -315,55 +316,73 @@ where
     }
 
     /// A step made in lanes, one evaluation at a time (the caller makes the
-    /// evaluations of several runs together): what the step from (t, x) towards
-    /// `t_stop` (> t) needs next. Answer with [`Solver::lane_set_f0`],
-    /// [`Solver::lane_start`] or [`Solver::lane_judge`]; the arithmetic, statistics and
+    /// evaluations of several runs together and keeps their states and FSAL stages,
+    /// [`ErkStepper`]'s lane API): what the step from t towards `t_stop` (> t) needs
+    /// next. Answer with [`Solver::lane_set_f0`], [`Solver::lane_probe`] and
+    /// [`Solver::lane_start`], or [`Solver::lane_judge`]; the arithmetic, statistics and
     /// errors are those of [`Solver::step_own_stages`].
-    pub(crate) fn lane_need(&mut self, t: f64, x: &SVector<f64, N>, t_stop: f64) -> LaneNeed<N> {
+    #[inline]
+    pub(crate) fn lane_need(&mut self, t: f64, t_stop: f64) -> LaneNeed {
         match &mut self.family {
-            Family::Erk(s) => s.lane_need(&self.ctl, t, x, t_stop),
+            Family::Erk(s) => s.lane_need(&self.ctl, t, t_stop),
             _ => unreachable!("lanes step the adaptive explicit methods only"),
         }
     }
 
-    /// f at the current point ([`LaneNeed::F0`]).
-    pub(crate) fn lane_set_f0(&mut self, f0: SVector<f64, N>) {
+    /// f at the current point ([`LaneNeed::F0`]) is in place.
+    #[inline]
+    pub(crate) fn lane_set_f0(&mut self) {
         if let Family::Erk(s) = &mut self.family {
-            s.lane_set_f0(&mut self.stats, f0);
+            s.lane_set_f0(&mut self.stats);
         }
     }
 
-    /// The first stage of the pending trial ([`LaneNeed::Trial`]): f at the current
-    /// point.
-    pub(crate) fn lane_f0(&self) -> &SVector<f64, N> {
-        match &self.family {
-            Family::Erk(s) => s.lane_f0(),
+    /// Where the starting step's probe ([`LaneNeed::Start`]) evaluates f: (t1, x1),
+    /// from (t, x) and f0 = f(t, x).
+    pub(crate) fn lane_probe(
+        &mut self,
+        t: f64,
+        x: &SVector<f64, N>,
+        f0: &SVector<f64, N>,
+        t_stop: f64,
+    ) -> (f64, SVector<f64, N>) {
+        match &mut self.family {
+            Family::Erk(s) => s.lane_probe(&self.ctl, t, x, f0, t_stop),
             _ => unreachable!("lanes step the adaptive explicit methods only"),
         }
     }
 
-    /// f1 at the starting step's probe ([`LaneNeed::Start`]) from the current x.
-    pub(crate) fn lane_start(&mut self, x: &SVector<f64, N>, f1: &SVector<f64, N>) {
+    /// f1 at the starting step's probe from the current x and f0.
+    pub(crate) fn lane_start(
+        &mut self,
+        x: &SVector<f64, N>,
+        f0: &SVector<f64, N>,
+        f1: &SVector<f64, N>,
+    ) {
         if let Family::Erk(s) = &mut self.family {
-            s.lane_start(&mut self.ctl, &mut self.stats, x, f1);
+            s.lane_start(&mut self.ctl, &mut self.stats, x, f0, f1);
         }
     }
 
-    /// The pending trial's stages from (t, x): solution, error estimate and last stage.
-    /// `Ok(true)` when accepted ((t, x) advanced), `Ok(false)` when rejected (the next
-    /// [`Solver::lane_need`] is the retry).
+    /// The tolerances (rtol, atol) of the error norm of a step made in lanes
+    /// ([`control::err_norm_lanes`]).
+    pub(crate) fn lane_tolerances(&self) -> (f64, f64) {
+        self.ctl.tolerances()
+    }
+
+    /// The pending trial's stages are made, with error norm `err` of a solution that is
+    /// `finite` or not ([`control::err_norm_lanes`]). `Ok(true)` when accepted (t
+    /// advanced; the caller moves the solution and the last stage, the next f0, into
+    /// place), `Ok(false)` when rejected (the next [`Solver::lane_need`] is the retry).
+    #[inline]
     pub(crate) fn lane_judge(
         &mut self,
         t: &mut f64,
-        x: &mut SVector<f64, N>,
-        x_new: SVector<f64, N>,
-        err: &SVector<f64, N>,
-        k_last: SVector<f64, N>,
+        err: f64,
+        finite: bool,
     ) -> Result<bool, StepError> {
         match &mut self.family {
-            Family::Erk(s) => {
-                s.lane_judge(&mut self.ctl, &mut self.stats, t, x, x_new, err, k_last)
-            }
+            Family::Erk(s) => s.lane_judge(&mut self.ctl, &mut self.stats, t, err, finite),
             _ => unreachable!("lanes step the adaptive explicit methods only"),
         }
     }

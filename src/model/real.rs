@@ -474,6 +474,30 @@ pub(crate) fn avx_or_portable<R>(avx: impl FnOnce() -> R, portable: impl FnOnce(
     portable()
 }
 
+/// [`avx_or_portable`] with an argument handed to the closure that runs, e.g. the
+/// `&mut` of an output written in place (two closures cannot both capture it). Mark
+/// both closures `#[inline(always)]`, as there.
+#[inline(always)]
+pub(crate) fn avx_or_portable_on<A, R>(
+    arg: A,
+    avx: impl FnOnce(A) -> R,
+    portable: impl FnOnce(A) -> R,
+) -> R {
+    #[cfg(all(target_arch = "x86_64", not(target_feature = "avx")))]
+    if avx_available() {
+        // SAFETY: the CPU has AVX (run-time detection, cached).
+        return unsafe {
+            with_avx(
+                #[inline(always)]
+                || avx(arg),
+            )
+        };
+    }
+    #[cfg(not(all(target_arch = "x86_64", not(target_feature = "avx"))))]
+    drop(avx);
+    portable(arg)
+}
+
 /// `f` inlined into a frame compiled with AVX enabled.
 #[cfg(all(target_arch = "x86_64", not(target_feature = "avx")))]
 #[target_feature(enable = "avx")]

@@ -72,74 +72,114 @@ impl Batch<'_> {
         std::array::from_fn(|i| if i < 12 { xd[i] } else { dxf[i - 12] })
     }
 
-    /// f of every lane at (t\[l\], z\[l\]) (one evaluation in lanes).
-    fn eval_lane_times(&self, t: [f64; LANES], z: &[Z; LANES]) -> [Z; LANES] {
+    /// f of every lane at (t\[l\], lane l of z) into `out` (one evaluation in lanes).
+    fn eval_lane_times(&self, t: [f64; LANES], z: &ZB, out: &mut ZB) {
         #[inline(always)]
-        fn go<T: Lanes>(b: &Batch, t: [f64; LANES], z: &[Z; LANES]) -> [Z; LANES] {
-            let x: [T; NZ] = states_to_lanes(z);
-            lanes_to_states(&b.rhs_lane_times(t, b.noise_lanes::<T>(), &x))
+        fn go<T: Lanes>(b: &Batch, t: [f64; LANES], z: &ZB, out: &mut ZB) {
+            let x: [T; NZ] = to_lanes(z);
+            into_lanes(&b.rhs_lane_times(t, b.noise_lanes::<T>(), &x), out);
         }
-        avx_or_portable(
+        avx_or_portable_on(
+            out,
             #[inline(always)]
-            || go::<F64x4Avx>(self, t, z),
+            |out| go::<F64x4Avx>(self, t, z, out),
             #[inline(always)]
-            || go::<F64x4>(self, t, z),
+            |out| go::<F64x4>(self, t, z, out),
         )
     }
 
-    /// One trial step of tableau `F` in every lane, lane l from (t\[l\], z\[l\]) with first
-    /// stage k0\[l\] by h\[l\] to t_new\[l\]: (x_new, error, last stage) per lane.
-    #[allow(clippy::type_complexity)]
+    /// One trial step of tableau `F` in every lane, lane l from (t\[l\], lane l of z)
+    /// with first stage lane l of k0 by h\[l\] to t_new\[l\]: (x_new, error, last stage)
+    /// into `out`, state-major as z. (Written in place, not returned: the results of the
+    /// AVX frame would be copied out.)
     fn trial_lanes<const S: usize, F: ConstTableau<S>>(
         &self,
-        t: [f64; LANES],
-        t_new: [f64; LANES],
-        h: [f64; LANES],
-        z: &[Z; LANES],
-        k0: &[Z; LANES],
-    ) -> ([Z; LANES], [Z; LANES], [Z; LANES]) {
+        (t, t_new, h): ([f64; LANES], [f64; LANES], [f64; LANES]),
+        z: &ZB,
+        k0: &ZB,
+        out: &mut TrialOut,
+    ) {
         #[inline(always)]
         fn go<T: Lanes, const S: usize, F: ConstTableau<S>>(
             b: &Batch,
-            t: [f64; LANES],
-            t_new: [f64; LANES],
-            h: [f64; LANES],
-            z: &[Z; LANES],
-            k0: &[Z; LANES],
-        ) -> ([Z; LANES], [Z; LANES], [Z; LANES]) {
-            let x: [T; NZ] = states_to_lanes(z);
-            let k0: [T; NZ] = states_to_lanes(k0);
+            (t, t_new, h): ([f64; LANES], [f64; LANES], [f64; LANES]),
+            z: &ZB,
+            k0: &ZB,
+            out: &mut TrialOut,
+        ) {
+            let x: [T; NZ] = to_lanes(z);
+            let k0: [T; NZ] = to_lanes(k0);
             let rhs = LaneTimesRhs {
                 batch: b,
                 w: b.noise_lanes::<T>(),
             };
             let (x_new, err, k_last) = rk_stages_lanes::<T, NZ, S, F>(t, t_new, h, &x, k0, &rhs);
-            (
-                lanes_to_states(&x_new),
-                lanes_to_states(&err),
-                lanes_to_states(&k_last),
-            )
+            into_lanes(&x_new, &mut out.x_new);
+            into_lanes(&err, &mut out.err);
+            into_lanes(&k_last, &mut out.k_last);
         }
-        avx_or_portable(
+        let th = (t, t_new, h);
+        avx_or_portable_on(
+            out,
             #[inline(always)]
-            || go::<F64x4Avx, S, F>(self, t, t_new, h, z, k0),
+            |out| go::<F64x4Avx, S, F>(self, th, z, k0, out),
             #[inline(always)]
-            || go::<F64x4, S, F>(self, t, t_new, h, z, k0),
+            |out| go::<F64x4, S, F>(self, th, z, k0, out),
         )
     }
 }
 
-/// Lane l's state z\[l\] into lane l of each state's lane vector.
+/// Lane vectors into a batch state (state-major, as [`from_lanes`]) in place.
 #[inline(always)]
-fn states_to_lanes<T: Lanes>(z: &[Z; LANES]) -> [T; NZ] {
-    std::array::from_fn(|i| T::from(std::array::from_fn(|l| z[l][i])))
+fn into_lanes<T: Lanes>(v: &[T; NZ], out: &mut ZB) {
+    for (i, &vi) in v.iter().enumerate() {
+        let a: [f64; LANES] = vi.into();
+        out.as_mut_slice()[LANES * i..LANES * (i + 1)].copy_from_slice(&a);
+    }
 }
 
-/// Lane vectors back into one state per lane.
+/// A trial step's results in every lane, state-major ([`Batch::trial_lanes`]).
+struct TrialOut {
+    x_new: ZB,
+    err: ZB,
+    k_last: ZB,
+}
+
+/// Lane l of `from` into lane l of `to`.
 #[inline(always)]
-fn lanes_to_states<T: Lanes>(v: &[T; NZ]) -> [Z; LANES] {
-    let a: [[f64; LANES]; NZ] = v.map(|x| x.into());
-    std::array::from_fn(|l| Z::from_fn(|i, _| a[i][l]))
+fn copy_lane(from: &ZB, to: &mut ZB, l: usize) {
+    for i in 0..NZ {
+        to[LANES * i + l] = from[LANES * i + l];
+    }
+}
+
+/// `v` with the lanes not in `want` holding the first wanted lane's values (so that no
+/// lane computes on an ended run's state; their results are dropped), or `None` when
+/// every lane is wanted (or none is).
+fn donor_filled(want: [bool; LANES], v: &ZB) -> Option<ZB> {
+    let d = want.iter().position(|&w| w)?;
+    if want == [true; LANES] {
+        return None;
+    }
+    let mut o = *v;
+    for l in (0..LANES).filter(|&l| !want[l]) {
+        for i in 0..NZ {
+            o[LANES * i + l] = v[LANES * i + d];
+        }
+    }
+    Some(o)
+}
+
+/// [`check_envelope`] of lane l of z, reading the lane in place when it is finite (its
+/// envelope test then is all of the check, as in [`Plant::check`] of the batch).
+fn check_lane(z: &ZB, l: usize, e: &Envelope) -> Option<Violation> {
+    let at = |i: usize| z[LANES * i + l];
+    #[allow(clippy::eq_op)]
+    let finite = (0..NZ).all(|i| at(i) - at(i) == 0.0);
+    if !finite {
+        return check_envelope(&lane_of(z, l), e);
+    }
+    envelope_violation(at(ix::V), at(ix::ALPHA), at(ix::BETA), e)
 }
 
 /// What the lanes of one cell share in the integration loop: the stops and the
@@ -158,12 +198,13 @@ fn same(a: f64, b: f64) -> bool {
     a.is_finite() && (a - b).abs() <= 1e-9 * a.abs().max(1.0)
 }
 
-/// One run's place in the integration loop of [`integrate`] — its locals — for runs
-/// made in lanes whose steps differ (adaptive methods): every decision of that loop,
-/// taken per lane, in its order.
+/// One run's place in the integration loop of [`integrate`] — its locals but the state,
+/// which the lanes keep side by side ([`LaneStates`]) — for runs made in lanes whose
+/// steps differ (adaptive methods): every decision of that loop, taken per lane, in
+/// its order. The methods that read the state take the lanes' states `zs` and the
+/// lane's index.
 struct LaneLoop {
     solver: Solver<NZ>,
-    z: Z,
     t: f64,
     t_before: f64,
     k_out: usize,
@@ -184,7 +225,7 @@ struct LaneLoop {
 impl LaneLoop {
     /// The loop's start: the first noise sample, the record at t = 0 and the first
     /// segment.
-    fn start(plan: &LoopPlan, a: &mut Aircraft, z: Z, rec: &mut Recorder) -> Result<Self> {
+    fn start(plan: &LoopPlan, a: &mut Aircraft, z: &Z, rec: &mut Recorder) -> Result<Self> {
         let solver = Solver::<NZ>::new(plan.spec.integrator)?;
         if a.noise().is_some() {
             if plan.per_step {
@@ -193,10 +234,9 @@ impl LaneLoop {
                 a.held(0, 0.0);
             }
         }
-        Plant::<NZ>::record(a, 0.0, &z, std::slice::from_mut(rec));
+        Plant::<NZ>::record(a, 0.0, z, std::slice::from_mut(rec));
         let mut me = LaneLoop {
             solver,
-            z,
             t: 0.0,
             t_before: 0.0,
             k_out: 1,
@@ -210,13 +250,21 @@ impl LaneLoop {
             done: false,
             record_due: false,
         };
-        me.next_segment(plan, a, rec);
+        // (No record can be due yet: the state is not read.)
+        me.next_segment(plan, a, rec, &ZB::zeros(), 0);
         Ok(me)
     }
 
     /// From the head of the outer loop: the next segment with a step to take, or the
     /// end of the run.
-    fn next_segment(&mut self, plan: &LoopPlan, a: &mut Aircraft, rec: &mut Recorder) {
+    fn next_segment(
+        &mut self,
+        plan: &LoopPlan,
+        a: &mut Aircraft,
+        rec: &mut Recorder,
+        zs: &ZB,
+        l: usize,
+    ) {
         loop {
             let t = self.t;
             // The condition of `integrate`'s outer loop, as written there.
@@ -236,12 +284,19 @@ impl LaneLoop {
                 self.t_before = t;
                 return;
             }
-            self.end_segment(plan, a, rec);
+            self.end_segment(plan, a, rec, zs, l);
         }
     }
 
     /// At the stop: the noise sample, input edges, restart, record.
-    fn end_segment(&mut self, plan: &LoopPlan, a: &mut Aircraft, rec: &mut Recorder) {
+    fn end_segment(
+        &mut self,
+        plan: &LoopPlan,
+        a: &mut Aircraft,
+        rec: &mut Recorder,
+        zs: &ZB,
+        l: usize,
+    ) {
         let mut restart = false;
         if same(self.t_noise, self.t_stop) {
             a.held(self.k_noise, self.t);
@@ -257,16 +312,16 @@ impl LaneLoop {
         }
         if same(self.t_out, self.t_stop) {
             // Another record due at this time (stops at the same time): that first.
-            self.record_now(a, rec);
+            self.record_now(a, rec, zs, l);
             self.record_due = true;
             self.k_out += 1;
         }
     }
 
     /// The record due, if any, made alone.
-    fn record_now(&mut self, a: &Aircraft, rec: &mut Recorder) {
+    fn record_now(&mut self, a: &Aircraft, rec: &mut Recorder, zs: &ZB, l: usize) {
         if self.record_due {
-            Plant::<NZ>::record(a, self.t, &self.z, std::slice::from_mut(rec));
+            Plant::<NZ>::record(a, self.t, &lane_of(zs, l), std::slice::from_mut(rec));
             self.record_due = false;
         }
     }
@@ -280,7 +335,14 @@ impl LaneLoop {
 
     /// After an accepted step: the step budget, the envelope, per-step noise, then
     /// the next step of the segment or the stop.
-    fn after_step(&mut self, plan: &LoopPlan, a: &mut Aircraft, rec: &mut Recorder) {
+    fn after_step(
+        &mut self,
+        plan: &LoopPlan,
+        a: &mut Aircraft,
+        rec: &mut Recorder,
+        zs: &ZB,
+        l: usize,
+    ) {
         let t = self.t;
         let taken = self.solver.stats().steps + self.solver.stats().rejected;
         if taken >= crate::sim::limits::STEP_BUDGET {
@@ -291,7 +353,7 @@ impl LaneLoop {
                 ),
             );
         }
-        if let Some(v) = Plant::<NZ>::check(a, &self.z, &plan.spec.envelope) {
+        if let Some(v) = check_lane(zs, l, &plan.spec.envelope) {
             return self.fail(v.status, format!("{} at t = {t:.4} s", v.why));
         }
         if plan.per_step {
@@ -304,8 +366,8 @@ impl LaneLoop {
         if t < self.t_stop {
             return;
         }
-        self.end_segment(plan, a, rec);
-        self.next_segment(plan, a, rec);
+        self.end_segment(plan, a, rec, zs, l);
+        self.next_segment(plan, a, rec, zs, l);
     }
 
     /// The failed step's status and message.
@@ -319,44 +381,159 @@ impl LaneLoop {
     }
 }
 
-/// For each lane in `want`, its (t, z); the lanes not wanted take those of the first
-/// wanted lane (their results are dropped), so no lane computes on an ended run's state.
 /// The records due at the end of an iteration: the four lanes' in one lane-wise call
 /// when all four are due at the same time and keep no predictions ([`Plant::record`] of
 /// the batch: per lane the single run's record), else each alone. Nothing changes a
 /// lane's (t, z) or noise between its stop and this.
-fn record_due(sys: &Batch, runs: &mut [LaneLoop], recs: &mut [Recorder]) {
+fn record_due(sys: &Batch, runs: &mut [LaneLoop], recs: &mut [Recorder], zs: &ZB) {
     let t0 = runs[0].t;
     let together = runs
         .iter()
         .all(|r| r.record_due && r.t.to_bits() == t0.to_bits())
         && !sys.lanes[0].predicts();
     if together {
-        let mut z = ZB::zeros();
-        for (l, r) in runs.iter_mut().enumerate() {
-            for i in 0..NZ {
-                z[LANES * i + l] = r.z[i];
-            }
+        for r in runs.iter_mut() {
             r.record_due = false;
         }
-        Plant::record(sys, t0, &z, recs);
+        Plant::record(sys, t0, zs, recs);
     } else {
-        for ((r, a), rec) in runs.iter_mut().zip(&sys.lanes).zip(recs) {
-            r.record_now(a, rec);
+        for (l, ((r, a), rec)) in runs.iter_mut().zip(&sys.lanes).zip(recs).enumerate() {
+            r.record_now(a, rec, zs, l);
         }
     }
 }
 
+/// For each lane in `want`, v\[l\]; the lanes not wanted take the first wanted lane's
+/// (their results are dropped), so no lane computes on an ended run's time or step.
 fn fill<V: Copy>(want: [bool; LANES], v: [V; LANES]) -> [V; LANES] {
     let donor = want.iter().position(|&w| w).map_or(v[0], |l| v[l]);
     std::array::from_fn(|l| if want[l] { v[l] } else { donor })
 }
 
+/// The lanes' states and FSAL stages (f at the current point; valid where the lane's
+/// solver says so), state-major as the batch's ([`ZB`]), kept between the iterations
+/// so that the lane-wise calls read and write them in place; and the last trial's
+/// results.
+struct LaneStates {
+    z: ZB,
+    f0: ZB,
+    trial: TrialOut,
+}
+
+impl LaneStates {
+    /// f0 of the lanes in `want` (stale FSAL stages), at their (t, z).
+    fn eval_f0(
+        &mut self,
+        sys: &Batch,
+        runs: &mut [LaneLoop],
+        live: [bool; LANES],
+        want: [bool; LANES],
+    ) {
+        let t = fill(live, std::array::from_fn(|l| runs[l].t));
+        let filled = donor_filled(live, &self.z);
+        let z = filled.as_ref().unwrap_or(&self.z);
+        if want == [true; LANES] {
+            sys.eval_lane_times(t, z, &mut self.f0);
+        } else {
+            let mut f = ZB::zeros();
+            sys.eval_lane_times(t, z, &mut f);
+            for l in (0..LANES).filter(|&l| want[l]) {
+                copy_lane(&f, &mut self.f0, l);
+            }
+        }
+        for l in (0..LANES).filter(|&l| want[l]) {
+            runs[l].solver.lane_set_f0();
+        }
+    }
+
+    /// The starting step of the lanes in `want` (no proposal yet): f at each one's
+    /// probe.
+    fn start(&mut self, sys: &Batch, runs: &mut [LaneLoop], want: [bool; LANES]) {
+        let mut t1 = [0.0; LANES];
+        let mut x1 = ZB::zeros();
+        for l in (0..LANES).filter(|&l| want[l]) {
+            let r = &mut runs[l];
+            let (x, f0) = (lane_of(&self.z, l), lane_of(&self.f0, l));
+            let (tl, xl) = r.solver.lane_probe(r.t, &x, &f0, r.t_stop);
+            t1[l] = tl;
+            for i in 0..NZ {
+                x1[LANES * i + l] = xl[i];
+            }
+        }
+        let t1 = fill(want, t1);
+        let x1 = donor_filled(want, &x1).unwrap_or(x1);
+        let mut f1 = ZB::zeros();
+        sys.eval_lane_times(t1, &x1, &mut f1);
+        for l in (0..LANES).filter(|&l| want[l]) {
+            let (x, f0) = (lane_of(&self.z, l), lane_of(&self.f0, l));
+            runs[l].solver.lane_start(&x, &f0, &lane_of(&f1, l));
+        }
+    }
+
+    /// The pending trials of the live lanes (h\[l\], t_new\[l\]): the stages, the error
+    /// norms, each lane's verdict; the accepted lanes' solutions and last stages moved
+    /// into place. Which lanes accepted, and which failed with what.
+    #[allow(clippy::type_complexity)]
+    fn trial(
+        &mut self,
+        sys: &Batch,
+        runs: &mut [LaneLoop],
+        live: [bool; LANES],
+        h_tnew: [(f64, f64); LANES],
+        method: Method,
+    ) -> ([bool; LANES], [Option<StepError>; LANES]) {
+        use crate::integrate::tableau::{Bs23Tab, Dopri5Tab, Rkf45Tab};
+        let h = fill(live, h_tnew.map(|p| p.0));
+        let t_new = fill(live, h_tnew.map(|p| p.1));
+        let t = fill(live, std::array::from_fn(|l| runs[l].t));
+        let (zf, kf) = (donor_filled(live, &self.z), donor_filled(live, &self.f0));
+        let (z, k0) = (
+            zf.as_ref().unwrap_or(&self.z),
+            kf.as_ref().unwrap_or(&self.f0),
+        );
+        let out = &mut self.trial;
+        match method {
+            Method::Rk23 => sys.trial_lanes::<4, Bs23Tab>((t, t_new, h), z, k0, out),
+            Method::Rk45 => sys.trial_lanes::<7, Dopri5Tab>((t, t_new, h), z, k0, out),
+            Method::Rk45Fehlberg => sys.trial_lanes::<6, Rkf45Tab>((t, t_new, h), z, k0, out),
+            m => unreachable!("{m} is not stepped in lanes"),
+        }
+        let tol: [(f64, f64); LANES] = std::array::from_fn(|l| runs[l].solver.lane_tolerances());
+        let (finite, err) = err_norm_lanes(
+            tol,
+            out.err.as_slice(),
+            self.z.as_slice(),
+            out.x_new.as_slice(),
+        );
+        let mut accepted = [false; LANES];
+        let mut failed = [None; LANES];
+        for l in (0..LANES).filter(|&l| live[l]) {
+            let r = &mut runs[l];
+            match r.solver.lane_judge(&mut r.t, err[l], finite[l]) {
+                Ok(a) => accepted[l] = a,
+                Err(e) => failed[l] = Some(e),
+            }
+        }
+        // The new point and the FSAL stage (when the method is not FSAL its solver
+        // marks f0 stale, and the copy is overwritten before it is read).
+        if accepted == [true; LANES] {
+            self.z = out.x_new;
+            self.f0 = out.k_last;
+        } else {
+            for l in (0..LANES).filter(|&l| accepted[l]) {
+                copy_lane(&out.x_new, &mut self.z, l);
+                copy_lane(&out.k_last, &mut self.f0, l);
+            }
+        }
+        (accepted, failed)
+    }
+}
+
 /// Adaptive runs of one cell in lanes: [`integrate`]'s loop per lane ([`LaneLoop`]),
 /// the lanes advancing in lockstep iterations, each iteration making the
 /// evaluations the lanes' steps need next (f0, the starting step's probe, a trial's
-/// stages) for all lanes together; a lane that does not need one gets another lane's
-/// input and drops the result, an ended lane takes no part.
+/// stages) for all lanes together; a lane that does not need one drops the result, an
+/// ended lane takes no part (it computes on another lane's input).
 pub(super) fn integrate_adaptive_lanes(
     specs: &[RunSpec],
     sys: &mut Batch,
@@ -383,52 +560,51 @@ pub(super) fn integrate_adaptive_lanes(
         .map(|_| Recorder::with_capacity(n_out, predicts))
         .collect();
     let mut runs = Vec::with_capacity(LANES);
-    for ((a, z), rec) in sys.lanes.iter_mut().zip(z0).zip(recs.iter_mut()) {
+    let mut st = LaneStates {
+        z: ZB::zeros(),
+        f0: ZB::zeros(),
+        trial: TrialOut {
+            x_new: ZB::zeros(),
+            err: ZB::zeros(),
+            k_last: ZB::zeros(),
+        },
+    };
+    for (l, ((a, z), rec)) in sys
+        .lanes
+        .iter_mut()
+        .zip(&z0)
+        .zip(recs.iter_mut())
+        .enumerate()
+    {
         runs.push(LaneLoop::start(&plan, a, z, rec)?);
+        for i in 0..NZ {
+            st.z[LANES * i + l] = z[i];
+        }
     }
-    let tab = spec.integrator.method;
+    let method = spec.integrator.method;
     loop {
         let live: [bool; LANES] = std::array::from_fn(|l| !runs[l].done);
         if !live.contains(&true) {
             break;
         }
-        let mut need: [Option<LaneNeed<NZ>>; LANES] = [None; LANES];
-        let ask = |runs: &mut Vec<LaneLoop>, need: &mut [Option<LaneNeed<NZ>>; LANES]| {
+        let mut need = [None; LANES];
+        let ask = |runs: &mut Vec<LaneLoop>, need: &mut [Option<LaneNeed>; LANES]| {
             for (l, r) in runs.iter_mut().enumerate() {
                 if live[l] {
-                    need[l] = Some(r.solver.lane_need(r.t, &r.z, r.t_stop));
+                    need[l] = Some(r.solver.lane_need(r.t, r.t_stop));
                 }
             }
         };
         ask(&mut runs, &mut need);
         // f0 where it is stale (after a restart), then the starting step's probe.
-        let wants_f0 = need.map(|n| matches!(n, Some(LaneNeed::F0)));
+        let wants_f0 = need.map(|n| n == Some(LaneNeed::F0));
         if wants_f0.contains(&true) {
-            let t = fill(wants_f0, std::array::from_fn(|l| runs[l].t));
-            let z = fill(wants_f0, std::array::from_fn(|l| runs[l].z));
-            let f = sys.eval_lane_times(t, &z);
-            for l in 0..LANES {
-                if wants_f0[l] {
-                    runs[l].solver.lane_set_f0(f[l]);
-                }
-            }
+            st.eval_f0(sys, &mut runs, live, wants_f0);
             ask(&mut runs, &mut need);
         }
-        let probe = need.map(|n| match n {
-            Some(LaneNeed::Start { t1, x1 }) => Some((t1, x1)),
-            _ => None,
-        });
-        let wants_start = probe.map(|p| p.is_some());
+        let wants_start = need.map(|n| n == Some(LaneNeed::Start));
         if wants_start.contains(&true) {
-            let t = fill(wants_start, probe.map(|p| p.map_or(0.0, |p| p.0)));
-            let z = fill(wants_start, probe.map(|p| p.map_or(Z::zeros(), |p| p.1)));
-            let f = sys.eval_lane_times(t, &z);
-            for l in 0..LANES {
-                if wants_start[l] {
-                    let r = &mut runs[l];
-                    r.solver.lane_start(&r.z, &f[l]);
-                }
-            }
+            st.start(sys, &mut runs, wants_start);
             ask(&mut runs, &mut need);
         }
         // Every live lane now has a trial pending.
@@ -437,37 +613,21 @@ pub(super) fn integrate_adaptive_lanes(
             _ => None,
         });
         debug_assert!((0..LANES).all(|l| live[l] == trial[l].is_some()));
-        let h = fill(live, trial.map(|p| p.map_or(0.0, |p| p.0)));
-        let t_new = fill(live, trial.map(|p| p.map_or(0.0, |p| p.1)));
-        let t = fill(live, std::array::from_fn(|l| runs[l].t));
-        let z = fill(live, std::array::from_fn(|l| runs[l].z));
-        let k0 = fill(live, std::array::from_fn(|l| *runs[l].solver.lane_f0()));
-        use crate::integrate::tableau::{Bs23Tab, Dopri5Tab, Rkf45Tab};
-        let (x_new, err, k_last) = match tab {
-            Method::Rk23 => sys.trial_lanes::<4, Bs23Tab>(t, t_new, h, &z, &k0),
-            Method::Rk45 => sys.trial_lanes::<7, Dopri5Tab>(t, t_new, h, &z, &k0),
-            Method::Rk45Fehlberg => sys.trial_lanes::<6, Rkf45Tab>(t, t_new, h, &z, &k0),
-            m => unreachable!("{m} is not stepped in lanes"),
-        };
+        let h_tnew = trial.map(|p| p.unwrap_or((0.0, 0.0)));
+        let (accepted, failed) = st.trial(sys, &mut runs, live, h_tnew, method);
         for (l, ((r, a), rec)) in runs
             .iter_mut()
             .zip(sys.lanes.iter_mut())
             .zip(recs.iter_mut())
             .enumerate()
         {
-            if !live[l] {
-                continue;
-            }
-            match r
-                .solver
-                .lane_judge(&mut r.t, &mut r.z, x_new[l], &err[l], k_last[l])
-            {
-                Ok(true) => r.after_step(&plan, a, rec),
-                Ok(false) => {}
-                Err(e) => r.step_failed(e),
+            if accepted[l] {
+                r.after_step(&plan, a, rec, &st.z, l);
+            } else if let Some(e) = failed[l] {
+                r.step_failed(e);
             }
         }
-        record_due(sys, &mut runs, &mut recs);
+        record_due(sys, &mut runs, &mut recs, &st.z);
     }
     Ok(runs
         .into_iter()

@@ -35,10 +35,10 @@ use super::{ix, NZ, Z};
 use crate::error::Result;
 use crate::integrate::tableau::ConstTableau;
 use crate::integrate::{
-    all_finite, rk_stages_array, rk_stages_lanes, ArrayRhs, FixedStages, LaneNeed, LanesRhs,
-    Method, Solver, StepError, System,
+    all_finite, err_norm_lanes, rk_stages_array, rk_stages_lanes, ArrayRhs, FixedStages, LaneNeed,
+    LanesRhs, Method, Solver, StepError, System,
 };
-use crate::model::real::{avx_or_portable, F64x4, F64x4Avx, Lanes, LANES};
+use crate::model::real::{avx_or_portable, avx_or_portable_on, F64x4, F64x4Avx, Lanes, LANES};
 use crate::model::Vec12;
 use crate::trim::TrimPoint;
 use nalgebra::SVector;
