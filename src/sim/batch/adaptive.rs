@@ -30,20 +30,23 @@ impl Batch<'_> {
         xf: [T; 5],
     ) -> ([T; 12], [T; 5]) {
         let a0 = &self.lanes[0];
-        let us: [Vec12; LANES] = std::array::from_fn(|l| {
-            let a = &self.lanes[l];
-            let mut us = a.u0;
+        // Input k of lane l at us[k][l]. (Loops, not `array::from_fn` of each lane's
+        // inputs: that closure was not inlined, and its result was copied out.)
+        let mut us = [[0.0; LANES]; 12];
+        for (l, a) in self.lanes.iter().enumerate().take(LANES) {
+            for (k, uk) in us.iter_mut().enumerate() {
+                uk[l] = a.u0[k];
+            }
             for i in a.inputs {
                 let ts = if i.shape == crate::sim::Shape::Block {
                     a.t_mid
                 } else {
                     t[l]
                 };
-                us[i.control.index()] += i.value(ts);
+                us[i.control.index()][l] += i.value(ts);
             }
-            us
-        });
-        let mut u: [T; 12] = std::array::from_fn(|k| T::from(std::array::from_fn(|l| us[l][k])));
+        }
+        let mut u: [T; 12] = std::array::from_fn(|k| T::from(us[k]));
         let mut dxf = [T::splat(0.0); 5];
         if let (Some(tb), Some(w)) = (&a0.turb, w) {
             let (dx, g, gd) = continuous_filters(&tb.c0, w, xf);
@@ -90,11 +93,13 @@ impl Batch<'_> {
 
     /// One trial step of tableau `F` in every lane, lane l from (t\[l\], lane l of z)
     /// with first stage lane l of k0 by h\[l\] to t_new\[l\]: (x_new, error, last stage)
-    /// into `out`, state-major as z. (Written in place, not returned: the results of the
-    /// AVX frame would be copied out.)
+    /// into `out`, state-major as z, and each lane's error norm with tolerances
+    /// `tol[l]`. (Written in place, not returned: the results of the AVX frame would be
+    /// copied out.)
     fn trial_lanes<const S: usize, F: ConstTableau<S>>(
         &self,
         (t, t_new, h): ([f64; LANES], [f64; LANES], [f64; LANES]),
+        tol: [(f64, f64); LANES],
         z: &ZB,
         k0: &ZB,
         out: &mut TrialOut,
@@ -103,6 +108,7 @@ impl Batch<'_> {
         fn go<T: Lanes, const S: usize, F: ConstTableau<S>>(
             b: &Batch,
             (t, t_new, h): ([f64; LANES], [f64; LANES], [f64; LANES]),
+            tol: [(f64, f64); LANES],
             z: &ZB,
             k0: &ZB,
             out: &mut TrialOut,
@@ -117,14 +123,18 @@ impl Batch<'_> {
             into_lanes(&x_new, &mut out.x_new);
             into_lanes(&err, &mut out.err);
             into_lanes(&k_last, &mut out.k_last);
+            // Here, to be compiled with the step's target features (AVX: 4 lanes a
+            // vector instruction).
+            (out.finite, out.norm) =
+                err_norm_lanes(tol, out.err.as_slice(), z.as_slice(), out.x_new.as_slice());
         }
         let th = (t, t_new, h);
         avx_or_portable_on(
             out,
             #[inline(always)]
-            |out| go::<F64x4Avx, S, F>(self, th, z, k0, out),
+            |out| go::<F64x4Avx, S, F>(self, th, tol, z, k0, out),
             #[inline(always)]
-            |out| go::<F64x4, S, F>(self, th, z, k0, out),
+            |out| go::<F64x4, S, F>(self, th, tol, z, k0, out),
         )
     }
 }
@@ -138,11 +148,15 @@ fn into_lanes<T: Lanes>(v: &[T; NZ], out: &mut ZB) {
     }
 }
 
-/// A trial step's results in every lane, state-major ([`Batch::trial_lanes`]).
+/// A trial step's results in every lane, state-major ([`Batch::trial_lanes`]), and
+/// per lane whether the solution is finite and the error norm
+/// ([`err_norm_lanes`]).
 struct TrialOut {
     x_new: ZB,
     err: ZB,
     k_last: ZB,
+    finite: [bool; LANES],
+    norm: [f64; LANES],
 }
 
 /// Lane l of `from` into lane l of `to`.
@@ -491,20 +505,15 @@ impl LaneStates {
             zf.as_ref().unwrap_or(&self.z),
             kf.as_ref().unwrap_or(&self.f0),
         );
+        let tol = std::array::from_fn(|l| runs[l].solver.lane_tolerances());
         let out = &mut self.trial;
         match method {
-            Method::Rk23 => sys.trial_lanes::<4, Bs23Tab>((t, t_new, h), z, k0, out),
-            Method::Rk45 => sys.trial_lanes::<7, Dopri5Tab>((t, t_new, h), z, k0, out),
-            Method::Rk45Fehlberg => sys.trial_lanes::<6, Rkf45Tab>((t, t_new, h), z, k0, out),
+            Method::Rk23 => sys.trial_lanes::<4, Bs23Tab>((t, t_new, h), tol, z, k0, out),
+            Method::Rk45 => sys.trial_lanes::<7, Dopri5Tab>((t, t_new, h), tol, z, k0, out),
+            Method::Rk45Fehlberg => sys.trial_lanes::<6, Rkf45Tab>((t, t_new, h), tol, z, k0, out),
             m => unreachable!("{m} is not stepped in lanes"),
         }
-        let tol: [(f64, f64); LANES] = std::array::from_fn(|l| runs[l].solver.lane_tolerances());
-        let (finite, err) = err_norm_lanes(
-            tol,
-            out.err.as_slice(),
-            self.z.as_slice(),
-            out.x_new.as_slice(),
-        );
+        let (finite, err) = (out.finite, out.norm);
         let mut accepted = [false; LANES];
         let mut failed = [None; LANES];
         for l in (0..LANES).filter(|&l| live[l]) {
@@ -567,6 +576,8 @@ pub(super) fn integrate_adaptive_lanes(
             x_new: ZB::zeros(),
             err: ZB::zeros(),
             k_last: ZB::zeros(),
+            finite: [false; LANES],
+            norm: [0.0; LANES],
         },
     };
     for (l, ((a, z), rec)) in sys

@@ -39,7 +39,6 @@ use crate::integrate::{
     LanesRhs, Method, Solver, StepError, System,
 };
 use crate::model::real::{avx_or_portable, avx_or_portable_on, F64x4, F64x4Avx, Lanes, LANES};
-use crate::model::Vec12;
 use crate::trim::TrimPoint;
 use nalgebra::SVector;
 
