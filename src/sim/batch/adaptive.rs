@@ -640,8 +640,12 @@ pub(super) fn integrate_adaptive_lanes(
         }
         record_due(sys, &mut runs, &mut recs, &st.z);
     }
-    Ok(runs
-        .into_iter()
+    Ok(outputs(runs, recs, trim_point))
+}
+
+/// The lanes' outputs when every lane has ended.
+fn outputs(runs: Vec<LaneLoop>, recs: Vec<Recorder>, trim_point: &TrimPoint) -> Vec<RunOutput> {
+    runs.into_iter()
         .zip(recs)
         .map(|(r, rec)| {
             let (channels, predicted_ms) = rec.finish();
@@ -655,5 +659,5 @@ pub(super) fn integrate_adaptive_lanes(
                 predicted_ms,
             }
         })
-        .collect())
+        .collect()
 }
