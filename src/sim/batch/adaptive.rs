@@ -243,9 +243,10 @@ impl LaneLoop {
         let solver = Solver::<NZ>::new(plan.spec.integrator)?;
         if a.noise().is_some() {
             if plan.per_step {
-                a.per_step(0.0, z[AIR_PATH], solver.proposed_step());
+                // The air path is read only by varying von Kármán filters, never in lanes.
+                a.per_step(0.0, 0.0, solver.proposed_step());
             } else {
-                a.held(0, 0.0, z[AIR_PATH]);
+                a.held(0, 0.0, 0.0);
             }
         }
         Plant::<NZ>::record(a, 0.0, z, std::slice::from_mut(rec));
@@ -313,7 +314,8 @@ impl LaneLoop {
     ) {
         let mut restart = false;
         if same(self.t_noise, self.t_stop) {
-            a.held(self.k_noise, self.t, self.z[AIR_PATH]);
+            // The air path is read only by varying von Kármán filters, never in lanes.
+            a.held(self.k_noise, self.t, 0.0);
             self.k_noise += 1;
             restart = true;
         }
@@ -373,7 +375,7 @@ impl LaneLoop {
         if plan.per_step {
             a.per_step_taken(t - self.t_before);
             let h = self.solver.proposed_step();
-            a.per_step(t, self.z[AIR_PATH], h);
+            a.per_step(t, 0.0, h);
             self.solver.discontinuity();
         }
         self.t_before = t;

@@ -30,7 +30,7 @@ use super::driver::{
     Violation,
 };
 use super::spec::{Envelope, FilterVariant, NoiseMode, RunSpec, Status};
-use super::turb::{continuous_filters, AIR_PATH};
+use super::turb::continuous_filters;
 use super::{ix, NZ, Z};
 use crate::error::Result;
 use crate::integrate::tableau::ConstTableau;
