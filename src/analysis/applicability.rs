@@ -168,8 +168,6 @@ pub enum NoResponseTheory {
     NotTurbulenceAlone,
     /// The cell's trim failed.
     TrimFailed(String),
-    /// von Kármán filters (the response model holds the Dryden filters).
-    VonKarman,
 }
 
 impl std::fmt::Display for NoResponseTheory {
@@ -184,10 +182,6 @@ impl std::fmt::Display for NoResponseTheory {
                 "control inputs or discrete gusts: the response is not turbulence alone"
             ),
             NoResponseTheory::TrimFailed(e) => write!(f, "trim failed: {e}"),
-            NoResponseTheory::VonKarman => write!(
-                f,
-                "von Kármán filters: the linear-response theory holds the Dryden filters only"
-            ),
         }
     }
 }
@@ -200,9 +194,6 @@ pub fn response_applicability(cell: &Cell) -> Result<(), NoResponseTheory> {
     }
     if !cell.run.inputs.is_empty() || !cell.run.gusts.is_empty() {
         return Err(NoResponseTheory::NotTurbulenceAlone);
-    }
-    if t.is_some_and(|t| !t.spectrum.is_dryden()) {
-        return Err(NoResponseTheory::VonKarman);
     }
     Ok(())
 }

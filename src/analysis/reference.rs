@@ -1,6 +1,7 @@
 //! Reference: the theory a cell's channels are judged against — the expected Welch
-//! estimate of the sampled Dryden process for a gust, of the linear model's response
-//! for an aircraft channel — and the continuous spectra drawn beside them.
+//! estimate of the sampled turbulence process for a gust (Dryden, or the von Kármán
+//! filters as simulated), of the linear model's response (with the cell's filters) for
+//! an aircraft channel — and the continuous spectra drawn beside them.
 
 use super::applicability::Applies;
 use super::Frame;
@@ -154,11 +155,15 @@ pub fn response_reference(
         betadot_mode: cell.run.betadot_mode,
     };
     let lin = crate::linearize::linearize(&m, &trim_point.x.to_vector(), &trim_point.u.to_vector());
-    let rm = if cell.rotational {
-        ResponseModel::with_rotational_gusts(&lin, params, cell.speed_mps, cell.fix_states)
-    } else {
-        ResponseModel::new(&lin, params, cell.speed_mps, cell.fix_states)
-    };
+    let rm = ResponseModel::for_spectrum(
+        t.spectrum,
+        &lin,
+        params,
+        cell.speed_mps,
+        cell.fix_states,
+        cell.rotational,
+        t.noise_dt_s,
+    );
     // A fixed state's channel is constant: it has no spectrum to judge.
     let chans: Vec<&str> = channels
         .iter()
