@@ -66,7 +66,8 @@ step = 0.01
 /// length (L = 150 m, V = 45 m/s): every gust verdict of both cells passes, the von
 /// Kármán cell's against its filters' expected Welch estimate (ZOH noise, 0.01 s) with
 /// the fit's distance from the exact spectrum reported (≤ 0.0146, the fit's bound), its
-/// response verdicts not applicable (named), and σ × 1.1 in the theory caught on every
+/// response verdicts present (informative for the nonlinear model; the linear model's
+/// are judged in `theory_val_linear_model_through_von_karman_filters`), and σ × 1.1 in the theory caught on every
 /// axis. The runs/ table has a `spectrum` column here, none in a Dryden-only campaign,
 /// and the Dryden cell's gust statistics equal those of the Dryden-only campaign bit for
 /// bit (common random numbers; `spectrum = dryden` changes nothing).
@@ -114,11 +115,7 @@ fn theory_val_von_karman_campaign_against_its_filters() {
         .iter()
         .find(|r| r.cell_index == 1 && r.channel == "q_radps")
         .unwrap();
-    assert!(
-        q.verdict.is_none() && q.note.contains("von K"),
-        "{}",
-        q.note
-    );
+    assert!(q.verdict.is_some(), "{}", q.note);
     assert_sigma_x_1_1_fails(&out, 1);
     // Columns, and Dryden unchanged.
     use beaver_mc::dataset::parquet::f64_column;
@@ -265,4 +262,70 @@ spectrum = "{spectrum}"
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{err}");
     assert_eq!(err.trim().lines().count(), 1, "{err}");
+}
+
+/// The linear model (OLOOP1-L) flown through the von Kármán filters (held noise at
+/// 0.01 s, OLOOP2 σ = 1 m/s, L = 150 m, V = 45 m/s), without and with the rotational
+/// gusts, 32 × 120 s per cell: every response verdict of both cells (V, α, β, p, q, r,
+/// θ, φ, nz — always gated for a linear cell) passes against the 28-state response model
+/// of `stats::response` (the modal filters with their gust-rate feed-through, the
+/// engine's ZOH stationary start), as do the gusts. The theory is exact up to the
+/// integrator (rk4 at 0.01 s over the filters' closed-form gusts), so the tolerances are
+/// the statistical ones of `Tolerances::RESPONSE`, nothing widened.
+///
+/// Defects tried: (DEFECTS)
+#[test]
+fn theory_val_linear_model_through_von_karman_filters() {
+    let toml = r#"
+[campaign]
+name = "vklin"
+seed = 2021
+replicates = 32
+duration = 120.0
+output_rate = 50.0
+block_size = 16
+[campaign.psd]
+nperseg = 512
+channels = ["ug_mps", "vg_mps", "wg_mps", "V_mps", "alpha_rad", "beta_rad", "p_radps", "q_radps", "r_radps", "theta_rad", "phi_rad", "nz_g"]
+[operating_point]
+model = "linear"
+[turbulence]
+spectrum = "von-karman"
+rotational = [false, true]
+[integrator]
+method = "rk4"
+step = 0.01
+"#;
+    let c = Campaign::parse(toml, "vklin.toml").unwrap();
+    let out = std::env::temp_dir().join(format!("beaver-it-vklin-{}", std::process::id()));
+    assert_eq!(run_fresh(&c, &out).failed(), 0);
+    let a = analyze(&out, &AnalyzeOptions::default()).unwrap();
+    for cell in [0, 1] {
+        let resp: Vec<_> = a
+            .results
+            .iter()
+            .filter(|r| r.cell_index == cell && r.kind == VerdictKind::Response)
+            .collect();
+        assert_eq!(resp.len(), 9, "cell {cell}");
+        for r in resp {
+            let v = r
+                .verdict
+                .as_ref()
+                .unwrap_or_else(|| panic!("cell {cell} {}: {}", r.channel, r.note));
+            let show: Vec<_> = v
+                .checks
+                .iter()
+                .filter(|c| c.name == "band_power" || c.name == "log_bias" || !c.pass)
+                .map(|c| format!("{} {:.4} (limit {:.4})", c.name, c.value, c.limit))
+                .collect();
+            eprintln!(
+                "cell {cell} {}: {} {show:?}",
+                r.channel,
+                if v.pass { "PASS" } else { "FAIL" }
+            );
+            assert!(v.pass, "cell {cell} {}: {:?}", r.channel, v.checks);
+        }
+    }
+    assert!(a.pass, "{:?}", a.lacking_evidence);
+    let _ = std::fs::remove_dir_all(&out);
 }
