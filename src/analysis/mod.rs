@@ -15,9 +15,9 @@
 //! the first T/N_eff seconds, docs/design/turbulence.md §3.1 test 7).
 //!
 //! Aircraft-response channels (V, α, β, p, q, r, θ, φ, nz) of cells driven by held noise
-//! through continuous filters, with no control inputs or discrete gusts, are compared
-//! with the expected Welch estimate of the linear model's response
-//! ([`crate::stats::response`]), trim and start-up transient included. These verdicts are
+//! through continuous filters (Dryden, or von Kármán's modal filters), with no control
+//! inputs or discrete gusts, are compared with the expected Welch estimate of the linear
+//! model's response with the cell's filters ([`crate::stats::response`]), trim and start-up transient included. These verdicts are
 //! informative unless [`AnalyzeOptions::gate_response`] is set, except in a linear-model
 //! cell, where they always count ([`response_always_gated`]); a cell's fixed states are
 //! held at trim in its theory.

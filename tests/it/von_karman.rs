@@ -273,7 +273,19 @@ spectrum = "{spectrum}"
 /// integrator (rk4 at 0.01 s over the filters' closed-form gusts), so the tolerances are
 /// the statistical ones of `Tolerances::RESPONSE`, nothing widened.
 ///
-/// Defects tried: (DEFECTS)
+/// Measured (seed 2021): log-bias of α +0.019, nz +0.020 (SE 0.005) in both cells; the
+/// Dryden twin of the same campaign (`spectrum = ["von-karman", "dryden"]`, common random
+/// numbers) gives α +0.014, nz +0.015, and at rk4 0.0025 s the von Kármán cell gives
+/// α +0.015, nz +0.016 (Dryden unchanged): the integrator's share at 0.01 s is ≈ 0.004
+/// (the filters' fast modes, ω up to 1 684 V/(aL) ≈ 380 rad/s, forcing rk4 within a step),
+/// the rest this seed's shared fluctuation — far inside the 0.05 floor.
+///
+/// Defects tried: the noise feed-through Σ c_i ω_i of ġ dropped (V log-bias +0.65,
+/// band power −0.97: FAIL); the Dryden response model for the von Kármán cell (V
+/// log-bias +1.17: FAIL). Not caught: the filters started from the continuous
+/// stationary covariance instead of the ZOH one (every figure unchanged to 4 digits:
+/// the difference lives in modes that decay within milliseconds);
+/// `stats::response::tests_von_karman` catches it.
 #[test]
 fn theory_val_linear_model_through_von_karman_filters() {
     let toml = r#"

@@ -2,7 +2,7 @@
 //! its size: the frequency response, the reachability of a channel, and the expected
 //! Welch estimate of a run as the engine makes it (module [`super`]).
 
-use super::{THEORY_CHANNELS, NN};
+use super::{NN, THEORY_CHANNELS};
 use crate::stats::Welch;
 use nalgebra::{Complex, Const, DimMin, SMatrix, SVector};
 

@@ -112,9 +112,9 @@ pub fn is_response_channel(ch: &str) -> bool {
 #[derive(Debug, Clone)]
 pub enum ResponseModel {
     /// With the Dryden filters (16 states).
-    Dryden(Augmented<NA, { NA + NN }>),
+    Dryden(Box<Augmented<NA, { NA + NN }>>),
     /// With the von Kármán modal filters (28 states).
-    VonKarman(Augmented<NA_VK, { NA_VK + NN }>),
+    VonKarman(Box<Augmented<NA_VK, { NA_VK + NN }>>),
 }
 
 /// `$body` with `$m` bound to the model's [`Augmented`] system, whichever its size.
@@ -162,7 +162,7 @@ impl ResponseModel {
         let gr = build::dryden_filters(&mut m, params, v_mps);
         build::couple(&mut m, &gr, ROT, lin, params, v_mps, fixed, rotational);
         build::dryden_start(&mut m, params, v_mps, ROT, rotational);
-        ResponseModel::Dryden(m)
+        ResponseModel::Dryden(Box::new(m))
     }
 
     /// The model of a von Kármán cell ([`ResponseModel::new`]'s arguments; the held
@@ -181,7 +181,7 @@ impl ResponseModel {
         let gr = build::von_karman_filters(&mut m, params, v_mps);
         build::couple(&mut m, &gr, ROT_VK, lin, params, v_mps, fixed, rotational);
         build::von_karman_start(&mut m, params, v_mps, noise_dt_s, ROT_VK, rotational);
-        ResponseModel::VonKarman(m)
+        ResponseModel::VonKarman(Box::new(m))
     }
 
     /// The model of a cell of `spectrum` ([`ResponseModel::new`],

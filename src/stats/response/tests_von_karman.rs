@@ -48,9 +48,9 @@ const DT: f64 = 0.01;
 /// `response` (ġ = jω g in the frequency domain; 1e-8).
 ///
 /// Defects tried (each fails it): the noise feed-through Σ c_i ω_i dropped from ġ
-/// (part 4 — both the noise column and the composed PSDs); the Dryden filters in a
-/// von Kármán cell (part 1); the start from `stationary_continuous` instead of
-/// `stationary_zoh` (parts 2 and 3: 3e-2 relative in the fastest modes' block).
+/// (part 4, the noise column); the Dryden filters in the von Kármán model (part 1, u_g
+/// at 0.01 Hz 12.77 against 12.54); the start from `stationary_continuous` instead of
+/// `stationary_zoh` (part 2).
 #[test]
 fn theory_val_von_karman_rows_are_the_modal_filters() {
     let (lin, v) = linear();
@@ -94,7 +94,15 @@ fn theory_val_von_karman_rows_are_the_modal_filters() {
     let mut w = Welch::new(cfg).unwrap();
     let (mstep, n) = (2, 640);
     let e = model
-        .expected_welch(&["ug_mps", "vg_mps", "wg_mps"], DT, mstep, 0, n, true, &mut w)
+        .expected_welch(
+            &["ug_mps", "vg_mps", "wg_mps"],
+            DT,
+            mstep,
+            0,
+            n,
+            true,
+            &mut w,
+        )
         .unwrap();
     for (a, f) in filters.iter().enumerate() {
         let r: Vec<f64> = f
@@ -104,7 +112,11 @@ fn theory_val_von_karman_rows_are_the_modal_filters() {
             .collect();
         let c: SVector<f64, NA_VK> = m.h.row(a).transpose();
         let var = (c.transpose() * m.p_start * c)[(0, 0)];
-        assert!((var / r[0] - 1.0).abs() < 1e-12, "axis {a}: {var} vs {}", r[0]);
+        assert!(
+            (var / r[0] - 1.0).abs() < 1e-12,
+            "axis {a}: {var} vs {}",
+            r[0]
+        );
         let want = w.expected(&r, 1.0 / (DT * mstep as f64)).unwrap();
         for (j, (g, wv)) in e[a].iter().zip(&want).enumerate() {
             assert!((g / wv - 1.0).abs() < 1e-9, "axis {a} bin {j}: {g} vs {wv}");
@@ -135,7 +147,11 @@ fn composed_psd_check(model: &ResponseModel, lin: &LinearModel, filters: &[Modal
     for f in [0.02, 0.2, 1.0, 3.0, 10.0] {
         let w = 2.0 * std::f64::consts::PI * f;
         let a8 = SMatrix::<Complex<f64>, 8, 8>::from_fn(|i, j| {
-            let d = if i == j { Complex::new(0.0, w) } else { 0.0.into() };
+            let d = if i == j {
+                Complex::new(0.0, w)
+            } else {
+                0.0.into()
+            };
             d - Complex::new(lin.a[(RESPONSE_STATES[i], RESPONSE_STATES[j])], 0.0)
         });
         let lu = a8.lu();
@@ -152,9 +168,7 @@ fn composed_psd_check(model: &ResponseModel, lin: &LinearModel, filters: &[Modal
             for (k, pk) in psd.iter_mut().enumerate().take(8) {
                 *pk += 2.0 * x[k].norm_sqr();
             }
-            let y: Complex<f64> = (0..8)
-                .map(|j| x[j] * lin.c[(nz, RESPONSE_STATES[j])])
-                .sum();
+            let y: Complex<f64> = (0..8).map(|j| x[j] * lin.c[(nz, RESPONSE_STATES[j])]).sum();
             psd[8] += 2.0 * y.norm_sqr();
         }
         for (k, ch) in THEORY_CHANNELS[3..].iter().enumerate() {
@@ -174,10 +188,13 @@ fn composed_psd_check(model: &ResponseModel, lin: &LinearModel, filters: &[Modal
 /// within the fit by `turbulence::rotational`'s tests); the start reproduces the
 /// engine's conditional draw — the covariance of [ξ_w; q_g] (and [ξ_v; r_g]) equals the
 /// augmented filter's ZOH stationary covariance (1e-9 of its largest entry, the
-/// pseudo-inverse's truncation aside); and without rotational gusts those states stay
+/// pseudo-inverse's truncation aside), and that start is stationary under the model's
+/// own ZOH discretisation (1e-9 of max|P|); without rotational gusts those states stay
 /// decoupled and undriven. Defects tried (each fails it): the noise feed-through dropped
-/// from the lag rows (the q, r PSDs); the sign of the r lag flipped (the start's cross
-/// covariance); the start from the continuous stationary covariance (the q, r blocks).
+/// from ġ altogether, or from the lag rows only (the q PSD: 7.0e-3 against 5.8e-5 at
+/// 0.02 Hz); the sign of the r lag flipped in F (the PSDs pass,
+/// the stationarity of the start fails, 9.5e-5 against 9.6e-8); the start from the
+/// continuous stationary covariance (the [ξ_w; q_g] block, 3.4e-7 against 9.6e-8).
 #[test]
 fn theory_val_von_karman_rotational_rows_are_their_filters() {
     let (lin, v) = linear();
@@ -213,6 +230,18 @@ fn theory_val_von_karman_rotational_rows_are_their_filters() {
                 let d = (m.p_start[(idx(i), idx(j))] - cov[(i, j)]).abs();
                 assert!(d < 1e-9 * scale, "{rot:?} ({i}, {j}): {d} of {scale}");
             }
+        }
+    }
+    // The start is stationary under the model's own ZOH on every filter and rotational
+    // state (ties the rows of F to the engine's covariance: a sign of a lag leaves the
+    // PSDs alone, not this).
+    let (phi, q) = m.zoh(DT);
+    let next = phi * m.p_start * phi.transpose() + q;
+    let scale = m.p_start.amax();
+    for i in 8..NA_VK {
+        for j in 8..NA_VK {
+            let d = (next[(i, j)] - m.p_start[(i, j)]).abs();
+            assert!(d < 1e-9 * scale, "stationary ({i}, {j}): {d} of {scale}");
         }
     }
     let plain = ResponseModel::von_karman(&lin, &p, v, FixedStates::NONE, false, DT);
