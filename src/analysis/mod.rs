@@ -1,5 +1,5 @@
 //! Analysis of a campaign dataset: ensemble statistics and verdicts against theory
-//! (Dryden for the gusts, the linear model for the aircraft's response), in named
+//! (the cell's spectrum for the gusts, the linear model for the aircraft's response), in named
 //! stages — load ([`crate::dataset::reader`]), [`applicability`], [`reference`],
 //! [`judge`], aggregate (here) — the `stats/*.parquet` tables
 //! ([`crate::dataset::stats_table`]) and the [`report`].

@@ -81,8 +81,9 @@ fn assert_wrong_theory_fails(out: &Path, cell: u64, wrong: DrydenParams, must_fa
 /// filters' variances. σ × 1.1 in the theory fails p, q and r; L = 225 m fails p (σp² ∝
 /// L^(-2/3)) and q.
 ///
-/// The Dryden cell's aircraft response passes against the linear theory with the
-/// rotational inputs (B_rot, D_rot).
+/// Each cell's aircraft response passes against the linear theory with the rotational
+/// inputs (B_rot, D_rot) and the cell's filters (the von Kármán cell's: the modal
+/// filters of `stats::response::ResponseModel::von_karman`).
 ///
 /// Defects tried (each fails this test): the q_g lag driven by ẇ_g without the 1/V
 /// (63 of 64 runs leave the envelope); the response theory of the rotational cell built
@@ -144,27 +145,24 @@ fn theory_val_rotational_gusts_against_their_filters() {
     }
     assert_eq!(judged, 6);
     assert!(a.pass, "{:?}", a.lacking_evidence);
-    // The Dryden cell's aircraft response against the linear theory with the rotational
-    // inputs (B_rot, D_rot): judged, and passing; the von Kármán cell has none.
+    // Each cell's aircraft response against the linear theory with the rotational
+    // inputs (B_rot, D_rot) and the cell's own filters: judged, and passing.
     for r in a.results.iter().filter(|r| r.kind == VerdictKind::Response) {
-        if r.cell_index == 0 {
-            let v = r
-                .verdict
-                .as_ref()
-                .unwrap_or_else(|| panic!("{}: {}", r.channel, r.note));
-            eprintln!(
-                "response {}: {} {:?}",
-                r.channel,
-                if v.pass { "PASS" } else { "FAIL" },
-                v.checks
-                    .iter()
-                    .map(|c| (&c.name, c.value))
-                    .collect::<Vec<_>>()
-            );
-            assert!(v.pass, "{}", r.channel);
-        } else {
-            assert!(r.verdict.is_none());
-        }
+        let v = r
+            .verdict
+            .as_ref()
+            .unwrap_or_else(|| panic!("cell {} {}: {}", r.cell_index, r.channel, r.note));
+        eprintln!(
+            "cell {} response {}: {} {:?}",
+            r.cell_index,
+            r.channel,
+            if v.pass { "PASS" } else { "FAIL" },
+            v.checks
+                .iter()
+                .map(|c| (&c.name, c.value))
+                .collect::<Vec<_>>()
+        );
+        assert!(v.pass, "cell {} {}", r.cell_index, r.channel);
     }
     let sigma_x = DrydenParams::new([1.1; 3], [150.0; 3], Default::default()).unwrap();
     let long = DrydenParams::new([1.0; 3], [225.0; 3], Default::default()).unwrap();
