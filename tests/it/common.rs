@@ -67,3 +67,41 @@ pub fn runs_table(dir: &std::path::Path) -> Vec<arrow_array::RecordBatch> {
         .flat_map(|p| beaver_mc::dataset::parquet::read_parquet(p).unwrap().0)
         .collect()
 }
+
+/// A fresh (emptied) temporary directory for test `name` of this process.
+pub fn fresh_tmp(name: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("beaver-it-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+/// With σ × 1.1 (1.1 m/s on every axis, L = 150 m) in the theory, every gust verdict of
+/// the cells `cells` of the dataset `out` fails — and each has `per_cell` of them.
+pub fn assert_sigma_x_1_1_fails(out: &std::path::Path, cells: &[u64], per_cell: usize) {
+    use beaver_mc::analysis::{analyze, AnalyzeOptions, VerdictKind};
+    let wrong = analyze(
+        out,
+        &AnalyzeOptions {
+            theory_override: Some(
+                beaver_mc::turbulence::DrydenParams::new([1.1; 3], [150.0; 3], Default::default())
+                    .unwrap(),
+            ),
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let judged: Vec<_> = wrong
+        .results
+        .iter()
+        .filter(|r| cells.contains(&r.cell_index) && r.kind == VerdictKind::Gust)
+        .collect();
+    assert_eq!(judged.len(), per_cell * cells.len());
+    for r in judged {
+        let v = r.verdict.as_ref().unwrap();
+        assert!(
+            !v.pass,
+            "cell {} {}: σ × 1.1 passed",
+            r.cell_index, r.channel
+        );
+    }
+}

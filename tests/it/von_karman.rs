@@ -2,38 +2,9 @@
 //! filters judged against the filters' own expected Welch estimate, the fit's distance
 //! from the exact spectrum reported, wrong intensities caught, Dryden untouched.
 
-use crate::common::run_fresh;
+use crate::common::{assert_sigma_x_1_1_fails, run_fresh};
 use beaver_mc::analysis::{analyze, AnalyzeOptions, VerdictKind};
 use beaver_mc::campaign::Campaign;
-use beaver_mc::turbulence::DrydenParams;
-
-/// Judged with σ × 1.1 (1.1 m/s on every axis, L = 150 m) in the theory, every gust
-/// verdict of cell `cell` fails (and there are three).
-fn assert_sigma_x_1_1_fails(out: &std::path::Path, cell: u64) {
-    let wrong = analyze(
-        out,
-        &AnalyzeOptions {
-            theory_override: Some(
-                DrydenParams::new([1.1; 3], [150.0; 3], Default::default()).unwrap(),
-            ),
-            ..Default::default()
-        },
-    )
-    .unwrap();
-    let judged: Vec<_> = wrong
-        .results
-        .iter()
-        .filter(|r| r.cell_index == cell && r.kind == VerdictKind::Gust)
-        .collect();
-    assert_eq!(judged.len(), 3);
-    for r in judged {
-        assert!(
-            !r.verdict.as_ref().unwrap().pass,
-            "{} σ × 1.1 passed",
-            r.channel
-        );
-    }
-}
 
 fn spec(spectrum: &str, replicates: u64) -> String {
     spec_with(spectrum, replicates, "constant")
@@ -116,7 +87,7 @@ fn theory_val_von_karman_campaign_against_its_filters() {
         .find(|r| r.cell_index == 1 && r.channel == "q_radps")
         .unwrap();
     assert!(q.verdict.is_some(), "{}", q.note);
-    assert_sigma_x_1_1_fails(&out, 1);
+    assert_sigma_x_1_1_fails(&out, &[1], 3);
     // Columns, and Dryden unchanged.
     use beaver_mc::dataset::parquet::f64_column;
     let read = crate::common::runs_table;
@@ -177,7 +148,7 @@ fn theory_val_von_karman_discrete_filter() {
             r.channel
         );
     }
-    assert_sigma_x_1_1_fails(&out, 0);
+    assert_sigma_x_1_1_fails(&out, &[0], 3);
     let _ = std::fs::remove_dir_all(&out);
 }
 

@@ -3,16 +3,13 @@
 //! the filters as simulated, the airspeed-varying von Kármán filters, wrong intensities
 //! caught.
 
-use crate::common::{run_fresh, runs_table};
+use crate::common::{assert_sigma_x_1_1_fails, run_fresh, runs_table};
 use beaver_mc::analysis::{analyze, Analysis, AnalyzeOptions, VerdictKind};
 use beaver_mc::campaign::Campaign;
 use beaver_mc::dataset::parquet::f64_column;
-use beaver_mc::turbulence::DrydenParams;
 
 fn tmp(name: &str) -> std::path::PathBuf {
-    let d = std::env::temp_dir().join(format!("beaver-it-vkm-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
+    crate::common::fresh_tmp(&format!("vkm-{name}"))
 }
 
 const PER_STEP: &str = r#"
@@ -34,6 +31,29 @@ rotational = ROT
 method = "rk4"
 step = 0.01
 "#;
+
+/// A held-noise campaign of 32 replicates × 120 s at 50 Hz (rk4 0.01 s) with every gust
+/// channel a PSD channel, and the `[turbulence]` lines given.
+fn held_spec(name: &str, seed: u64, turbulence: &str) -> String {
+    format!(
+        r#"
+[campaign]
+name = "{name}"
+seed = {seed}
+replicates = 32
+duration = 120.0
+output_rate = 50.0
+[campaign.psd]
+nperseg = 512
+channels = ["ug_mps", "vg_mps", "wg_mps", "pg_radps", "qg_radps", "rg_radps"]
+[turbulence]
+{turbulence}
+[integrator]
+method = "rk4"
+step = 0.01
+"#
+    )
+}
 
 /// Every gust verdict of `a` passes, gated, with a coverage check and a start-up test
 /// (the rotational gusts' too); the von Kármán cells carry the gating `spectrum_fit` check; rotational channels
@@ -72,34 +92,6 @@ fn assert_gust_verdicts_pass(a: &Analysis, c: &Campaign) -> usize {
     n
 }
 
-/// With σ × 1.1 in the theory every gust verdict of the cells `cells` fails.
-fn assert_sigma_x_1_1_fails(out: &std::path::Path, cells: &[u64]) {
-    let wrong = analyze(
-        out,
-        &AnalyzeOptions {
-            theory_override: Some(
-                DrydenParams::new([1.1; 3], [150.0; 3], Default::default()).unwrap(),
-            ),
-            ..Default::default()
-        },
-    )
-    .unwrap();
-    let judged: Vec<_> = wrong
-        .results
-        .iter()
-        .filter(|r| cells.contains(&r.cell_index) && r.kind == VerdictKind::Gust)
-        .collect();
-    assert_eq!(judged.len(), 6 * cells.len());
-    for r in judged {
-        let v = r.verdict.as_ref().unwrap();
-        assert!(
-            !v.pass,
-            "cell {} {}: σ × 1.1 passed",
-            r.cell_index, r.channel
-        );
-    }
-}
-
 /// Per-step noise (`per-step`, `per-step-scaled`) at a fixed step, stationary (auto) and
 /// zero start, Dryden and von Kármán, with the rotational gusts: 32 × 60 s per cell,
 /// every gust verdict (u, v, w with their start-up test; p, q, r) passes against the
@@ -131,7 +123,7 @@ fn theory_val_per_step_von_karman_and_rotational() {
         .map(|cl| cl.cell_index)
         .collect();
     assert_eq!(vk.len(), 4);
-    assert_sigma_x_1_1_fails(&out, &vk);
+    assert_sigma_x_1_1_fails(&out, &vk, 6);
     // The translational gusts do not see the rotational ones' stream.
     let c0 = Campaign::parse(
         &PER_STEP
@@ -168,25 +160,12 @@ fn theory_val_per_step_von_karman_and_rotational() {
 /// with the constant filters (the difference assertion fails).
 #[test]
 fn theory_val_varying_von_karman_filters() {
-    let spec = r#"
-[campaign]
-name = "vk-varying"
-seed = 11
-replicates = 32
-duration = 120.0
-output_rate = 50.0
-[campaign.psd]
-nperseg = 512
-channels = ["ug_mps", "vg_mps", "wg_mps", "pg_radps", "qg_radps", "rg_radps"]
-[turbulence]
-spectrum = "von-karman"
-filter = ["constant", "varying"]
-rotational = true
-[integrator]
-method = "rk4"
-step = 0.01
-"#;
-    let c = Campaign::parse(spec, "vkvar.toml").unwrap();
+    let spec = held_spec(
+        "vk-varying",
+        11,
+        "spectrum = \"von-karman\"\nfilter = [\"constant\", \"varying\"]\nrotational = true",
+    );
+    let c = Campaign::parse(&spec, "vkvar.toml").unwrap();
     let out = tmp("var");
     assert_eq!(run_fresh(&c, &out).failed(), 0);
     let a = analyze(&out, &AnalyzeOptions::default()).unwrap();
@@ -198,7 +177,7 @@ step = 0.01
         .find(|cl| cl.filter.name() == "varying")
         .unwrap()
         .cell_index;
-    assert_sigma_x_1_1_fails(&out, &[varying]);
+    assert_sigma_x_1_1_fails(&out, &[varying], 6);
     let t = runs_table(&out);
     for ch in ["ug_mps_var", "wg_mps_var"] {
         let v = f64_column(&t, ch).unwrap();
@@ -231,25 +210,12 @@ step = 0.01
 /// (G = 0); the lag without the translational states' transition (Φ_yx = 0).
 #[test]
 fn theory_val_discrete_filter_rotational_gusts() {
-    let spec = r#"
-[campaign]
-name = "rot-discrete"
-seed = 5
-replicates = 32
-duration = 120.0
-output_rate = 50.0
-[campaign.psd]
-nperseg = 512
-channels = ["ug_mps", "vg_mps", "wg_mps", "pg_radps", "qg_radps", "rg_radps"]
-[turbulence]
-spectrum = ["dryden", "von-karman"]
-filter = "discrete"
-rotational = [false, true]
-[integrator]
-method = "rk4"
-step = 0.01
-"#;
-    let c = Campaign::parse(spec, "rotdisc.toml").unwrap();
+    let spec = held_spec(
+        "rot-discrete",
+        5,
+        "spectrum = [\"dryden\", \"von-karman\"]\nfilter = \"discrete\"\nrotational = [false, true]",
+    );
+    let c = Campaign::parse(&spec, "rotdisc.toml").unwrap();
     assert_eq!(c.n_cells(), 4);
     let out = tmp("disc");
     assert_eq!(run_fresh(&c, &out).failed(), 0);
@@ -263,7 +229,7 @@ step = 0.01
         .filter(|cl| cl.rotational)
         .map(|cl| cl.cell_index)
         .collect();
-    assert_sigma_x_1_1_fails(&out, &rot);
+    assert_sigma_x_1_1_fails(&out, &rot, 6);
     let t = runs_table(&out);
     for ch in ["ug_mps_var", "vg_mps_var", "wg_mps_var"] {
         let v = f64_column(&t, ch).unwrap();
