@@ -232,10 +232,15 @@ impl StateSpace {
     /// A P + P Aᵀ + B Bᵀ = 0 (A stable), by the Kronecker form
     /// (I ⊗ A + A ⊗ I) vec P = −vec(B Bᵀ), symmetrised.
     pub fn stationary_continuous(&self) -> DMatrix<f64> {
+        self.lyapunov(&(&self.b * self.b.transpose()))
+    }
+
+    /// The solution X of A X + X Aᵀ + Q = 0 (A stable), by the Kronecker form
+    /// (I ⊗ A + A ⊗ I) vec X = −vec Q, symmetrised.
+    pub fn lyapunov(&self, q: &DMatrix<f64>) -> DMatrix<f64> {
         let n = self.a.nrows();
         let id = DMatrix::<f64>::identity(n, n);
         let m = id.kronecker(&self.a) + self.a.kronecker(&id);
-        let q = &self.b * self.b.transpose();
         let rhs = -DVector::from_column_slice(q.as_slice());
         let x = m
             .lu()
@@ -323,30 +328,16 @@ impl StateSpace {
     }
 }
 
-/// Start-up window 2∫₀^∞ ρ²(τ) dτ [s] of a rotational gust (docs/design/turbulence.md
-/// §3.1 test 7), by summing the sampled autocovariance of the continuous process on a
-/// fine grid (trapezoid; the slowest pole sets the grid and the horizon).
+/// The start-up window T/N_eff = 2∫₀^∞ ρ²(τ) dτ [s] of the output of `ss` (stationary,
+/// ρ = R/R(0)), in closed form: R(τ) = cᵀ e^(Aτ) P c, so ∫R² = cᵀ X c with
+/// A X + X Aᵀ + (P c)(P c)ᵀ = 0 (the integral of e^(Aτ) Q e^(Aᵀτ) is the solution of
+/// that Lyapunov equation).
 pub fn startup_window_s(ss: &StateSpace) -> f64 {
-    let slow =
-        ss.a.clone()
-            .complex_eigenvalues()
-            .iter()
-            .map(|l| -l.re)
-            .fold(f64::INFINITY, f64::min);
-    let fast =
-        ss.a.clone()
-            .complex_eigenvalues()
-            .iter()
-            .map(|l| l.norm())
-            .fold(0.0, f64::max);
-    let dt = 0.05 / fast;
-    let count = ((40.0 / slow) / dt).ceil() as usize;
-    let r = ss.sampled_autocovariance(dt, SampledModel::Exact, count.min(4_000_000));
-    let r0 = r[0];
-    let i2: f64 = dt
-        * (r.iter().map(|x| (x / r0).powi(2)).sum::<f64>()
-            - 0.5 * (1.0 + (r[count - 1] / r0).powi(2)));
-    2.0 * i2
+    let p = ss.stationary_continuous();
+    let pc = &p * &ss.c;
+    let x = ss.lyapunov(&(&pc * pc.transpose()));
+    let r0 = ss.c.dot(&pc);
+    2.0 * ss.c.dot(&(&x * &ss.c)) / (r0 * r0)
 }
 
 #[cfg(test)]
@@ -460,5 +451,42 @@ mod tests {
                 assert_eq!(cov.signum(), want, "{rot:?} {spectrum:?}: {cov}");
             }
         }
+    }
+
+    /// The start-up window in closed form against the filters' own closed forms: p's
+    /// first-order filter 2∫e^(−2aτ) = 1/a; the Dryden v, w filters 5L/(8V)
+    /// (`spectra::startup_window_s`); the von Kármán modal filters (`ModalFilter::
+    /// startup_window_s`, Σ α_i α_k/(ω_i + ω_k)) — all to 1e-9 — and, for the q lag, a
+    /// trapezoid sum of the sampled ρ² on a fine grid (1e-3). Defect tried: the
+    /// Lyapunov right-hand side P c cᵀ instead of (P c)(P c)ᵀ (fails).
+    #[test]
+    fn theory_val_startup_window_closed_form() {
+        let p = DrydenParams::OLOOP2;
+        let v = 45.0;
+        let k = RotCoeffs::new(&p, v, B_M);
+        let sp = startup_window_s(&state_space(&p, Spectrum::Dryden, RotAxis::P, v, B_M));
+        assert!((sp * k.a_p - 1.0).abs() < 1e-9, "{sp}");
+        for axis in [Axis::V, Axis::W] {
+            let ss = filter_state_space(&p, Spectrum::Dryden, axis, v);
+            let want = crate::turbulence::spectra::startup_window_s(&p, axis, v);
+            assert!(
+                (startup_window_s(&ss) / want - 1.0).abs() < 1e-9,
+                "{axis:?}"
+            );
+        }
+        for axis in Axis::ALL {
+            let ss = filter_state_space(&p, Spectrum::VonKarman, axis, v);
+            let want = ModalFilter::new(&p, axis, v).startup_window_s();
+            assert!(
+                (startup_window_s(&ss) / want - 1.0).abs() < 1e-9,
+                "{axis:?}"
+            );
+        }
+        let ss = state_space(&p, Spectrum::Dryden, RotAxis::Q, v, B_M);
+        let dt = 1e-4;
+        let r = ss.sampled_autocovariance(dt, SampledModel::Exact, 400_000);
+        let sum: f64 = r.iter().map(|x| (x / r[0]).powi(2)).sum::<f64>() - 0.5;
+        let num = 2.0 * dt * sum;
+        assert!((startup_window_s(&ss) / num - 1.0).abs() < 1e-3, "{num}");
     }
 }

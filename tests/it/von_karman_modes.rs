@@ -250,3 +250,49 @@ fn theory_val_discrete_filter_rotational_gusts() {
     }
     let _ = std::fs::remove_dir_all(&out);
 }
+
+/// The rotational gusts' start-up test has the power to see their start: 400 short runs
+/// (10 s, 50 Hz, held noise; Dryden and von Kármán, stationary and zero start). In the
+/// stationary cells the start-up checks of p_g, q_g, r_g pass; in the zero-start cells
+/// they fail (a first-order state from zero has 0.57 of its stationary mean square over
+/// its window T/N_eff = 1/a, which 400 runs resolve: SE ≈ 0.07). Defect tried: the
+/// rotational states started at zero while the translational ones start stationary (the
+/// stationary cells' p_g start-up check fails).
+#[test]
+fn theory_val_rotational_startup_test_sees_the_start() {
+    let spec = held_spec(
+        "rot-startup",
+        3,
+        "spectrum = [\"dryden\", \"von-karman\"]\nrotational = true\nstart = [\"stationary\", \"zero\"]",
+    )
+    .replace("replicates = 32", "replicates = 400")
+    .replace("duration = 120.0", "duration = 10.0")
+    .replace("nperseg = 512", "nperseg = 256");
+    let c = Campaign::parse(&spec, "rotstart.toml").unwrap();
+    let out = tmp("start");
+    assert_eq!(run_fresh(&c, &out).failed(), 0);
+    let a = analyze(&out, &AnalyzeOptions::default()).unwrap();
+    let mut seen = 0;
+    for r in a.results.iter().filter(|r| r.channel.ends_with("g_radps")) {
+        let cell = &c.cells[r.cell_index as usize];
+        let v = r.verdict.as_ref().expect("judged");
+        let st = v
+            .checks
+            .iter()
+            .find(|c| c.name == "startup")
+            .expect("start-up test");
+        let stationary = cell.start.name() == "stationary";
+        eprintln!(
+            "cell {} {}: startup {:+.3} (limit {:.3})",
+            r.cell_index, r.channel, st.value, st.limit
+        );
+        assert_eq!(
+            st.pass, stationary,
+            "cell {} {}: {st:?}",
+            r.cell_index, r.channel
+        );
+        seen += 1;
+    }
+    assert_eq!(seen, 12);
+    let _ = std::fs::remove_dir_all(&out);
+}
