@@ -84,12 +84,12 @@ pub struct SimArgs {
     #[arg(long, default_value_t = 0.01, allow_negative_numbers = true)]
     noise_dt: f64,
     /// Spectrum: dryden, or von-karman (MIL-F-8785C, realised by an order-5 rational
-    /// fit within 1.5 % of the exact spectrum for Omega L 0.01..1000; held noise through
-    /// the constant or the discrete filter, for now; docs/turbulence-von-karman.md).
+    /// fit within 1.5 % of the exact spectrum for Omega L 0.01..1000; every noise mode,
+    /// the constant, varying and discrete filters; docs/turbulence-von-karman.md).
     #[arg(long, default_value = "dryden")]
     spectrum: String,
     /// Rotational gusts p_g, q_g, r_g of MIL-F-8785C (the aerodynamics see p - p_g,
-    /// q - q_g, r - r_g; held noise through the continuous filters;
+    /// q - q_g, r - r_g; every noise mode, the constant, varying and discrete filters;
     /// docs/rotational-gusts.md).
     #[arg(long)]
     rotational: bool,
