@@ -216,6 +216,25 @@ pub fn judge_cell(
     Ok(results)
 }
 
+/// What the judgement of one gust channel shares across its theories.
+struct GustJob<'a> {
+    frame: &'a Frame,
+    cell: &'a Cell,
+    data: &'a CellRuns<'a>,
+    t: &'a crate::sim::TurbulenceSpec,
+    /// The theory's parameters (the cell's, or the override).
+    params: crate::turbulence::DrydenParams,
+    /// Axis index, axis, and the simulated σ².
+    a: usize,
+    axis: Axis,
+    s2: f64,
+    series: &'a CellSeries<'a>,
+    /// The runs' start-up mean squares, the window, and whether the test applies.
+    startup_ms: Vec<f64>,
+    n0: usize,
+    startup_ok: bool,
+}
+
 /// One gust channel (axis index `a`) against its theory.
 #[allow(clippy::too_many_arguments)]
 fn judge_gust(
@@ -230,149 +249,187 @@ fn judge_gust(
     res: &mut ChannelResult,
 ) -> Result<crate::stats::ensemble::CellVerdict> {
     let t = cell.run.turbulence.as_ref().expect("applies: turbulent");
-    let params = opts.theory_override.unwrap_or(t.params);
-    let s2 = t.params.sigma()[a].powi(2);
     let startup_ms: Vec<f64> = data.done.iter().map(|k| data.runs[k].startup[a]).collect();
     let n0 = frame.startup_samples[cell.cell_index as usize].map_or(0, |n| n[a]);
     let startup_ok = n0 > 0 && n0 <= frame.n_samples && startup_ms.iter().all(|x| x.is_finite());
-    let axis = Axis::ALL[a];
+    let job = GustJob {
+        frame,
+        cell,
+        data,
+        t,
+        params: opts.theory_override.unwrap_or(t.params),
+        a,
+        axis: Axis::ALL[a],
+        s2: t.params.sigma()[a].powi(2),
+        series,
+        startup_ms,
+        n0,
+        startup_ok,
+    };
     match theory {
-        GustTheory::BandLimited(applies) => {
-            // Constant and discrete filters at the trim airspeed, varying filters at the
-            // cell's mean airspeed.
-            let v = if t.filter == FilterVariant::Varying {
-                mean_speed(data)
-            } else {
-                cell.speed_mps
-            };
-            let gr = gust_reference(
-                frame,
-                welch,
-                &params,
-                axis,
-                v,
-                t.noise_dt_s,
-                applies,
-                t.spectrum,
-            )?;
-            res.spectrum_fit_max_abs_log = gr.fit_max_abs_log;
-            let reference = Reference {
-                r: Some(&gr.r),
-                expected: &gr.expected,
-                sigma: params.sigma()[a],
-                startup: startup_ok.then_some(Startup {
-                    mean_squares: &startup_ms,
-                    expected: gr.r[0],
-                    n: n0,
-                }),
-                tol: Tolerances::GUST,
-                expected_mean_square: None,
-            };
-            let mut verdict = compare(series, &reference, welch);
-            if !t.spectrum.is_dryden() {
-                // The reference is the filters as simulated, so their distance from the
-                // exact spectrum must be judged too: within the 0.10 target.
-                judge_fit(&mut verdict, gr.fit_max_abs_log);
-            }
-            res.v_theory_mps = gr.v_mps;
-            res.continuous = gr.continuous;
-            res.expected = gr.expected;
-            Ok(verdict)
-        }
+        GustTheory::BandLimited(applies) => judge_band_limited(&job, welch, applies, res),
         GustTheory::PerStepFixed { h_s, mstep, scaled } => {
-            let v = cell.speed_mps;
-            let stationary = t.start == FilterStart::Stationary;
-            let ps = match t.spectrum {
-                Spectrum::Dryden => PerStepStats::of(
-                    &PerStepProcess::new(&params, axis, v, h_s, mstep, scaled, stationary),
-                    frame,
-                    welch,
-                    n0,
-                ),
-                Spectrum::VonKarman => PerStepStats::of(
-                    &PerStepProcess::from_state_space(
-                        &filter_state_space(&params, t.spectrum, axis, v),
-                        h_s,
-                        mstep,
-                        scaled,
-                        stationary,
-                    ),
-                    frame,
-                    welch,
-                    n0,
-                ),
-            };
-            let reference = Reference {
-                r: Some(&ps.r),
-                expected: &ps.expected,
-                sigma: ps.ms.sqrt(),
-                startup: startup_ok.then_some(Startup {
-                    mean_squares: &startup_ms,
-                    expected: ps.ms0,
-                    n: n0,
-                }),
-                tol: Tolerances::GUST,
-                expected_mean_square: Some(ps.ms),
-            };
-            let mut verdict = compare(series, &reference, welch);
-            // Φ(f) at the process's intensity s²·h (the continuous law it approaches).
-            let intensity = h_s * sample_variance(scaled, h_s);
-            res.v_theory_mps = v;
-            res.variance_ratio_predicted = ps.ms / s2;
-            res.continuous = exact_psd(frame, &params, axis, v, t.spectrum);
-            if !t.spectrum.is_dryden() {
-                let f = ModalFilter::new(&params, axis, v);
-                let fit = fit_max_abs_log(frame, |f_hz| f.psd_per_hz(f_hz), &res.continuous);
-                res.spectrum_fit_max_abs_log = fit;
-                judge_fit(&mut verdict, fit);
-            }
-            res.continuous.iter_mut().for_each(|x| *x *= intensity);
-            res.expected = ps.expected;
-            res.note = format!(
-                "per-step noise at a fixed step {h_s} s: the per-step process from its {} start",
-                t.start.name()
-            );
-            Ok(verdict)
+            Ok(judge_per_step_fixed(&job, welch, (h_s, mstep, scaled), res))
         }
-        GustTheory::PerStepVariable => {
-            // The runs' own predictions (the filter covariance over their steps, scaled
-            // to the theory's intensities). Informative: an adaptive controller makes
-            // steps and samples dependent, which this prediction does not model.
-            let k = (params.sigma()[a] / t.params.sigma()[a]).powi(2);
-            let ms = data
-                .done
-                .iter()
-                .map(|r| data.runs[r].predicted[a] * k)
-                .sum::<f64>()
-                / data.done.len() as f64;
-            let v = cell.speed_mps;
-            // Standard errors from the continuous autocovariance at the runs' intensity
-            // (the steps are far below the correlation time where this theory is used).
-            let r: Vec<f64> = (0..frame.cfg.nperseg.max(frame.n_samples))
-                .map(|i| {
-                    let tau = i as f64 / frame.fs_hz;
-                    let r = match t.spectrum {
-                        Spectrum::Dryden => autocovariance(&params, axis, tau, v),
-                        Spectrum::VonKarman => von_karman::autocovariance(&params, axis, tau, v),
-                    };
-                    r * ms / params.sigma()[a].powi(2)
-                })
-                .collect();
-            let reference = Reference {
-                r: Some(&r),
-                expected: &[],
-                sigma: ms.sqrt(),
-                startup: None,
-                tol: Tolerances::GUST,
-                expected_mean_square: Some(ms),
-            };
-            res.v_theory_mps = v;
-            res.variance_ratio_predicted = ms / s2;
-            res.informative = true;
-            res.note = "per-step noise with variable steps: mean square and mean against the runs' own predictions over their steps, informative (an adaptive controller's steps depend on the samples they hold); no spectral theory".into();
-            Ok(compare(series, &reference, welch))
-        }
+        GustTheory::PerStepVariable => Ok(judge_per_step_variable(&job, welch, res)),
     }
+}
+
+/// A gust against the band-limited theory (held noise, the discrete filter).
+fn judge_band_limited(
+    job: &GustJob,
+    welch: &mut Welch,
+    applies: super::applicability::Applies,
+    res: &mut ChannelResult,
+) -> Result<crate::stats::ensemble::CellVerdict> {
+    // Constant and discrete filters at the trim airspeed, varying filters at the
+    // cell's mean airspeed.
+    let v = if job.t.filter == FilterVariant::Varying {
+        mean_speed(job.data)
+    } else {
+        job.cell.speed_mps
+    };
+    let gr = gust_reference(
+        job.frame,
+        welch,
+        &job.params,
+        job.axis,
+        v,
+        job.t.noise_dt_s,
+        applies,
+        job.t.spectrum,
+    )?;
+    res.spectrum_fit_max_abs_log = gr.fit_max_abs_log;
+    let reference = Reference {
+        r: Some(&gr.r),
+        expected: &gr.expected,
+        sigma: job.params.sigma()[job.a],
+        startup: job.startup_ok.then_some(Startup {
+            mean_squares: &job.startup_ms,
+            expected: gr.r[0],
+            n: job.n0,
+        }),
+        tol: Tolerances::GUST,
+        expected_mean_square: None,
+    };
+    let mut verdict = compare(job.series, &reference, welch);
+    if !job.t.spectrum.is_dryden() {
+        // The reference is the filters as simulated, so their distance from the
+        // exact spectrum must be judged too: within the 0.10 target.
+        judge_fit(&mut verdict, gr.fit_max_abs_log);
+    }
+    res.v_theory_mps = gr.v_mps;
+    res.continuous = gr.continuous;
+    res.expected = gr.expected;
+    Ok(verdict)
+}
+
+/// A gust under per-step noise at a fixed step `h_s` (`mstep` steps per output
+/// interval, `scaled` or not): against the per-step process from its start.
+fn judge_per_step_fixed(
+    job: &GustJob,
+    welch: &mut Welch,
+    (h_s, mstep, scaled): (f64, usize, bool),
+    res: &mut ChannelResult,
+) -> crate::stats::ensemble::CellVerdict {
+    let v = job.cell.speed_mps;
+    let stationary = job.t.start == FilterStart::Stationary;
+    let ps = match job.t.spectrum {
+        Spectrum::Dryden => PerStepStats::of(
+            &PerStepProcess::new(&job.params, job.axis, v, h_s, mstep, scaled, stationary),
+            job.frame,
+            welch,
+            job.n0,
+        ),
+        Spectrum::VonKarman => PerStepStats::of(
+            &PerStepProcess::from_state_space(
+                &filter_state_space(&job.params, job.t.spectrum, job.axis, v),
+                h_s,
+                mstep,
+                scaled,
+                stationary,
+            ),
+            job.frame,
+            welch,
+            job.n0,
+        ),
+    };
+    let reference = Reference {
+        r: Some(&ps.r),
+        expected: &ps.expected,
+        sigma: ps.ms.sqrt(),
+        startup: job.startup_ok.then_some(Startup {
+            mean_squares: &job.startup_ms,
+            expected: ps.ms0,
+            n: job.n0,
+        }),
+        tol: Tolerances::GUST,
+        expected_mean_square: Some(ps.ms),
+    };
+    let mut verdict = compare(job.series, &reference, welch);
+    // Φ(f) at the process's intensity s²·h (the continuous law it approaches).
+    let intensity = h_s * sample_variance(scaled, h_s);
+    res.v_theory_mps = v;
+    res.variance_ratio_predicted = ps.ms / job.s2;
+    res.continuous = exact_psd(job.frame, &job.params, job.axis, v, job.t.spectrum);
+    if !job.t.spectrum.is_dryden() {
+        let f = ModalFilter::new(&job.params, job.axis, v);
+        let fit = fit_max_abs_log(job.frame, |f_hz| f.psd_per_hz(f_hz), &res.continuous);
+        res.spectrum_fit_max_abs_log = fit;
+        judge_fit(&mut verdict, fit);
+    }
+    res.continuous.iter_mut().for_each(|x| *x *= intensity);
+    res.expected = ps.expected;
+    res.note = format!(
+        "per-step noise at a fixed step {h_s} s: the per-step process from its {} start",
+        job.t.start.name()
+    );
+    verdict
+}
+
+/// A gust under per-step noise with variable steps: against the runs' own predictions.
+fn judge_per_step_variable(
+    job: &GustJob,
+    welch: &mut Welch,
+    res: &mut ChannelResult,
+) -> crate::stats::ensemble::CellVerdict {
+    // The runs' own predictions (the filter covariance over their steps, scaled
+    // to the theory's intensities). Informative: an adaptive controller makes
+    // steps and samples dependent, which this prediction does not model.
+    let k = (job.params.sigma()[job.a] / job.t.params.sigma()[job.a]).powi(2);
+    let ms = job
+        .data
+        .done
+        .iter()
+        .map(|r| job.data.runs[r].predicted[job.a] * k)
+        .sum::<f64>()
+        / job.data.done.len() as f64;
+    let v = job.cell.speed_mps;
+    // Standard errors from the continuous autocovariance at the runs' intensity
+    // (the steps are far below the correlation time where this theory is used).
+    let r: Vec<f64> = (0..job.frame.cfg.nperseg.max(job.frame.n_samples))
+        .map(|i| {
+            let tau = i as f64 / job.frame.fs_hz;
+            let r = match job.t.spectrum {
+                Spectrum::Dryden => autocovariance(&job.params, job.axis, tau, v),
+                Spectrum::VonKarman => von_karman::autocovariance(&job.params, job.axis, tau, v),
+            };
+            r * ms / job.params.sigma()[job.a].powi(2)
+        })
+        .collect();
+    let reference = Reference {
+        r: Some(&r),
+        expected: &[],
+        sigma: ms.sqrt(),
+        startup: None,
+        tol: Tolerances::GUST,
+        expected_mean_square: Some(ms),
+    };
+    res.v_theory_mps = v;
+    res.variance_ratio_predicted = ms / job.s2;
+    res.informative = true;
+    res.note = "per-step noise with variable steps: mean square and mean against the runs' own predictions over their steps, informative (an adaptive controller's steps depend on the samples they hold); no spectral theory".into();
+    compare(job.series, &reference, welch)
 }
 
 /// What the judge needs of a per-step process at a fixed step ([`PerStepProcess`]).
