@@ -530,7 +530,12 @@ fn judge_rotational(
             n: n0,
         }),
         tol: Tolerances::GUST,
-        expected_mean_square: None,
+        // Per-step noise: the records' expected mean square from the process's own
+        // start (zero or stationary), as for u, v, w; held noise: the stationary r[0].
+        expected_mean_square: match theory {
+            RotTheory::PerStepFixed { .. } => Some(variance),
+            RotTheory::Held { .. } => None,
+        },
     };
     let mut verdict = compare(series, &reference, welch);
     res.spectrum_fit_max_abs_log = gr.fit_max_abs_log;

@@ -121,9 +121,15 @@ impl Dataset {
                 }
                 // u, v, w always; p, q, r where the campaign has rotational gusts.
                 let mut startup_cols = Vec::with_capacity(6);
+                // A column present but unreadable is a damaged dataset, not an absent one.
                 for (k, g) in crate::campaign::STARTUP_CHANNELS.iter().enumerate() {
-                    let c = col::<Float64Array>(b, &startup_column(g));
-                    startup_cols.push(if k < 3 { Some(c?) } else { c.ok() });
+                    let name = startup_column(g);
+                    let present = k < 3 || b.column_by_name(&name).is_some();
+                    startup_cols.push(if present {
+                        Some(col::<Float64Array>(b, &name)?)
+                    } else {
+                        None
+                    });
                 }
                 let optional = |name: fn(&str) -> String| -> Vec<Option<&Float64Array>> {
                     GUST_CHANNELS
