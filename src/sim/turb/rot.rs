@@ -189,11 +189,10 @@ impl Turb {
             (None, true) => ss.stationary_zoh(self.spec.noise_dt_s),
             (None, false) => ss.stationary_continuous(),
         };
-        let x: Vec<f64> = match rot_axis(rot) {
-            None => vec![],
-            Some(a) => self.translational_states(a, z),
+        let (x, m) = match rot_axis(rot) {
+            None => ([0.0; MAX_STATES], 0),
+            Some(a) => self.translational_states(a, Some([z[12 + 2 * a - 1], z[12 + 2 * a]])),
         };
-        let m = x.len();
         let (mean, var) = if m == 0 {
             (0.0, cov[(0, 0)])
         } else {
@@ -210,14 +209,19 @@ impl Turb {
         mean + var.max(0.0).sqrt() * init.next()
     }
 
-    /// The states of translational filter `a` now (in z, in the discrete Dryden filter,
-    /// or in the von Kármán modal filters).
-    fn translational_states<const N: usize>(&self, a: usize, z: &SVector<f64, N>) -> Vec<f64> {
+    /// The states of translational filter `a` now and how many there are: the von Kármán
+    /// modal states, the discrete Dryden filter's, or (continuous Dryden filters) the two
+    /// taken from z, `in_z` — which only those need.
+    fn translational_states(&self, a: usize, in_z: Option<[f64; 2]>) -> ([f64; MAX_STATES], usize) {
+        let mut x = [0.0; MAX_STATES];
         match (&self.vk, &self.disc) {
-            (Some(vk), _) => vk.xi[a][..vk.f[a].n].to_vec(),
-            (None, Some(_)) => vec![self.dx[a][0], self.dx[a][1]],
-            (None, None) => vec![z[12 + 2 * a - 1], z[12 + 2 * a]],
+            (Some(vk), _) => return (vk.xi[a], vk.f[a].n),
+            (None, Some(_)) => x[..2].copy_from_slice(self.dx[a].as_slice()),
+            (None, None) => {
+                x[..2].copy_from_slice(&in_z.expect("the continuous filters' states in z"))
+            }
         }
+        (x, 2)
     }
 
     /// The discrete filter: the rotational samples at k + 1 from those at k, the
@@ -227,14 +231,7 @@ impl Turb {
             return;
         }
         // q follows w (axis 2), r follows v (axis 1).
-        let x = [2, 1].map(|a| match &self.vk {
-            Some(vk) => (vk.xi[a], vk.f[a].n),
-            None => {
-                let mut x = [0.0; MAX_STATES];
-                x[..2].copy_from_slice(self.dx[a].as_slice());
-                (x, 2)
-            }
-        });
+        let x = [2, 1].map(|a| self.translational_states(a, None));
         let eta = [self.eta[2], self.eta[1]];
         let Rotational { stream, disc, .. } = self.rot.as_mut().expect("rotational");
         let d = disc.as_mut().expect("discrete");
