@@ -514,9 +514,12 @@ fn judge_rotational(
     let startup_ok = n0 > 0 && n0 <= frame.n_samples && startup_ms.iter().all(|x| x.is_finite());
     let (gr, variance, startup_expected) =
         rotational_reference(frame, welch, &params, rot, v, theory, t.spectrum, n0)?;
-    // The observed ratio against the simulated parameters' own variance.
-    let (_, own_variance, _) =
-        rotational_reference(frame, welch, &t.params, rot, v, theory, t.spectrum, n0)?;
+    // The observed ratio against the simulated parameters' own variance (the theory's,
+    // unless the theory's parameters are overridden).
+    let own_variance = match opts.theory_override {
+        None => variance,
+        Some(_) => rotational_reference(frame, welch, &t.params, rot, v, theory, t.spectrum, n0)?.1,
+    };
     res.variance_ratio_observed = series.mean_squares.iter().sum::<f64>()
         / series.mean_squares.len().max(1) as f64
         / own_variance;
