@@ -435,7 +435,41 @@ discontinuity (multistep methods at order 1).";
 #[inline(always)]
 pub fn all_finite<const N: usize>(x: &SVector<f64, N>) -> bool {
     // v − v is 0 for finite v and NaN for ±∞ and NaN; a branch-free fold of the
-    // comparisons (which the compiler vectorises).
+    // comparisons. (Four lane-wise sums of v − v instead, for wider vectors, cost more:
+    // `ref_run 4` +0.6 % instructions, BENCHMARKS.md, fifth session of 2026-12-16.)
     #[allow(clippy::eq_op)]
     x.as_slice().iter().fold(true, |ok, &v| ok & (v - v == 0.0))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::all_finite;
+    use nalgebra::SVector;
+
+    /// One non-finite component anywhere (every position, ±∞ and NaN, for the state
+    /// dimensions in use: 17, 20, the lane batch's 68, and small ones) makes the state
+    /// non-finite; extreme finite values and subnormals do not. Shown to fail when the
+    /// last component is skipped and when NaN is taken for finite.
+    fn check<const N: usize>() {
+        let mut x = SVector::<f64, N>::from_fn(|i, _| (i as f64 - 7.5) * 1e300);
+        x[0] = f64::MIN_POSITIVE / 4.0;
+        assert!(all_finite(&x));
+        for i in 0..N {
+            for bad in [f64::INFINITY, f64::NEG_INFINITY, f64::NAN] {
+                let mut y = x;
+                y[i] = bad;
+                assert!(!all_finite(&y), "N = {N}, position {i}, {bad}");
+            }
+        }
+    }
+
+    #[test]
+    fn all_finite_sees_every_component() {
+        check::<1>();
+        check::<3>();
+        check::<4>();
+        check::<17>();
+        check::<20>();
+        check::<68>();
+    }
 }
