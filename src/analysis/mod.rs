@@ -30,6 +30,7 @@ pub mod reference;
 pub mod report;
 pub mod report_conformance;
 pub mod report_departure;
+mod report_index;
 pub mod report_per_step;
 
 use crate::campaign::Campaign;

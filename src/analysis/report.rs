@@ -270,7 +270,7 @@ fn varying_factors(a: &Analysis) -> Vec<(String, Vec<serde_json::Value>)> {
         .collect()
 }
 
-fn value_text(v: &serde_json::Value) -> String {
+pub(super) fn value_text(v: &serde_json::Value) -> String {
     match v {
         serde_json::Value::String(s) => s.clone(),
         serde_json::Value::Number(n) => {
@@ -484,24 +484,76 @@ pub(super) fn fmt(x: f64) -> String {
     }
 }
 
+/// A picture of the report: its file stem and caption.
+pub(super) type Picture = (String, String);
+
 /// Write the plots and `index.html` of analysis `a` into `out`; returns the files written.
 pub fn write_report(a: &Analysis, out: &Path) -> Result<Vec<PathBuf>> {
     register_font();
     let mut files = vec![];
-    let mut pictures: Vec<(String, String)> = vec![]; // (stem, caption)
+    let mut pictures: Vec<Picture> = vec![];
     let factors = varying_factors(a);
-    let label_of = |i: usize| -> String {
-        let l = factors
-            .iter()
-            .map(|(k, vs)| format!("{k}={}", value_text(&vs[i])))
-            .collect::<Vec<_>>()
-            .join(", ");
-        if l.is_empty() {
-            "all runs".into()
-        } else {
-            l
-        }
-    };
+    psd_pictures(a, out, &factors, &mut files, &mut pictures)?;
+    variance_pictures(a, out, &factors, &mut files, &mut pictures)?;
+    let per_step = super::report_per_step::per_step_rows(a);
+    if !per_step.is_empty() {
+        files.extend(render!(out, "per_step_intensity", (1350, 520), |area| {
+            super::report_per_step::per_step_chart(&area, &a.name, &per_step)
+        }));
+        pictures.push((
+            "per_step_intensity".into(),
+            "per-step noise: gust mean square / σ² vs step or min_step, with the prediction and the nominal σ²".into(),
+        ));
+    }
+    for pair in super::report_departure::pairs(a) {
+        let stem = format!("departure_cell{}_vs_cell{}", pair.0, pair.1);
+        let rows = super::report_departure::of_pair(a, pair).len().div_ceil(3) as u32;
+        files.extend(render!(out, stem, (1350, 30 + 330 * rows), |area| {
+            super::report_departure::pair_grid(&area, a, pair, 3)
+        }));
+        pictures.push((
+            stem,
+            format!(
+                "nonlinear cell {} and its linear twin, cell {}: response PSDs over the linear theory",
+                pair.0, pair.1
+            ),
+        ));
+    }
+    let mut h = String::new();
+    super::report_index::head(a, &mut h);
+    if !per_step.is_empty() {
+        h.push_str(&super::report_per_step::per_step_table(&per_step));
+    }
+    files.extend(super::report_conformance::section(a, out, &mut h)?);
+    super::report_index::tables(a, &factors, &pictures, &mut h);
+    let index = out.join("index.html");
+    write_atomic(&index, h.as_bytes())?;
+    files.push(index);
+    Ok(files)
+}
+
+/// "factor=value, …" of cell `i` over the factors that vary ("all runs" when none does).
+fn cell_label(factors: &[(String, Vec<serde_json::Value>)], i: usize) -> String {
+    let l = factors
+        .iter()
+        .map(|(k, vs)| format!("{k}={}", value_text(&vs[i])))
+        .collect::<Vec<_>>()
+        .join(", ");
+    if l.is_empty() {
+        "all runs".into()
+    } else {
+        l
+    }
+}
+
+/// The PSD grids of every cell: its gust channels and its response channels.
+fn psd_pictures(
+    a: &Analysis,
+    out: &Path,
+    factors: &[(String, Vec<serde_json::Value>)],
+    files: &mut Vec<PathBuf>,
+    pictures: &mut Vec<Picture>,
+) -> Result<()> {
     for (i, cell) in a.cells.iter().enumerate() {
         let ci = cell.cell_index;
         for (kind, cols, what) in [
@@ -522,7 +574,7 @@ pub fn write_report(a: &Analysis, out: &Path) -> Result<Vec<PathBuf>> {
             let title = format!(
                 "{} cell {ci} ({}): {} PSD vs {}",
                 a.name,
-                label_of(i),
+                cell_label(factors, i),
                 what,
                 if kind == VerdictKind::Gust && cell.spectrum.is_dryden() {
                     "Dryden theory"
@@ -549,188 +601,43 @@ pub fn write_report(a: &Analysis, out: &Path) -> Result<Vec<PathBuf>> {
             pictures.push((stem, title));
         }
     }
+    Ok(())
+}
+
+/// The gust mean square / σ² charts: over the cells when no factor varies, else one
+/// against each varying factor.
+fn variance_pictures(
+    a: &Analysis,
+    out: &Path,
+    factors: &[(String, Vec<serde_json::Value>)],
+    files: &mut Vec<PathBuf>,
+    pictures: &mut Vec<Picture>,
+) -> Result<()> {
     let any_turb = a
         .results
         .iter()
         .any(|r| r.variance_ratio_observed.is_finite());
-    if any_turb {
-        if factors.is_empty() {
-            let vals = vec![serde_json::Value::String("all runs".into()); a.cells.len()];
-            files.extend(render!(
-                out,
-                "variance",
-                (1350, 420),
-                |area| variance_chart(&area, a, "cell", &vals, &[])
-            ));
-            pictures.push(("variance".into(), "gust mean square / σ²".into()));
-        }
-        for (k, vals) in &factors {
-            let others: Vec<(String, Vec<serde_json::Value>)> =
-                factors.iter().filter(|(o, _)| o != k).cloned().collect();
-            let stem = format!("variance_vs_{k}");
-            files.extend(render!(out, stem, (1350, 420), |area| variance_chart(
-                &area, a, k, vals, &others
-            )));
-            pictures.push((stem, format!("gust mean square / σ² vs {k}")));
-        }
+    if !any_turb {
+        return Ok(());
     }
-    let per_step = super::report_per_step::per_step_rows(a);
-    if !per_step.is_empty() {
-        files.extend(render!(out, "per_step_intensity", (1350, 520), |area| {
-            super::report_per_step::per_step_chart(&area, &a.name, &per_step)
-        }));
-        pictures.push((
-            "per_step_intensity".into(),
-            "per-step noise: gust mean square / σ² vs step or min_step, with the prediction and the nominal σ²".into(),
+    if factors.is_empty() {
+        let vals = vec![serde_json::Value::String("all runs".into()); a.cells.len()];
+        files.extend(render!(
+            out,
+            "variance",
+            (1350, 420),
+            |area| variance_chart(&area, a, "cell", &vals, &[])
         ));
+        pictures.push(("variance".into(), "gust mean square / σ²".into()));
     }
-    for pair in super::report_departure::pairs(a) {
-        let stem = format!("departure_cell{}_vs_cell{}", pair.0, pair.1);
-        let rows = super::report_departure::of_pair(a, pair).len().div_ceil(3) as u32;
-        files.extend(render!(out, stem, (1350, 30 + 330 * rows), |area| {
-            super::report_departure::pair_grid(&area, a, pair, 3)
-        }));
-        pictures.push((
-            stem,
-            format!(
-                "nonlinear cell {} and its linear twin, cell {}: response PSDs over the linear theory",
-                pair.0, pair.1
-            ),
-        ));
+    for (k, vals) in factors {
+        let others: Vec<(String, Vec<serde_json::Value>)> =
+            factors.iter().filter(|(o, _)| o != k).cloned().collect();
+        let stem = format!("variance_vs_{k}");
+        files.extend(render!(out, stem, (1350, 420), |area| variance_chart(
+            &area, a, k, vals, &others
+        )));
+        pictures.push((stem, format!("gust mean square / σ² vs {k}")));
     }
-    // index.html
-    let mut h = String::new();
-    h.push_str("<!doctype html>\n<html><head><meta charset=\"utf-8\">\n");
-    h.push_str(&format!(
-        "<title>beaver-mc report: {}</title>\n",
-        esc(&a.name)
-    ));
-    h.push_str("<style>body{font-family:sans-serif;margin:1.5em;max-width:1400px}table{border-collapse:collapse;font-size:13px}td,th{border:1px solid #ccc;padding:2px 6px;text-align:right}th{background:#eee}td.l{text-align:left}.pass{background:#e3f4e3}.fail{background:#f8d7d7}img{max-width:100%;border:1px solid #ddd;margin:6px 0}</style>\n</head><body>\n");
-    h.push_str(&format!("<h1>beaver-mc report: {}</h1>\n", esc(&a.name)));
-    h.push_str(&format!(
-        "<p>Blocks committed: {}/{}. Runs by status: {}. Non-completed runs are excluded from every statistic and counted per cell.</p>\n",
-        a.blocks[0],
-        a.blocks[1],
-        esc(&a
-            .runs_by_status
-            .iter()
-            .map(|(k, v)| format!("{k}: {v}"))
-            .collect::<Vec<_>>()
-            .join(", "))
-    ));
-    h.push_str(&format!(
-        "<p><b>Overall (gust channels{}): {}</b>. Aircraft response vs linear model: {}{}.</p>\n",
-        if a.response_gated {
-            " and response"
-        } else {
-            ""
-        },
-        if a.pass { "PASS" } else { "FAIL" },
-        if a.pass_response { "PASS" } else { "FAIL" },
-        if a.response_gated {
-            ""
-        } else {
-            " (informative)"
-        }
-    ));
-    if !a.response_gated {
-        h.push_str("<p>The aircraft-response verdicts compare the nonlinear model with its linearisation at the trim; they are informative (not part of the overall verdict, <code>--gate-response</code> makes them count) because the nonlinear response departs from the linear one at second order in the turbulence: the excess power grows as σ² and shows first where a linear spectrum falls steeply (yaw rate at high frequency).</p>\n");
-    }
-    if !per_step.is_empty() {
-        h.push_str(&super::report_per_step::per_step_table(&per_step));
-    }
-    files.extend(super::report_conformance::section(a, out, &mut h)?);
-    h.push_str("<h2>Cells</h2>\n<table><tr><th>cell</th>");
-    for (k, _) in &factors {
-        h.push_str(&format!("<th>{}</th>", esc(k)));
-    }
-    h.push_str("</tr>\n");
-    for (i, c) in a.cells.iter().enumerate() {
-        h.push_str(&format!("<tr><td>{}</td>", c.cell_index));
-        for (_, vs) in &factors {
-            h.push_str(&format!("<td class=l>{}</td>", esc(&value_text(&vs[i]))));
-        }
-        h.push_str("</tr>\n");
-    }
-    h.push_str("</table>\n<h2>Verdicts</h2>\n<p>Each statistic: value, standard error, limit max(3.26·SE, tolerance) (docs/design/turbulence.md §3.1); coverage: fraction of band bins inside the per-bin 99 % χ² band.</p>\n");
-    let names: Vec<String> = {
-        let mut v: Vec<String> = vec![];
-        for r in &a.results {
-            if let Some(vd) = &r.verdict {
-                for c in &vd.checks {
-                    if !v.contains(&c.name) {
-                        v.push(c.name.clone());
-                    }
-                }
-            }
-        }
-        v
-    };
-    h.push_str(
-        "<table><tr><th>cell</th><th>channel</th><th>kind</th><th>runs</th><th>excluded</th>",
-    );
-    for n in &names {
-        h.push_str(&format!("<th>{}</th>", esc(n)));
-    }
-    h.push_str("<th>verdict</th></tr>\n");
-    for r in &a.results {
-        h.push_str(&format!(
-            "<tr><td>{}</td><td class=l>{}</td><td class=l>{}</td><td>{}</td><td>{}</td>",
-            r.cell_index,
-            esc(&r.channel),
-            esc(r.kind.name()),
-            r.n_runs,
-            r.n_excluded
-        ));
-        match &r.verdict {
-            Some(v) => {
-                for n in &names {
-                    match v.checks.iter().find(|c| &c.name == n) {
-                        Some(c) => {
-                            let cls = if c.pass { "pass" } else { "fail" };
-                            let se = if c.se.is_finite() {
-                                format!(" ± {:.4}", c.se)
-                            } else {
-                                String::new()
-                            };
-                            h.push_str(&format!(
-                                "<td class={cls} title=\"limit {:.4}\">{}{se}</td>",
-                                c.limit,
-                                fmt(c.value)
-                            ));
-                        }
-                        None => h.push_str("<td></td>"),
-                    }
-                }
-                let cls = if v.pass { "pass" } else { "fail" };
-                h.push_str(&format!(
-                    "<td class={cls}>{}</td></tr>\n",
-                    if v.pass { "PASS" } else { "FAIL" }
-                ));
-            }
-            None => h.push_str(&format!(
-                "<td class=l colspan={}>n/a: {} (mean square / σ² = {})</td></tr>\n",
-                names.len() + 1,
-                esc(&r.note),
-                fmt(r.variance_ratio_observed)
-            )),
-        }
-    }
-    h.push_str("</table>\n");
-    if !a.departures.is_empty() {
-        h.push_str(&super::report_departure::departure_table(a));
-    }
-    h.push_str("<h2>Pictures</h2>\n");
-    for (stem, cap) in &pictures {
-        h.push_str(&format!(
-            "<h3>{}</h3>\n<a href=\"{stem}.png\"><img src=\"{stem}.svg\" alt=\"{}\"></a>\n",
-            esc(cap),
-            esc(cap)
-        ));
-    }
-    h.push_str("</body></html>\n");
-    let index = out.join("index.html");
-    write_atomic(&index, h.as_bytes())?;
-    files.push(index);
-    Ok(files)
+    Ok(())
 }
