@@ -52,63 +52,59 @@ pub fn judge_cell(
     let applies = gust_applicability(cell, frame.fs_hz, data.done.len(), opts.force_held_theory);
     // The linear response model (aircraft channels), when it applies.
     let (response, response_note) = response_for(frame, welch, opts, cell, trim_point, &applies)?;
+    let job = CellJob {
+        frame,
+        opts,
+        cell,
+        data,
+        applies,
+        response,
+        response_note,
+    };
     let mut results = vec![];
     for ch in &frame.theory {
-        let gust_axis = GUST_CHANNELS.iter().position(|g| g == ch);
+        results.push(job.channel(welch, ch)?);
+    }
+    Ok(results)
+}
+
+/// A linear response model and the expected Welch estimate of each of its channels.
+type ResponseTheory = (ResponseModel, BTreeMap<String, Vec<f64>>);
+
+/// What every channel of one cell's judgement shares.
+struct CellJob<'a> {
+    frame: &'a Frame,
+    opts: &'a AnalyzeOptions,
+    cell: &'a Cell,
+    data: &'a CellRuns<'a>,
+    /// Which gust theory applies, or why none does.
+    applies: std::result::Result<GustTheory, NotApplicable>,
+    /// The response theory, when it applies, else why not (`response_note`).
+    response: Option<ResponseTheory>,
+    response_note: String,
+}
+
+impl CellJob<'_> {
+    /// Channel `ch`'s result: judged where its theory applies, else with the reason.
+    fn channel(&self, welch: &mut Welch, ch: &str) -> Result<ChannelResult> {
+        let (cell, data) = (self.cell, self.data);
+        let gust_axis = GUST_CHANNELS.iter().position(|g| *g == ch);
         let rot_axis = RotAxis::of_channel(ch);
-        let mut res = ChannelResult {
-            cell_index: cell.cell_index,
-            channel: ch.to_string(),
-            kind: if gust_axis.is_some() || rot_axis.is_some() {
-                VerdictKind::Gust
-            } else {
-                VerdictKind::Response
-            },
-            n_runs: data.done.len(),
-            n_excluded: data.excluded,
-            applicable: false,
-            note: applies
-                .as_ref()
-                .err()
-                .map(|e| e.to_string())
-                .unwrap_or_default(),
-            v_theory_mps: f64::NAN,
-            variance_ratio_observed: f64::NAN,
-            variance_ratio_predicted: f64::NAN,
-            spectrum_fit_max_abs_log: f64::NAN,
-            informative: false,
-            verdict: None,
-            lacks_runs: matches!(applies, Err(NotApplicable::TooFewRuns)),
-            expected: vec![],
-            continuous: vec![],
-        };
-        let psds: Vec<Vec<f64>> = data
-            .done
-            .iter()
-            .filter_map(|k| data.psd.get(&(*k, ch.to_string())).cloned())
-            .collect();
-        if psds.len() != data.done.len() {
-            return Err(Error::Output(format!(
-                "cell {}: {} completed runs but {} PSDs of {ch}",
-                cell.cell_index,
-                data.done.len(),
-                psds.len()
-            )));
-        }
-        // Per-run mean and mean square of a gust (its variance and mean tests, and the
-        // observed variance ratio of every turbulent cell).
+        let mut res = self.blank(ch, gust_axis.is_some() || rot_axis.is_some());
+        let psds = self.psds(ch)?;
         if rot_axis.is_some() && !cell.rotational {
             res.note = "the cell has no rotational gusts (turbulence.rotational = false): its channel is zero".into();
             res.lacks_runs = false;
-            results.push(res);
-            continue;
+            return Ok(res);
         }
+        // Per-run mean and mean square of a gust (its variance and mean tests, and the
+        // observed variance ratio of every turbulent cell).
         let (series_means, series_ms): (Vec<f64>, Vec<f64>) =
             if gust_axis.is_some() || rot_axis.is_some() {
                 data.done
                     .iter()
                     .map(|k| {
-                        let (m, v) = data.runs[k].stats[*ch];
+                        let (m, v) = data.runs[k].stats[ch];
                         (m, v + m * m)
                     })
                     .unzip()
@@ -122,9 +118,8 @@ pub fn judge_cell(
                     series_ms.iter().sum::<f64>() / data.done.len() as f64 / s2;
             }
         }
-        let Ok(a) = applies else {
-            results.push(res);
-            continue;
+        let Ok(a) = self.applies else {
+            return Ok(res);
         };
         if a == GustTheory::PerStepVariable
             && gust_axis.is_some_and(|g| {
@@ -134,86 +129,154 @@ pub fn judge_cell(
             })
         {
             res.note = NotApplicable::NoPrediction.to_string();
-            results.push(res);
-            continue;
+            return Ok(res);
         }
         let series = CellSeries {
             means: &series_means,
             mean_squares: &series_ms,
             psds: &psds,
-            n_samples: frame.n_samples,
-            segments: frame.segments,
+            n_samples: self.frame.n_samples,
+            segments: self.frame.segments,
         };
+        let (frame, opts) = (self.frame, self.opts);
         let verdict = match (gust_axis, rot_axis) {
             (Some(axis), _) => {
                 judge_gust(frame, welch, opts, cell, data, a, axis, &series, &mut res)?
             }
             (None, Some(rot)) => {
-                let t = cell.run.turbulence.as_ref().expect("applies: turbulent");
-                let theory = match a {
-                    GustTheory::BandLimited(applies) => RotTheory::Held {
-                        applies,
-                        noise_dt_s: t.noise_dt_s,
-                    },
-                    GustTheory::PerStepFixed { h_s, mstep, scaled } => RotTheory::PerStepFixed {
-                        h_s,
-                        mstep,
-                        scaled,
-                        stationary: t.start == FilterStart::Stationary,
-                    },
-                    GustTheory::PerStepVariable => {
-                        res.note = "per-step noise with variable steps: the runs keep predicted mean squares of u, v, w only, none of the rotational gusts; no theory".into();
-                        results.push(res);
-                        continue;
-                    }
+                let Some(theory) = self.rot_theory(a) else {
+                    res.note = "per-step noise with variable steps: the runs keep predicted mean squares of u, v, w only, none of the rotational gusts; no theory".into();
+                    return Ok(res);
                 };
                 judge_rotational(
                     frame, welch, opts, cell, data, theory, rot, &series, &mut res,
                 )?
             }
-            (None, None) => {
-                res.note = response_note.clone();
-                if let Some(state) = fixed_state_of(cell, ch) {
-                    res.note = format!("state {state} is fixed: a constant, no spectrum");
-                    results.push(res);
-                    continue;
-                }
-                let Some((rm, expected)) = response
-                    .as_ref()
-                    .and_then(|(rm, e)| e.get(*ch).map(|e| (rm, e)))
-                else {
-                    results.push(res);
-                    continue;
-                };
-                if rm.reaches(ch) == Some(false) {
-                    res.note = "no path from the turbulence to this channel with the cell's fixed states held: the linear theory predicts a constant".into();
-                    results.push(res);
-                    continue;
-                }
-                debug_assert!(is_response_channel(ch));
-                let reference = Reference {
-                    r: None,
-                    expected,
-                    sigma: f64::NAN,
-                    startup: None,
-                    tol: Tolerances::RESPONSE,
-                    expected_mean_square: None,
-                };
-                res.v_theory_mps = cell.speed_mps;
-                res.continuous = frame
-                    .freqs
-                    .iter()
-                    .map(|&f| rm.continuous_psd(ch, f).unwrap_or(f64::NAN))
-                    .collect();
-                res.expected = expected.clone();
-                compare(&series, &reference, welch)
-            }
+            (None, None) => match self.judge_response(welch, ch, &series, &mut res) {
+                Some(v) => v,
+                None => return Ok(res),
+            },
         };
         res.applicable = true;
         res.verdict = Some(verdict);
-        results.push(res);
+        Ok(res)
     }
-    Ok(results)
+
+    /// The result of channel `ch` before any judgement (a gust or a response channel).
+    fn blank(&self, ch: &str, gust: bool) -> ChannelResult {
+        ChannelResult {
+            cell_index: self.cell.cell_index,
+            channel: ch.to_string(),
+            kind: if gust {
+                VerdictKind::Gust
+            } else {
+                VerdictKind::Response
+            },
+            n_runs: self.data.done.len(),
+            n_excluded: self.data.excluded,
+            applicable: false,
+            note: self
+                .applies
+                .as_ref()
+                .err()
+                .map(|e| e.to_string())
+                .unwrap_or_default(),
+            v_theory_mps: f64::NAN,
+            variance_ratio_observed: f64::NAN,
+            variance_ratio_predicted: f64::NAN,
+            spectrum_fit_max_abs_log: f64::NAN,
+            informative: false,
+            verdict: None,
+            lacks_runs: matches!(self.applies, Err(NotApplicable::TooFewRuns)),
+            expected: vec![],
+            continuous: vec![],
+        }
+    }
+
+    /// The PSD of `ch` of every completed run; a run without one is an error.
+    fn psds(&self, ch: &str) -> Result<Vec<Vec<f64>>> {
+        let data = self.data;
+        let psds: Vec<Vec<f64>> = data
+            .done
+            .iter()
+            .filter_map(|k| data.psd.get(&(*k, ch.to_string())).cloned())
+            .collect();
+        if psds.len() != data.done.len() {
+            return Err(Error::Output(format!(
+                "cell {}: {} completed runs but {} PSDs of {ch}",
+                self.cell.cell_index,
+                data.done.len(),
+                psds.len()
+            )));
+        }
+        Ok(psds)
+    }
+
+    /// The rotational gusts' theory of gust theory `a` (none for per-step noise with
+    /// variable steps: the runs predict u, v, w only).
+    fn rot_theory(&self, a: GustTheory) -> Option<RotTheory> {
+        let t = self
+            .cell
+            .run
+            .turbulence
+            .as_ref()
+            .expect("applies: turbulent");
+        match a {
+            GustTheory::BandLimited(applies) => Some(RotTheory::Held {
+                applies,
+                noise_dt_s: t.noise_dt_s,
+            }),
+            GustTheory::PerStepFixed { h_s, mstep, scaled } => Some(RotTheory::PerStepFixed {
+                h_s,
+                mstep,
+                scaled,
+                stationary: t.start == FilterStart::Stationary,
+            }),
+            GustTheory::PerStepVariable => None,
+        }
+    }
+
+    /// An aircraft channel against the linear response theory; none (the reason in
+    /// `res.note`) where it has none.
+    fn judge_response(
+        &self,
+        welch: &mut Welch,
+        ch: &str,
+        series: &CellSeries,
+        res: &mut ChannelResult,
+    ) -> Option<crate::stats::ensemble::CellVerdict> {
+        res.note = self.response_note.clone();
+        if let Some(state) = fixed_state_of(self.cell, ch) {
+            res.note = format!("state {state} is fixed: a constant, no spectrum");
+            return None;
+        }
+        let (rm, expected) = self
+            .response
+            .as_ref()
+            .and_then(|(rm, e)| e.get(ch).map(|e| (rm, e)))?;
+        if rm.reaches(ch) == Some(false) {
+            res.note = "no path from the turbulence to this channel with the cell's fixed states held: the linear theory predicts a constant".into();
+            return None;
+        }
+        debug_assert!(is_response_channel(ch));
+        let reference = Reference {
+            r: None,
+            expected,
+            sigma: f64::NAN,
+            startup: None,
+            tol: Tolerances::RESPONSE,
+            expected_mean_square: None,
+        };
+        res.v_theory_mps = self.cell.speed_mps;
+        res.continuous = self
+            .frame
+            .freqs
+            .iter()
+            .map(|&f| rm.continuous_psd(ch, f).unwrap_or(f64::NAN))
+            .collect();
+        res.expected = expected.clone();
+        Some(compare(series, &reference, welch))
+    }
 }
 
 /// What the judgement of one gust channel shares across its theories.
@@ -566,8 +629,8 @@ fn response_for(
     cell: &Cell,
     trim_point: Option<&std::result::Result<TrimPoint, String>>,
     applies: &std::result::Result<GustTheory, NotApplicable>,
-) -> Result<(Option<(ResponseModel, BTreeMap<String, Vec<f64>>)>, String)> {
-    let mut response: Option<(ResponseModel, BTreeMap<String, Vec<f64>>)> = None;
+) -> Result<(Option<ResponseTheory>, String)> {
+    let mut response: Option<ResponseTheory> = None;
     let mut response_note = String::new();
     if let (Ok(theory), Some(_)) = (applies, trim_point) {
         if theory.band_limited().is_none() {
