@@ -32,6 +32,7 @@ pub mod report_conformance;
 pub mod report_departure;
 mod report_index;
 pub mod report_per_step;
+mod report_variance;
 
 use crate::campaign::Campaign;
 use crate::dataset::reader::Dataset;

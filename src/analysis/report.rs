@@ -17,16 +17,14 @@
 use super::{Analysis, ChannelResult, VerdictKind};
 use crate::dataset::parquet::write_atomic;
 use crate::error::Result;
-use crate::stats::ensemble::{CellVerdict, Z_ACCEPT};
+use crate::stats::ensemble::CellVerdict;
 use plotters::coord::Shift;
 use plotters::prelude::*;
-use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 pub(crate) use super::plot_style::{
     draw_legend, draw_psd_mesh, encode_png, plot_err, register_font, FONT,
 };
-use crate::sim::GUST_CHANNELS as GUSTS;
 
 /// Render one picture with both backends into `dir/stem.svg` and `dir/stem.png`.
 macro_rules! render {
@@ -282,193 +280,6 @@ pub(super) fn value_text(v: &serde_json::Value) -> String {
     }
 }
 
-/// Per cell and gust axis: (mean square / σ², its SE).
-fn variance_points(a: &Analysis) -> BTreeMap<(u64, usize), (f64, f64)> {
-    let mut m = BTreeMap::new();
-    for r in &a.results {
-        let Some(ax) = GUSTS.iter().position(|g| *g == r.channel) else {
-            continue;
-        };
-        let se = r
-            .verdict
-            .as_ref()
-            .and_then(|v| v.checks.iter().find(|c| c.name == "variance_ratio"))
-            .map_or(f64::NAN, |c| c.se);
-        m.insert((r.cell_index, ax), (r.variance_ratio_observed, se));
-    }
-    m
-}
-
-fn variance_chart<DB: DrawingBackend>(
-    root: &DrawingArea<DB, Shift>,
-    a: &Analysis,
-    factor: &str,
-    values: &[serde_json::Value],
-    others: &[(String, Vec<serde_json::Value>)],
-) -> Result<()> {
-    root.fill(&WHITE).map_err(plot_err)?;
-    // Categories of the factor, numbers in numeric order.
-    let mut cats: Vec<serde_json::Value> = vec![];
-    for v in values {
-        if !cats.contains(v) {
-            cats.push(v.clone());
-        }
-    }
-    // Numbers in numeric order, anything else (n/a, names) after them in order of
-    // appearance.
-    cats.sort_by(|x, y| match (x.as_f64(), y.as_f64()) {
-        (Some(a), Some(b)) => a.total_cmp(&b),
-        (Some(_), None) => std::cmp::Ordering::Less,
-        (None, Some(_)) => std::cmp::Ordering::Greater,
-        (None, None) => std::cmp::Ordering::Equal,
-    });
-    let labels: Vec<String> = cats.iter().map(value_text).collect();
-    // Group cells by the other varying factors.
-    let mut groups: BTreeMap<String, Vec<usize>> = BTreeMap::new();
-    for i in 0..values.len() {
-        let key = others
-            .iter()
-            .map(|(k, vs)| format!("{k}={}", value_text(&vs[i])))
-            .collect::<Vec<_>>()
-            .join(", ");
-        groups.entry(key).or_default().push(i);
-    }
-    let pts = variance_points(a);
-    // A log axis when the values span more than a decade (per-step noise next to held).
-    let vals: Vec<f64> = pts
-        .values()
-        .map(|p| p.0)
-        .filter(|x| x.is_finite() && *x > 0.0)
-        .collect();
-    let vmin = vals.iter().copied().fold(f64::INFINITY, f64::min);
-    let vmax = vals.iter().copied().fold(1.0, f64::max);
-    let log = vmin.is_finite() && vmin < 0.1 * vmax;
-    let floor = vmin / 3.0;
-    let tr = move |y: f64| if log { y.max(floor).log10() } else { y };
-    let mut ys: Vec<f64> = pts
-        .values()
-        .flat_map(|(r, se)| {
-            let e = if se.is_finite() { Z_ACCEPT * se } else { 0.0 };
-            [tr(r - e), tr(r + e)]
-        })
-        .filter(|x| x.is_finite())
-        .chain([tr(0.97), tr(1.03)])
-        .collect();
-    ys.sort_by(f64::total_cmp);
-    let (y0, y1) = (ys[0], ys[ys.len() - 1]);
-    let pad = 0.08 * (y1 - y0).max(0.02);
-    let (top, body) = root.split_vertically(30);
-    top.draw(&Text::new(
-        format!("{}: gust mean square / σ² vs {factor}", a.name),
-        (10, 6),
-        (FONT, 17).into_font(),
-    ))
-    .map_err(plot_err)?;
-    let panels = body.split_evenly((1, 3));
-    let n_cat = cats.len() as f64;
-    for (ax, area) in panels.iter().enumerate() {
-        let mut chart = ChartBuilder::on(area)
-            .caption(GUSTS[ax], (FONT, 15))
-            .margin(8)
-            .x_label_area_size(40)
-            .y_label_area_size(52)
-            .build_cartesian_2d(-0.5..n_cat - 0.5, (y0 - pad)..(y1 + pad))
-            .map_err(plot_err)?;
-        let labels_ref = &labels;
-        chart
-            .configure_mesh()
-            .disable_x_mesh()
-            .x_labels(cats.len() + 1)
-            .x_label_formatter(&|x| {
-                let i = x.round();
-                if (x - i).abs() < 1e-6 && i >= 0.0 && (i as usize) < labels_ref.len() {
-                    labels_ref[i as usize].clone()
-                } else {
-                    String::new()
-                }
-            })
-            .x_desc(factor)
-            .y_desc(if log {
-                "mean square / σ² (log scale)"
-            } else {
-                "mean square / σ²"
-            })
-            .y_label_formatter(&|y| {
-                if log {
-                    format!("{:.3}", 10f64.powf(*y))
-                } else {
-                    format!("{y:.2}")
-                }
-            })
-            .label_style((FONT, 11))
-            .axis_desc_style((FONT, 12))
-            .draw()
-            .map_err(plot_err)?;
-        chart
-            .draw_series(std::iter::once(Rectangle::new(
-                [(-0.5, tr(0.97)), (n_cat - 0.5, tr(1.03))],
-                RGBColor(0, 150, 0).mix(0.12).filled(),
-            )))
-            .map_err(plot_err)?;
-        chart
-            .draw_series(LineSeries::new(
-                vec![(-0.5, tr(1.0)), (n_cat - 0.5, tr(1.0))],
-                RGBColor(0, 120, 0),
-            ))
-            .map_err(plot_err)?;
-        for (gi, (gname, members)) in groups.iter().enumerate() {
-            let colour = Palette99::pick(gi).to_rgba();
-            let off = if groups.len() > 1 {
-                0.25 * (gi as f64 / (groups.len() - 1) as f64 - 0.5)
-            } else {
-                0.0
-            };
-            let mut line: Vec<(f64, f64, f64)> = members
-                .iter()
-                .filter_map(|&i| {
-                    let x = cats.iter().position(|c| *c == values[i])? as f64 + off;
-                    let (r, se) = *pts.get(&(a.cells[i].cell_index, ax))?;
-                    r.is_finite().then_some((x, r, se))
-                })
-                .collect();
-            line.sort_by(|p, q| p.0.total_cmp(&q.0));
-            let s = chart
-                .draw_series(LineSeries::new(
-                    line.iter().map(|p| (p.0, tr(p.1))),
-                    colour.stroke_width(2),
-                ))
-                .map_err(plot_err)?;
-            if ax == 0 && !gname.is_empty() {
-                s.label(gname.clone()).legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 16, y)], colour.stroke_width(2))
-                });
-            }
-            chart
-                .draw_series(
-                    line.iter()
-                        .map(|p| Circle::new((p.0, tr(p.1)), 3, colour.filled())),
-                )
-                .map_err(plot_err)?;
-            chart
-                .draw_series(line.iter().filter(|p| p.2.is_finite()).map(|p| {
-                    ErrorBar::new_vertical(
-                        p.0,
-                        tr(p.1 - Z_ACCEPT * p.2),
-                        tr(p.1),
-                        tr(p.1 + Z_ACCEPT * p.2),
-                        colour.stroke_width(1),
-                        6,
-                    )
-                }))
-                .map_err(plot_err)?;
-        }
-        if ax == 0 && groups.len() > 1 {
-            draw_legend(&mut chart, SeriesLabelPosition::MiddleLeft)?;
-        }
-    }
-    Ok(())
-}
-
 pub(super) fn esc(s: &str) -> String {
     s.replace('&', "&amp;")
         .replace('<', "&lt;")
@@ -622,21 +433,18 @@ fn variance_pictures(
     }
     if factors.is_empty() {
         let vals = vec![serde_json::Value::String("all runs".into()); a.cells.len()];
-        files.extend(render!(
-            out,
-            "variance",
-            (1350, 420),
-            |area| variance_chart(&area, a, "cell", &vals, &[])
-        ));
+        files.extend(render!(out, "variance", (1350, 420), |area| {
+            super::report_variance::variance_chart(&area, a, "cell", &vals, &[])
+        }));
         pictures.push(("variance".into(), "gust mean square / σ²".into()));
     }
     for (k, vals) in factors {
         let others: Vec<(String, Vec<serde_json::Value>)> =
             factors.iter().filter(|(o, _)| o != k).cloned().collect();
         let stem = format!("variance_vs_{k}");
-        files.extend(render!(out, stem, (1350, 420), |area| variance_chart(
-            &area, a, k, vals, &others
-        )));
+        files.extend(render!(out, stem, (1350, 420), |area| {
+            super::report_variance::variance_chart(&area, a, k, vals, &others)
+        }));
         pictures.push((stem, format!("gust mean square / σ² vs {k}")));
     }
     Ok(())
