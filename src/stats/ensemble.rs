@@ -192,42 +192,15 @@ pub struct Reference<'a> {
 /// Compare one cell's channel with its reference (docs/design/turbulence.md §3.1).
 pub fn compare(s: &CellSeries, reference: &Reference, welch: &Welch) -> CellVerdict {
     let expected = reference.expected;
-    let tol = reference.tol;
     let m = s.psds.len();
     let nb = expected.len();
     let nperseg = welch.config().nperseg;
     // Band: 3·df … fs/4 (docs/design/turbulence.md §3.1).
     let band = [3usize.min(nb.max(1) - 1), (nperseg / 4).min(nb.max(1) - 1)];
-    let bins: Vec<usize> = (band[0]..=band[1]).collect();
-    let mut checks = vec![];
-    if let Some(r) = reference.r {
-        // 1. Variance ratio.
-        let (ms, ms_sd) = mean_sd(s.mean_squares);
-        let se_theory = (mean_square_variance(r, s.n_samples) / m as f64).sqrt();
-        let want = reference.expected_mean_square.unwrap_or(r[0]);
-        let se = se_theory.max(ms_sd / (m as f64).sqrt()) / want;
-        checks.push(check("variance_ratio", ms / want - 1.0, se, tol.variance));
-        // 2. Mean / σ: Var(mean) = (1/N²)[N R0 + 2Σ(N−k)R_k].
-        let n = s.n_samples as f64;
-        let mut vm = n * r[0];
-        for (k, rk) in r
-            .iter()
-            .enumerate()
-            .skip(1)
-            .take(s.n_samples.saturating_sub(1))
-        {
-            vm += 2.0 * (n - k as f64) * rk;
-        }
-        let se_mean = ((vm / (n * n)).max(0.0) / m as f64).sqrt();
-        let (mu, mu_sd) = mean_sd(s.means);
-        let sigma = reference.sigma;
-        checks.push(check(
-            "mean_over_sigma",
-            mu / sigma,
-            se_mean.max(mu_sd / (m as f64).sqrt()) / sigma,
-            tol.mean,
-        ));
-    }
+    let mut checks = match reference.r {
+        Some(r) => moment_checks(s, reference, r),
+        None => vec![],
+    };
     if nb == 0 {
         // Moments only: no spectral theory for this channel.
         let pass = checks.iter().all(|c| c.pass);
@@ -246,62 +219,11 @@ pub fn compare(s: &CellSeries, reference: &Reference, welch: &Welch) -> CellVerd
     let psd_mean: Vec<f64> = (0..nb)
         .map(|j| s.psds.iter().map(|p| p[j]).sum::<f64>() / m as f64)
         .collect();
-    // Between-run standard error of a per-run statistic (handles bin-to-bin correlation).
-    let per_run = |f: &dyn Fn(&Vec<f64>) -> f64| -> f64 {
-        let vals: Vec<f64> = s.psds.iter().map(f).collect();
-        mean_sd(&vals).1 / (m as f64).sqrt()
-    };
-    // 3. Band power ratio (ln).
-    let sum_e: f64 = bins.iter().map(|&j| expected[j]).sum();
-    let bp = (bins.iter().map(|&j| psd_mean[j]).sum::<f64>() / sum_e).ln();
-    let se_bp = per_run(&|p| (bins.iter().map(|&j| p[j]).sum::<f64>() / sum_e).ln());
-    checks.push(check("band_power", bp, se_bp, tol.band_power));
-    // 4. Log-spectral bias over the band, 5. on 4 log-spaced sub-bands.
-    let log_bias = |sel: &[usize], p: &[f64]| {
-        (sel.iter().map(|&j| p[j] / expected[j]).sum::<f64>() / sel.len() as f64).ln()
-    };
-    let lb = log_bias(&bins, &psd_mean);
-    let se_lb = per_run(&|p| log_bias(&bins, p));
-    checks.push(check("log_bias", lb, se_lb, tol.log_bias));
-    let (f0, f1) = (band[0] as f64, band[1] as f64 + 1.0);
-    for q in 0..4 {
-        let lo = (f0 * (f1 / f0).powf(q as f64 / 4.0)).round() as usize;
-        let hi = ((f0 * (f1 / f0).powf((q + 1) as f64 / 4.0)).round() as usize).max(lo + 1);
-        let sel: Vec<usize> = (lo..hi.min(band[1] + 1)).collect();
-        if sel.is_empty() {
-            continue;
-        }
-        let v = log_bias(&sel, &psd_mean);
-        let se_s = per_run(&|p| log_bias(&sel, p));
-        checks.push(check(
-            &format!("log_bias_sub{}", q + 1),
-            v,
-            se_s,
-            tol.sub_band,
-        ));
-    }
+    checks.extend(spectral_checks(s, expected, &psd_mean, band, reference.tol));
     // 6. Coverage of the per-bin 99 % χ² band (widened by the tolerance, if any).
     let nu = m as f64 * welch.edof(s.segments);
-    let (lo, hi) = (
-        chi2_over_nu_quantile(0.005, nu),
-        chi2_over_nu_quantile(0.995, nu),
-    );
-    let (lo_w, hi_w) = (
-        lo * (-tol.coverage_widen).exp(),
-        hi * tol.coverage_widen.exp(),
-    );
-    let inside = bins
-        .iter()
-        .filter(|&&j| (lo_w..=hi_w).contains(&(psd_mean[j] / expected[j])))
-        .count();
-    let cov = inside as f64 / bins.len() as f64;
-    checks.push(Check {
-        name: "coverage".into(),
-        value: cov,
-        se: f64::NAN,
-        limit: 0.95,
-        pass: cov >= 0.95,
-    });
+    let (coverage, lo_w, hi_w) = coverage_check(expected, &psd_mean, band, nu, reference.tol);
+    checks.push(coverage);
     // 7. Start-up mean square.
     if let Some(st) = &reference.startup {
         let (ms, sd) = mean_sd(st.mean_squares);
@@ -309,7 +231,12 @@ pub fn compare(s: &CellSeries, reference: &Reference, welch: &Welch) -> CellVerd
             .r
             .map_or(0.0, |r| (mean_square_variance(r, st.n) / m as f64).sqrt());
         let se = se_theory.max(sd / (m as f64).sqrt()) / st.expected;
-        checks.push(check("startup", ms / st.expected - 1.0, se, tol.startup));
+        checks.push(check(
+            "startup",
+            ms / st.expected - 1.0,
+            se,
+            reference.tol.startup,
+        ));
     }
     let pass = checks.iter().all(|c| c.pass);
     CellVerdict {
@@ -322,4 +249,122 @@ pub fn compare(s: &CellSeries, reference: &Reference, welch: &Welch) -> CellVerd
         band_lo: lo_w,
         band_hi: hi_w,
     }
+}
+
+/// Checks 1 and 2, the variance ratio and the mean / σ, with the standard errors of
+/// the stationary autocovariance `r` at the output rate (or the runs' spread, if
+/// larger).
+fn moment_checks(s: &CellSeries, reference: &Reference, r: &[f64]) -> Vec<Check> {
+    let m = s.psds.len();
+    let tol = reference.tol;
+    // 1. Variance ratio.
+    let (ms, ms_sd) = mean_sd(s.mean_squares);
+    let se_theory = (mean_square_variance(r, s.n_samples) / m as f64).sqrt();
+    let want = reference.expected_mean_square.unwrap_or(r[0]);
+    let se = se_theory.max(ms_sd / (m as f64).sqrt()) / want;
+    let variance = check("variance_ratio", ms / want - 1.0, se, tol.variance);
+    // 2. Mean / σ: Var(mean) = (1/N²)[N R0 + 2Σ(N−k)R_k].
+    let n = s.n_samples as f64;
+    let mut vm = n * r[0];
+    for (k, rk) in r
+        .iter()
+        .enumerate()
+        .skip(1)
+        .take(s.n_samples.saturating_sub(1))
+    {
+        vm += 2.0 * (n - k as f64) * rk;
+    }
+    let se_mean = ((vm / (n * n)).max(0.0) / m as f64).sqrt();
+    let (mu, mu_sd) = mean_sd(s.means);
+    let sigma = reference.sigma;
+    let mean = check(
+        "mean_over_sigma",
+        mu / sigma,
+        se_mean.max(mu_sd / (m as f64).sqrt()) / sigma,
+        tol.mean,
+    );
+    vec![variance, mean]
+}
+
+/// Checks 3 to 5: the band power ratio (ln), the log-spectral bias over the band and
+/// on four log-spaced sub-bands, each with the between-run standard error of its
+/// per-run statistic (which handles bin-to-bin correlation).
+fn spectral_checks(
+    s: &CellSeries,
+    expected: &[f64],
+    psd_mean: &[f64],
+    band: [usize; 2],
+    tol: Tolerances,
+) -> Vec<Check> {
+    let m = s.psds.len();
+    let bins: Vec<usize> = (band[0]..=band[1]).collect();
+    let per_run = |f: &dyn Fn(&Vec<f64>) -> f64| -> f64 {
+        let vals: Vec<f64> = s.psds.iter().map(f).collect();
+        mean_sd(&vals).1 / (m as f64).sqrt()
+    };
+    let mut checks = vec![];
+    // 3. Band power ratio (ln).
+    let sum_e: f64 = bins.iter().map(|&j| expected[j]).sum();
+    let bp = (bins.iter().map(|&j| psd_mean[j]).sum::<f64>() / sum_e).ln();
+    let se_bp = per_run(&|p| (bins.iter().map(|&j| p[j]).sum::<f64>() / sum_e).ln());
+    checks.push(check("band_power", bp, se_bp, tol.band_power));
+    // 4. Log-spectral bias over the band, 5. on 4 log-spaced sub-bands.
+    let log_bias = |sel: &[usize], p: &[f64]| {
+        (sel.iter().map(|&j| p[j] / expected[j]).sum::<f64>() / sel.len() as f64).ln()
+    };
+    let lb = log_bias(&bins, psd_mean);
+    let se_lb = per_run(&|p| log_bias(&bins, p));
+    checks.push(check("log_bias", lb, se_lb, tol.log_bias));
+    let (f0, f1) = (band[0] as f64, band[1] as f64 + 1.0);
+    for q in 0..4 {
+        let lo = (f0 * (f1 / f0).powf(q as f64 / 4.0)).round() as usize;
+        let hi = ((f0 * (f1 / f0).powf((q + 1) as f64 / 4.0)).round() as usize).max(lo + 1);
+        let sel: Vec<usize> = (lo..hi.min(band[1] + 1)).collect();
+        if sel.is_empty() {
+            continue;
+        }
+        let v = log_bias(&sel, psd_mean);
+        let se_s = per_run(&|p| log_bias(&sel, p));
+        checks.push(check(
+            &format!("log_bias_sub{}", q + 1),
+            v,
+            se_s,
+            tol.sub_band,
+        ));
+    }
+    checks
+}
+
+/// Check 6: the fraction of band bins whose ensemble-mean PSD lies inside the per-bin
+/// 99 % χ²(ν)/ν band about the expectation (widened by the tolerance), and the band's
+/// factors (lower, upper).
+fn coverage_check(
+    expected: &[f64],
+    psd_mean: &[f64],
+    band: [usize; 2],
+    nu: f64,
+    tol: Tolerances,
+) -> (Check, f64, f64) {
+    let (lo, hi) = (
+        chi2_over_nu_quantile(0.005, nu),
+        chi2_over_nu_quantile(0.995, nu),
+    );
+    let (lo_w, hi_w) = (
+        lo * (-tol.coverage_widen).exp(),
+        hi * tol.coverage_widen.exp(),
+    );
+    let bins = band[0]..=band[1];
+    let inside = bins
+        .clone()
+        .filter(|&j| (lo_w..=hi_w).contains(&(psd_mean[j] / expected[j])))
+        .count();
+    let cov = inside as f64 / bins.count() as f64;
+    let c = Check {
+        name: "coverage".into(),
+        value: cov,
+        se: f64::NAN,
+        limit: 0.95,
+        pass: cov >= 0.95,
+    };
+    (c, lo_w, hi_w)
 }
