@@ -97,64 +97,7 @@ fn print_table(an: &beaver_mc::analysis::Analysis, gate_response: bool, stats: O
     );
     for r in &an.results {
         match &r.verdict {
-            Some(v) => {
-                let g = |n: &str| v.value(n);
-                let worst = v.worst_sub_band().map_or(f64::NAN, |c| c.value);
-                let failed = v.failed();
-                let num = |x: f64| {
-                    if x.is_finite() {
-                        format!("{x:+.4}")
-                    } else {
-                        "-".into()
-                    }
-                };
-                let verdict = if v.pass {
-                    "PASS".to_string()
-                } else {
-                    format!("FAIL ({})", failed.join(", "))
-                };
-                let gated = an
-                    .cells
-                    .get(r.cell_index as usize)
-                    .is_some_and(beaver_mc::analysis::response_always_gated);
-                let info = if r.kind == VerdictKind::Response && !gate_response && !gated {
-                    " [response: informative]".to_string()
-                } else if r.variance_ratio_predicted.is_finite() {
-                    format!(
-                        " [effective sigma^2 ratio {:.4}, predicted {:.4}{}]",
-                        r.variance_ratio_observed,
-                        r.variance_ratio_predicted,
-                        if r.informative {
-                            "; informative: variable steps"
-                        } else {
-                            ""
-                        }
-                    )
-                } else if r.spectrum_fit_max_abs_log.is_finite() {
-                    format!(
-                        " [von Karman: filters' max |ln| vs the exact spectrum {:.4}]",
-                        r.spectrum_fit_max_abs_log
-                    )
-                } else {
-                    String::new()
-                };
-                println!(
-                    "{:>4} {:<9} {:>4} {:>4} {:>8} {:>8} {:>8} {:>8} {:>8} {:>7.3} {:>8}  {}{}",
-                    r.cell_index,
-                    r.channel,
-                    r.n_runs,
-                    r.n_excluded,
-                    num(g("variance_ratio")),
-                    num(g("mean_over_sigma")),
-                    num(g("band_power")),
-                    num(g("log_bias")),
-                    num(worst),
-                    g("coverage"),
-                    num(g("startup")),
-                    verdict,
-                    info
-                );
-            }
+            Some(v) => print_verdict_row(an, r, v, gate_response),
             None if r.variance_ratio_observed.is_finite() => println!(
                 "{:>4} {:<9} {:>4} {:>4}  n/a: {} (mean square / sigma^2 = {:.4})",
                 r.cell_index, r.channel, r.n_runs, r.n_excluded, r.note, r.variance_ratio_observed
@@ -166,24 +109,7 @@ fn print_table(an: &beaver_mc::analysis::Analysis, gate_response: bool, stats: O
         }
     }
     print_departures(an);
-    // A linear cell's response verdicts gate; say so where it has none to gate with.
-    for c in an
-        .cells
-        .iter()
-        .filter(|c| beaver_mc::analysis::response_always_gated(c))
-    {
-        let resp: Vec<_> = an
-            .results
-            .iter()
-            .filter(|r| r.cell_index == c.cell_index && r.kind == VerdictKind::Response)
-            .collect();
-        if !resp.is_empty() && resp.iter().all(|r| r.verdict.is_none()) {
-            println!(
-                "note: linear cell {}: no response verdict judged ({}), nothing of it gates",
-                c.cell_index, resp[0].note
-            );
-        }
-    }
+    print_ungated_linear_cells(an);
     for why in &an.lacking_evidence {
         println!("not a pass: {why}");
     }
@@ -204,6 +130,91 @@ fn print_table(an: &beaver_mc::analysis::Analysis, gate_response: bool, stats: O
             (true, false, false) => "; response vs linear model: FAIL (informative)",
         },
     );
+}
+
+/// One judged channel's row: its statistics, verdict and what qualifies it.
+fn print_verdict_row(
+    an: &beaver_mc::analysis::Analysis,
+    r: &beaver_mc::analysis::ChannelResult,
+    v: &beaver_mc::stats::ensemble::CellVerdict,
+    gate_response: bool,
+) {
+    let g = |n: &str| v.value(n);
+    let worst = v.worst_sub_band().map_or(f64::NAN, |c| c.value);
+    let num = |x: f64| {
+        if x.is_finite() {
+            format!("{x:+.4}")
+        } else {
+            "-".into()
+        }
+    };
+    let verdict = if v.pass {
+        "PASS".to_string()
+    } else {
+        format!("FAIL ({})", v.failed().join(", "))
+    };
+    let gated = an
+        .cells
+        .get(r.cell_index as usize)
+        .is_some_and(beaver_mc::analysis::response_always_gated);
+    let info = if r.kind == VerdictKind::Response && !gate_response && !gated {
+        " [response: informative]".to_string()
+    } else if r.variance_ratio_predicted.is_finite() {
+        format!(
+            " [effective sigma^2 ratio {:.4}, predicted {:.4}{}]",
+            r.variance_ratio_observed,
+            r.variance_ratio_predicted,
+            if r.informative {
+                "; informative: variable steps"
+            } else {
+                ""
+            }
+        )
+    } else if r.spectrum_fit_max_abs_log.is_finite() {
+        format!(
+            " [von Karman: filters' max |ln| vs the exact spectrum {:.4}]",
+            r.spectrum_fit_max_abs_log
+        )
+    } else {
+        String::new()
+    };
+    println!(
+        "{:>4} {:<9} {:>4} {:>4} {:>8} {:>8} {:>8} {:>8} {:>8} {:>7.3} {:>8}  {}{}",
+        r.cell_index,
+        r.channel,
+        r.n_runs,
+        r.n_excluded,
+        num(g("variance_ratio")),
+        num(g("mean_over_sigma")),
+        num(g("band_power")),
+        num(g("log_bias")),
+        num(worst),
+        g("coverage"),
+        num(g("startup")),
+        verdict,
+        info
+    );
+}
+
+/// A linear cell's response verdicts gate; say so where it has none to gate with.
+fn print_ungated_linear_cells(an: &beaver_mc::analysis::Analysis) {
+    for c in an
+        .cells
+        .iter()
+        .filter(|c| beaver_mc::analysis::response_always_gated(c))
+    {
+        let resp: Vec<_> = an
+            .results
+            .iter()
+            .filter(|r| r.cell_index == c.cell_index && r.kind == VerdictKind::Response)
+            .collect();
+        if !resp.is_empty() && resp.iter().all(|r| r.verdict.is_none()) {
+            println!(
+                "note: linear cell {}: no response verdict judged ({}), nothing of it gates",
+                c.cell_index, resp[0].note
+            );
+        }
+    }
 }
 
 /// Each nonlinear cell's departure from its linear twin (informative).

@@ -83,6 +83,39 @@ fn batch_lanes_equal_single_runs_with_inputs_and_gusts() {
     assert_eq!(check(&base, 4, "euler calm"), 4);
 }
 
+/// von Kármán cells (constant modal filters, held noise) in lanes, the exponentials
+/// shared by the four runs: rk4 from the stationary start and euler from zero with an
+/// elevator block input, 6 replicates each (4 in lanes, 2 alone), equal to the runs made
+/// alone bit for bit. The airspeed-varying and the discrete von Kármán filters keep
+/// running alone. Defects tried: every lane reading lane 0's modal states (fails on
+/// the gusts of lanes 1–3); the states not gathered again after a noise sample (fails).
+#[test]
+fn batch_lanes_equal_single_runs_von_karman() {
+    use beaver_mc::sim::{FilterStart, FilterVariant};
+    let mut base = RunSpec {
+        integrator: Settings::fixed(Method::Rk4, 0.01),
+        duration_s: 20.0,
+        ..RunSpec::default()
+    };
+    turb(&mut base).spectrum = beaver_mc::turbulence::Spectrum::VonKarman;
+    assert_eq!(check(&base, 6, "von Kármán rk4"), 4);
+    let mut euler = RunSpec {
+        integrator: Settings::fixed(Method::Euler, 0.005),
+        duration_s: 10.0,
+        ..base.clone()
+    };
+    euler.inputs = vec!["elevator:block:amplitude=-0.02,start=1,duration=2"
+        .parse()
+        .unwrap()];
+    turb(&mut euler).start = FilterStart::Zero;
+    assert_eq!(check(&euler, 6, "von Kármán euler"), 4);
+    for filter in [FilterVariant::Varying, FilterVariant::Discrete] {
+        let mut other = base.clone();
+        turb(&mut other).filter = filter;
+        assert!(!batchable(&other), "{filter:?}");
+    }
+}
+
 /// A lane that leaves the envelope: the batch is made one by one, so every run keeps
 /// its own status and message.
 #[test]

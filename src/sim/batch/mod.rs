@@ -1,7 +1,9 @@
 //! Four runs of one cell in SIMD lanes.
 //!
 //! Fixed-step explicit methods (euler, rk4) with held noise (or no turbulence) take the
-//! same steps at the same times in every run of a cell: only the noise differs. Four
+//! same steps at the same times in every run of a cell: only the noise differs (through
+//! the constant Dryden filters, or the constant von Kármán modal filters, whose
+//! exponentials — one clock, one set of filters — the lanes share). Four
 //! such runs are integrated as one system of 4 × 17 states laid out state-major
 //! (`z[4·i + lane]`), so that the derivative of all four is one evaluation of the model
 //! on [`F64x4`] lanes. Every lane performs the IEEE operations of the scalar run in the
@@ -40,6 +42,7 @@ use crate::integrate::{
 };
 use crate::model::real::{avx_or_portable, avx_or_portable_on, F64x4, F64x4Avx, Lanes, LANES};
 use crate::trim::TrimPoint;
+use crate::turbulence::von_karman::MAX_STATES;
 use nalgebra::SVector;
 
 mod adaptive;
@@ -50,9 +53,10 @@ pub const NB: usize = NZ * LANES;
 type ZB = SVector<f64, NB>;
 
 /// Can runs of `spec` be made in lanes? Fixed-step euler or rk4 with no turbulence or
-/// held noise through constant-coefficient Dryden filters (the von Kármán filters are
-/// evaluated per run in closed form, [`super::turb`]); adaptive rk23, rk45 or
-/// rk45-fehlberg with no turbulence or held or per-step noise through those filters.
+/// held noise through constant-coefficient Dryden or von Kármán filters (the von
+/// Kármán modal filters in closed form, [`super::turb`], their exponentials shared by
+/// the lanes); adaptive rk23, rk45 or rk45-fehlberg with no turbulence or held or
+/// per-step noise through the constant Dryden filters.
 pub fn batchable(spec: &RunSpec) -> bool {
     let fixed = matches!(spec.integrator.method, Method::Euler | Method::Rk4)
         && spec.integrator.step.is_some();
@@ -62,10 +66,7 @@ pub fn batchable(spec: &RunSpec) -> bool {
     let turb_ok = match &spec.turbulence {
         None => true,
         Some(t) => {
-            t.noise == NoiseMode::Held
-                && t.filter == FilterVariant::Constant
-                && t.spectrum.is_dryden()
-                && !t.rotational
+            t.noise == NoiseMode::Held && t.filter == FilterVariant::Constant && !t.rotational
         }
     };
     fixed && turb_ok && !spec.is_variant()
@@ -93,6 +94,34 @@ fn turb_per_lane_ok(spec: &RunSpec) -> bool {
 
 struct Batch<'a> {
     lanes: Vec<Aircraft<'a>>,
+    /// von Kármán cells: the lanes' modal states at the start of the segment in force,
+    /// lane-major per axis and mode (gathered once a noise sample, read every stage).
+    vk_states: Option<[[[f64; LANES]; MAX_STATES]; 3]>,
+}
+
+impl<'a> Batch<'a> {
+    fn new(lanes: Vec<Aircraft<'a>>) -> Self {
+        let mut b = Batch {
+            lanes,
+            vk_states: None,
+        };
+        b.gather_vk_states();
+        b
+    }
+
+    /// The lanes' von Kármán states side by side (after every noise sample).
+    fn gather_vk_states(&mut self) {
+        let vks: Option<Vec<&super::turb::VonKarman>> = self
+            .lanes
+            .iter()
+            .map(|a| a.turb.as_ref().and_then(|tb| tb.vk_held_constant()))
+            .collect();
+        self.vk_states = vks.map(|vks| {
+            std::array::from_fn(|a| {
+                std::array::from_fn(|i| std::array::from_fn(|l| vks[l].states()[a][i]))
+            })
+        });
+    }
 }
 
 #[inline(always)]
@@ -160,7 +189,16 @@ impl Batch<'_> {
         let (mut g, mut gd, mut dx_filters) = ([zero; 3], [zero; 3], None);
         if let (Some(tb), Some(w)) = (&a0.turb, w) {
             let dx;
-            (dx, g, gd) = continuous_filters(&tb.c0, w, xf);
+            (dx, g, gd) = match (tb.vk_held_constant(), &self.vk_states) {
+                (Some(vk), Some(xi)) => {
+                    // The modal filters' states are not in z: no derivatives there.
+                    for a in 0..3 {
+                        (g[a], gd[a]) = vk.eval_lanes(a, t, w[a], &xi[a]);
+                    }
+                    ([zero; 5], g, gd)
+                }
+                _ => continuous_filters(&tb.c0, w, xf),
+            };
             dx_filters = Some(dx);
             for a in 0..3 {
                 u[6 + a] = u[6 + a] + g[a];
@@ -265,11 +303,14 @@ impl Plant<NB> for Batch<'_> {
     fn noise(&self) -> Option<(NoiseMode, f64)> {
         self.lanes[0].noise()
     }
-    // The lanes never run filters that read the air path (von Kármán filters are not
-    // batched, `turb_per_lane_ok`), so it is passed as zero.
+    // The lanes never run filters that read the air path (only the airspeed-varying
+    // von Kármán filters do, and they are not batched), so it is passed as zero.
     fn held(&mut self, k: u64, t: f64, _z: &ZB) {
         for a in &mut self.lanes {
             a.held(k, t, 0.0);
+        }
+        if self.vk_states.is_some() {
+            self.gather_vk_states();
         }
     }
     fn per_step(&mut self, t: f64, _z: &ZB, h: Option<f64>) {
@@ -390,7 +431,7 @@ fn simulate_lanes(specs: &[RunSpec], trim_point: &TrimPoint) -> Result<(Vec<RunO
             z0[l] = zl;
             lanes.push(a);
         }
-        let mut sys = Batch { lanes };
+        let mut sys = Batch::new(lanes);
         return Ok((
             integrate_adaptive_lanes(specs, &mut sys, z0, trim_point)?,
             true,
@@ -405,7 +446,7 @@ fn simulate_lanes(specs: &[RunSpec], trim_point: &TrimPoint) -> Result<(Vec<RunO
         }
         lanes.push(a);
     }
-    let mut sys = Batch { lanes };
+    let mut sys = Batch::new(lanes);
     let run = integrate(first, &mut sys, &mut z)?;
     if run.status != super::Status::Completed {
         // A lane failed: make the four one by one (scalar statuses and messages).
@@ -456,7 +497,7 @@ mod tests {
                 }
                 lanes.push(a);
             }
-            let mut sys = Batch { lanes };
+            let mut sys = Batch::new(lanes);
             let (mut za, mut zb) = (z, z);
             let (mut ta, mut tb) = (0.0, 0.0);
             let mut sa = Solver::<NB>::new(specs[0].integrator).unwrap();

@@ -11,8 +11,9 @@ mod modal;
 mod rot;
 
 use crate::turbulence::von_karman::{sqrt_psd, ModalFilter, MAX_STATES};
+use modal::VkDiscrete;
+pub(super) use modal::VonKarman;
 pub(super) use modal::AIR_PATH;
-use modal::{VkDiscrete, VonKarman};
 use nalgebra::DMatrix;
 use rot::{RotDiscrete, Rotational};
 
@@ -414,6 +415,13 @@ impl Turb {
         if let Some(p) = self.pred.as_mut() {
             p.step(h_s, self.var_w);
         }
+    }
+
+    /// The von Kármán filters with their states, when the run has constant ones driven
+    /// by held noise (what runs in lanes evaluate together, [`super::batch`]).
+    pub(in crate::sim) fn vk_held_constant(&self) -> Option<&VonKarman> {
+        let vk = self.vk.as_ref()?;
+        (vk.disc.is_none() && !vk.varying && self.spec.noise == NoiseMode::Held).then_some(vk)
     }
 
     /// Gust velocities and rates (body axes) and filter-state derivatives at (t, z).

@@ -1,6 +1,7 @@
 //! The von Kármán filters of a run in modal form, evaluated in closed form between noise
 //! samples (held or per-step noise) or exactly discretised ([`VonKarman`]).
 
+use crate::model::real::{Lanes, LANES};
 use crate::sim::turb::NoiseStream;
 use crate::turbulence::von_karman::{ModalFilter, MAX_STATES};
 use nalgebra::DMatrix;
@@ -14,7 +15,7 @@ use nalgebra::DMatrix;
 /// poles scale with V/L, the gain σ√(L/V) with V^(−1/2)), so ξ̇_i = ω_i(V)(w − ξ_i) has
 /// the closed form above in the clock θ = s/V₀ instead of t, s = ∫V dt the distance
 /// flown through the air (integrated in z[[`AIR_PATH`]]): exact for any V(t).
-pub(super) struct VonKarman {
+pub(in crate::sim) struct VonKarman {
     pub(super) f: [ModalFilter; 3],
     /// States at the start of the segment in force.
     pub(super) xi: [[f64; MAX_STATES]; 3],
@@ -110,6 +111,36 @@ impl VonKarman {
             return (g * k, gd * k * (v / self.v0));
         }
         (g, gd)
+    }
+
+    /// [`VonKarman::eval`] of four runs in SIMD lanes at time `t` (constant filters,
+    /// held noise: every lane has these filters and this segment start), lane l of the
+    /// states `xi` and of the noise `w` being run l's: per lane the operations of `eval`
+    /// in its order (products commuted, which IEEE multiplication allows), the
+    /// exponentials — the same in every lane — computed once.
+    #[inline(always)]
+    pub(in crate::sim) fn eval_lanes<T: Lanes>(
+        &self,
+        a: usize,
+        t: f64,
+        w: T,
+        xi: &[[f64; LANES]; MAX_STATES],
+    ) -> (T, T) {
+        debug_assert!(self.disc.is_none() && !self.varying);
+        let f = &self.f[a];
+        let tau = t - self.t0;
+        let (mut g, mut gd) = (T::splat(0.0), T::splat(0.0));
+        for i in 0..f.n {
+            let d = (T::from(xi[i]) - w) * (-f.omega[i] * tau).exp();
+            g = g + (w + d) * f.c[i];
+            gd = gd - d * (f.c[i] * f.omega[i]);
+        }
+        (g, gd)
+    }
+
+    /// The modal states at the start of the segment in force, per axis.
+    pub(in crate::sim) fn states(&self) -> &[[f64; MAX_STATES]; 3] {
+        &self.xi
     }
 
     /// Advance every state to clock `theta` under the noise `w` in force.
