@@ -411,3 +411,28 @@ fn adaptive_runs_of_mixed_cells_are_made_alone() {
         assert_same(m, &simulate_from(s, &tp).unwrap(), "mixed");
     }
 }
+
+/// von Kármán cells (constant modal filters) with adaptive steps in lanes: rk45 with
+/// held noise, rk23 with per-step noise (filters started at zero, output at 5 Hz: the
+/// lanes take different steps); each lane evaluates its own filters at its own time. Oracle: the single
+/// runs, bit for bit. Defect tried: every lane evaluated at lane 0's time (fails).
+#[test]
+fn adaptive_lanes_von_karman_equal_single_runs() {
+    for (method, noise) in [
+        (Method::Rk45, beaver_mc::sim::NoiseMode::Held),
+        (Method::Rk23, beaver_mc::sim::NoiseMode::PerStep),
+    ] {
+        let mut base = adaptive(method, 1e-6, 4.0);
+        base.output_rate_hz = 5.0;
+        turb(&mut base).spectrum = beaver_mc::turbulence::Spectrum::VonKarman;
+        turb(&mut base).noise = noise;
+        turb(&mut base).start = beaver_mc::sim::FilterStart::Zero;
+        let (outs, in_lanes) = check_outputs(&base, 4, &format!("{method} {noise:?}"));
+        assert_eq!(in_lanes, 4);
+        assert!(
+            differ(&outs, |o| (o.stats.steps, o.stats.rejected)),
+            "{:?}",
+            summary(&outs)
+        );
+    }
+}

@@ -49,7 +49,15 @@ impl Batch<'_> {
         let mut u: [T; 12] = std::array::from_fn(|k| T::from(us[k]));
         let mut dxf = [T::splat(0.0); 5];
         if let (Some(tb), Some(w)) = (&a0.turb, w) {
-            let (dx, g, gd) = continuous_filters(&tb.c0, w, xf);
+            let (dx, g, gd) = match tb.vk_constant() {
+                // von Kármán: each lane's modal filters at its own time, as alone (the
+                // states are not in z: no derivatives there).
+                Some(_) => {
+                    let (g, gd) = self.vk_lane_times(t, w);
+                    ([T::splat(0.0); 5], g, gd)
+                }
+                None => continuous_filters(&tb.c0, w, xf),
+            };
             dxf = dx;
             for a in 0..3 {
                 u[6 + a] = u[6 + a] + g[a];
@@ -63,6 +71,27 @@ impl Batch<'_> {
             u[9 + i] = u[9 + i] + T::from(std::array::from_fn(|l| v[l].1));
         }
         (u, dxf)
+    }
+
+    /// The von Kármán gusts and rates of every lane at its own time t\[l\] under its
+    /// noise (lane l of `w`): lane l is [`crate::sim::turb::VonKarman::eval`] of run l,
+    /// the very call of the run made alone.
+    #[inline(always)]
+    fn vk_lane_times<T: Lanes>(&self, t: [f64; LANES], w: [T; 3]) -> ([T; 3], [T; 3]) {
+        let w: [[f64; LANES]; 3] = w.map(Into::into);
+        let mut g = [[0.0; LANES]; 3];
+        let mut gd = [[0.0; LANES]; 3];
+        for (l, a) in self.lanes.iter().enumerate().take(LANES) {
+            let vk = a
+                .turb
+                .as_ref()
+                .and_then(|tb| tb.vk_constant())
+                .expect("every lane of a von Kármán cell");
+            for ax in 0..3 {
+                (g[ax][l], gd[ax][l]) = vk.eval(ax, t[l], t[l], vk.v0, w[ax][l]);
+            }
+        }
+        (g.map(T::from), gd.map(T::from))
     }
 
     /// [`Batch::rhs_lanes`] with lane l at time t\[l\] ([`Batch::inputs_lane_times`]).

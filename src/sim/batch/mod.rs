@@ -56,7 +56,7 @@ type ZB = SVector<f64, NB>;
 /// held noise through constant-coefficient Dryden or von Kármán filters (the von
 /// Kármán modal filters in closed form, [`super::turb`], their exponentials shared by
 /// the lanes); adaptive rk23, rk45 or rk45-fehlberg with no turbulence or held or
-/// per-step noise through the constant Dryden filters.
+/// per-step noise through the constant Dryden or von Kármán filters.
 pub fn batchable(spec: &RunSpec) -> bool {
     let fixed = matches!(spec.integrator.method, Method::Euler | Method::Rk4)
         && spec.integrator.step.is_some();
@@ -82,13 +82,14 @@ fn adaptive(spec: &RunSpec) -> bool {
 }
 
 /// Turbulence the adaptive lanes evaluate as the single run does: none, or the
-/// constant-coefficient Dryden filters driven by held or per-step noise (each lane
-/// draws its own samples at its own stops and steps).
+/// constant-coefficient Dryden or von Kármán filters driven by held or per-step noise
+/// (each lane draws its own samples at its own stops and steps).
 fn turb_per_lane_ok(spec: &RunSpec) -> bool {
     match &spec.turbulence {
         None => true,
-        // Rotational gusts add states the lanes do not carry ([`super::NZR`]).
-        Some(t) => t.filter == FilterVariant::Constant && t.spectrum.is_dryden() && !t.rotational,
+        // Rotational gusts add states the lanes do not carry ([`super::NZR`]); the
+        // constant von Kármán filters are evaluated per lane at its own time.
+        Some(t) => t.filter == FilterVariant::Constant && !t.rotational,
     }
 }
 

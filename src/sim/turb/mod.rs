@@ -417,11 +417,19 @@ impl Turb {
         }
     }
 
-    /// The von Kármán filters with their states, when the run has constant ones driven
-    /// by held noise (what runs in lanes evaluate together, [`super::batch`]).
-    pub(in crate::sim) fn vk_held_constant(&self) -> Option<&VonKarman> {
+    /// The von Kármán filters with their states, when the run has constant ones
+    /// (neither airspeed-varying nor discrete): what the adaptive lanes evaluate per
+    /// lane ([`super::batch`]).
+    pub(in crate::sim) fn vk_constant(&self) -> Option<&VonKarman> {
         let vk = self.vk.as_ref()?;
-        (vk.disc.is_none() && !vk.varying && self.spec.noise == NoiseMode::Held).then_some(vk)
+        (vk.disc.is_none() && !vk.varying).then_some(vk)
+    }
+
+    /// [`Turb::vk_constant`] driven by held noise: what the fixed-step lanes evaluate
+    /// together, the exponentials shared ([`super::batch`]).
+    pub(in crate::sim) fn vk_held_constant(&self) -> Option<&VonKarman> {
+        self.vk_constant()
+            .filter(|_| self.spec.noise == NoiseMode::Held)
     }
 
     /// Gust velocities and rates (body axes) and filter-state derivatives at (t, z).

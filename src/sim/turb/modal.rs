@@ -27,7 +27,7 @@ pub(in crate::sim) struct VonKarman {
     /// Airspeed-varying coefficients (the clock is the air path).
     pub(super) varying: bool,
     /// The airspeed the filters `f` are made for [m/s].
-    pub(super) v0: f64,
+    pub(in crate::sim) v0: f64,
 }
 
 /// In von Kármán runs the Dryden filters' slots z[12..17] are unused; with the
@@ -90,7 +90,7 @@ impl VonKarman {
     /// Gust and gust rate of axis `a` at time `t`, clock `theta`, airspeed `v` (read by
     /// the varying filters only), noise `w` in force.
     #[inline(always)]
-    pub(super) fn eval(&self, a: usize, t: f64, theta: f64, v: f64, w: f64) -> (f64, f64) {
+    pub(in crate::sim) fn eval(&self, a: usize, t: f64, theta: f64, v: f64, w: f64) -> (f64, f64) {
         let (f, x0) = (&self.f[a], &self.xi[a]);
         if let Some(d) = &self.disc {
             let g0 = output(f, x0);
