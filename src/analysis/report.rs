@@ -301,11 +301,21 @@ pub(super) type Picture = (String, String);
 /// Write the plots and `index.html` of analysis `a` into `out`; returns the files written.
 pub fn write_report(a: &Analysis, out: &Path) -> Result<Vec<PathBuf>> {
     register_font();
-    let mut files = vec![];
-    let mut pictures: Vec<Picture> = vec![];
-    let factors = varying_factors(a);
-    psd_pictures(a, out, &factors, &mut files, &mut pictures)?;
-    variance_pictures(a, out, &factors, &mut files, &mut pictures)?;
+    let mut pics = Pictures {
+        a,
+        out,
+        factors: varying_factors(a),
+        files: vec![],
+        pictures: vec![],
+    };
+    pics.psd()?;
+    pics.variance()?;
+    let Pictures {
+        factors,
+        mut files,
+        mut pictures,
+        ..
+    } = pics;
     let per_step = super::report_per_step::per_step_rows(a);
     if !per_step.is_empty() {
         files.extend(render!(out, "per_step_intensity", (1350, 520), |area| {
@@ -357,95 +367,100 @@ fn cell_label(factors: &[(String, Vec<serde_json::Value>)], i: usize) -> String 
     }
 }
 
-/// The PSD grids of every cell: its gust channels and its response channels.
-fn psd_pictures(
-    a: &Analysis,
-    out: &Path,
-    factors: &[(String, Vec<serde_json::Value>)],
-    files: &mut Vec<PathBuf>,
-    pictures: &mut Vec<Picture>,
-) -> Result<()> {
-    for (i, cell) in a.cells.iter().enumerate() {
-        let ci = cell.cell_index;
-        for (kind, cols, what) in [
-            (VerdictKind::Gust, 3usize, "gusts"),
-            (VerdictKind::Response, 3, "response"),
-        ] {
-            let rs: Vec<&ChannelResult> = a
-                .results
-                .iter()
-                .filter(|r| r.cell_index == ci && r.kind == kind)
-                // Channels judged on their moments alone have no spectrum to draw.
-                .filter(|r| r.verdict.as_ref().is_some_and(|v| !v.psd_mean.is_empty()))
-                .collect();
-            if rs.is_empty() {
-                continue;
-            }
-            let stem = format!("psd_cell{ci}_{what}");
-            let title = format!(
-                "{} cell {ci} ({}): {} PSD vs {}",
-                a.name,
-                cell_label(factors, i),
-                what,
-                if kind == VerdictKind::Gust && cell.spectrum.is_dryden() {
-                    "Dryden theory"
-                } else if kind == VerdictKind::Gust {
-                    "its von Kármán filters (dashed: the exact spectrum)"
-                } else {
-                    "linear-model prediction"
-                }
-            );
-            let panels: Vec<PsdPanel> = rs
-                .iter()
-                .filter_map(|r| {
-                    PsdPanel::of(r, r.kind == VerdictKind::Response && !a.response_gated)
-                })
-                .collect();
-            files.extend(write_psd_grid(
-                out,
-                &stem,
-                &title,
-                &a.frequencies_hz,
-                &panels,
-                cols,
-            )?);
-            pictures.push((stem, title));
-        }
-    }
-    Ok(())
+/// The pictures of a report being written: the files and (stem, caption) so far.
+struct Pictures<'a> {
+    a: &'a Analysis,
+    out: &'a Path,
+    /// The factors that vary between cells, with each cell's value.
+    factors: Vec<(String, Vec<serde_json::Value>)>,
+    files: Vec<PathBuf>,
+    pictures: Vec<Picture>,
 }
 
-/// The gust mean square / σ² charts: over the cells when no factor varies, else one
-/// against each varying factor.
-fn variance_pictures(
-    a: &Analysis,
-    out: &Path,
-    factors: &[(String, Vec<serde_json::Value>)],
-    files: &mut Vec<PathBuf>,
-    pictures: &mut Vec<Picture>,
-) -> Result<()> {
-    let any_turb = a
-        .results
-        .iter()
-        .any(|r| r.variance_ratio_observed.is_finite());
-    if !any_turb {
-        return Ok(());
+impl Pictures<'_> {
+    /// The PSD grids of every cell: its gust channels and its response channels.
+    fn psd(&mut self) -> Result<()> {
+        let (a, out, factors) = (self.a, self.out, &self.factors);
+        for (i, cell) in a.cells.iter().enumerate() {
+            let ci = cell.cell_index;
+            for (kind, cols, what) in [
+                (VerdictKind::Gust, 3usize, "gusts"),
+                (VerdictKind::Response, 3, "response"),
+            ] {
+                let rs: Vec<&ChannelResult> = a
+                    .results
+                    .iter()
+                    .filter(|r| r.cell_index == ci && r.kind == kind)
+                    // Channels judged on their moments alone have no spectrum to draw.
+                    .filter(|r| r.verdict.as_ref().is_some_and(|v| !v.psd_mean.is_empty()))
+                    .collect();
+                if rs.is_empty() {
+                    continue;
+                }
+                let stem = format!("psd_cell{ci}_{what}");
+                let title = format!(
+                    "{} cell {ci} ({}): {} PSD vs {}",
+                    a.name,
+                    cell_label(factors, i),
+                    what,
+                    if kind == VerdictKind::Gust && cell.spectrum.is_dryden() {
+                        "Dryden theory"
+                    } else if kind == VerdictKind::Gust {
+                        "its von Kármán filters (dashed: the exact spectrum)"
+                    } else {
+                        "linear-model prediction"
+                    }
+                );
+                let panels: Vec<PsdPanel> = rs
+                    .iter()
+                    .filter_map(|r| {
+                        PsdPanel::of(r, r.kind == VerdictKind::Response && !a.response_gated)
+                    })
+                    .collect();
+                self.files.extend(write_psd_grid(
+                    out,
+                    &stem,
+                    &title,
+                    &a.frequencies_hz,
+                    &panels,
+                    cols,
+                )?);
+                self.pictures.push((stem, title));
+            }
+        }
+        Ok(())
     }
-    if factors.is_empty() {
-        let vals = vec![serde_json::Value::String("all runs".into()); a.cells.len()];
-        files.extend(render!(out, "variance", (1350, 420), |area| {
-            super::report_variance::variance_chart(&area, a, "cell", &vals, &[])
-        }));
-        pictures.push(("variance".into(), "gust mean square / σ²".into()));
+
+    /// The gust mean square / σ² charts: over the cells when no factor varies, else one
+    /// against each varying factor.
+    fn variance(&mut self) -> Result<()> {
+        let (a, out, factors) = (self.a, self.out, &self.factors);
+        let any_turb = a
+            .results
+            .iter()
+            .any(|r| r.variance_ratio_observed.is_finite());
+        if !any_turb {
+            return Ok(());
+        }
+        if factors.is_empty() {
+            let vals = vec![serde_json::Value::String("all runs".into()); a.cells.len()];
+            self.files
+                .extend(render!(out, "variance", (1350, 420), |area| {
+                    super::report_variance::variance_chart(&area, a, "cell", &vals, &[])
+                }));
+            self.pictures
+                .push(("variance".into(), "gust mean square / σ²".into()));
+        }
+        for (k, vals) in factors {
+            let others: Vec<(String, Vec<serde_json::Value>)> =
+                factors.iter().filter(|(o, _)| o != k).cloned().collect();
+            let stem = format!("variance_vs_{k}");
+            self.files.extend(render!(out, stem, (1350, 420), |area| {
+                super::report_variance::variance_chart(&area, a, k, vals, &others)
+            }));
+            self.pictures
+                .push((stem, format!("gust mean square / σ² vs {k}")));
+        }
+        Ok(())
     }
-    for (k, vals) in factors {
-        let others: Vec<(String, Vec<serde_json::Value>)> =
-            factors.iter().filter(|(o, _)| o != k).cloned().collect();
-        let stem = format!("variance_vs_{k}");
-        files.extend(render!(out, stem, (1350, 420), |area| {
-            super::report_variance::variance_chart(&area, a, k, vals, &others)
-        }));
-        pictures.push((stem, format!("gust mean square / σ² vs {k}")));
-    }
-    Ok(())
 }
