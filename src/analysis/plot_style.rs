@@ -84,3 +84,27 @@ pub(crate) fn draw_legend<'a, DB: DrawingBackend + 'a, CT: plotters::coord::Coor
         .draw()
         .map_err(plot_err)
 }
+
+/// The bins a log–log PSD panel draws (2 … N/2 − 1: DC, the bin the undetrended mean
+/// leaks into through the Hann window and the Nyquist bin are left out) at their
+/// frequencies.
+pub(crate) struct Bins<'a> {
+    pub(crate) freqs: &'a [f64],
+    pub(crate) js: Vec<usize>,
+}
+
+impl Bins<'_> {
+    /// (f, y(j)) of every bin whose value can be drawn on a log axis.
+    pub(crate) fn line(&self, y: impl Fn(usize) -> f64) -> Vec<(f64, f64)> {
+        self.js
+            .iter()
+            .map(|&j| (self.freqs[j], y(j)))
+            .filter(|p| positive(p.1))
+            .collect()
+    }
+}
+
+/// Can the value be drawn on a log axis?
+pub(crate) fn positive(x: f64) -> bool {
+    x.is_finite() && x > 0.0
+}

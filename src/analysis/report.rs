@@ -23,7 +23,7 @@ use plotters::prelude::*;
 use std::path::{Path, PathBuf};
 
 pub(crate) use super::plot_style::{
-    draw_legend, draw_psd_mesh, encode_png, plot_err, register_font, FONT,
+    draw_legend, draw_psd_mesh, encode_png, plot_err, positive, register_font, Bins, FONT,
 };
 
 /// Render one picture with both backends into `dir/stem.svg` and `dir/stem.png`.
@@ -83,6 +83,9 @@ impl<'a> PsdPanel<'a> {
     }
 }
 
+/// A log–log PSD chart.
+pub(crate) type LogChart<'a, DB> = ChartContext<'a, DB, Cartesian2d<LogCoord<f64>, LogCoord<f64>>>;
+
 /// One log–log PSD panel.
 fn psd_panel<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
@@ -90,30 +93,33 @@ fn psd_panel<DB: DrawingBackend>(
     r: &PsdPanel,
     legend: bool,
 ) -> Result<()> {
-    let (v, informative) = (r.verdict, r.informative);
-    // Bins 2 … N/2 − 1: DC, the bin the (undetrended) mean leaks into through the Hann
-    // window and the Nyquist bin (not doubled in a one-sided estimate) are left out.
+    let v = r.verdict;
+    // Bins 2 … N/2 − 1 ([`Bins`]; the Nyquist bin is not doubled in a one-sided
+    // estimate).
     let n = freqs.len().min(r.expected.len()).min(v.psd_mean.len()) - 1;
     if n < 4 {
         return Ok(());
     }
-    let js: Vec<usize> = (2..n).collect();
+    let bins = Bins {
+        freqs,
+        js: (2..n).collect(),
+    };
+    let js = &bins.js;
     let lo: Vec<f64> = js.iter().map(|&j| v.band_lo * r.expected[j]).collect();
     let hi: Vec<f64> = js.iter().map(|&j| v.band_hi * r.expected[j]).collect();
-    let pos = |x: f64| x.is_finite() && x > 0.0;
     let mut ys: Vec<f64> = js
         .iter()
         .flat_map(|&j| [v.psd_mean[j], r.expected[j]])
         .chain(lo.iter().copied())
         .chain(hi.iter().copied())
-        .filter(|&x| pos(x))
+        .filter(|&x| positive(x))
         .collect();
     ys.sort_by(f64::total_cmp);
     let (Some(&y0), Some(&y1)) = (ys.first(), ys.last()) else {
         return Ok(());
     };
     let (x0, x1) = (freqs[2], freqs[n - 1]);
-    let status = match (v.pass, informative) {
+    let status = match (v.pass, r.informative) {
         (true, _) => "PASS",
         (false, false) => "FAIL",
         (false, true) => "FAIL (informative)",
@@ -135,52 +141,14 @@ fn psd_panel<DB: DrawingBackend>(
         .zip(&lo)
         .map(|(&j, &y)| (freqs[j], y))
         .chain(js.iter().zip(&hi).rev().map(|(&j, &y)| (freqs[j], y)))
-        .filter(|p| pos(p.1))
+        .filter(|p| positive(p.1))
         .collect();
     chart
         .draw_series(std::iter::once(Polygon::new(band, BLUE.mix(0.18))))
         .map_err(plot_err)?
         .label("99 % band")
         .legend(|(x, y)| Rectangle::new([(x, y - 4), (x + 16, y + 4)], BLUE.mix(0.18).filled()));
-    let line = |f: &dyn Fn(usize) -> f64| -> Vec<(f64, f64)> {
-        js.iter()
-            .map(|&j| (freqs[j], f(j)))
-            .filter(|p| pos(p.1))
-            .collect()
-    };
-    if r.continuous.len() >= n {
-        chart
-            .draw_series(DashedLineSeries::new(
-                line(&|j| r.continuous[j]),
-                6,
-                4,
-                ShapeStyle::from(&RGBColor(120, 120, 120)).stroke_width(1),
-            ))
-            .map_err(plot_err)?
-            .label(if r.kind == VerdictKind::Gust {
-                "continuous Φ(f)"
-            } else {
-                "continuous |G|²Φ"
-            })
-            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], RGBColor(120, 120, 120)));
-    }
-    let mc = RGBColor(30, 100, 230);
-    chart
-        .draw_series(LineSeries::new(
-            line(&|j| v.psd_mean[j]),
-            mc.stroke_width(3),
-        ))
-        .map_err(plot_err)?
-        .label("Monte-Carlo mean")
-        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], mc.stroke_width(3)));
-    chart
-        .draw_series(LineSeries::new(
-            line(&|j| r.expected[j]),
-            BLACK.stroke_width(1),
-        ))
-        .map_err(plot_err)?
-        .label("expected Welch (theory)")
-        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], BLACK));
+    draw_psd_lines(&mut chart, &bins, r, n)?;
     for &b in &v.band {
         if b < n && b >= 2 {
             let f = freqs[b];
@@ -197,6 +165,50 @@ fn psd_panel<DB: DrawingBackend>(
     if legend {
         draw_legend(&mut chart, SeriesLabelPosition::LowerLeft)?;
     }
+    Ok(())
+}
+
+/// A panel's lines over its bins (of `n`): the continuous theory (dashed, when there
+/// is one), the Monte-Carlo mean and the expected Welch estimate.
+fn draw_psd_lines<DB: DrawingBackend>(
+    chart: &mut LogChart<DB>,
+    bins: &Bins,
+    r: &PsdPanel,
+    n: usize,
+) -> Result<()> {
+    if r.continuous.len() >= n {
+        chart
+            .draw_series(DashedLineSeries::new(
+                bins.line(|j| r.continuous[j]),
+                6,
+                4,
+                ShapeStyle::from(&RGBColor(120, 120, 120)).stroke_width(1),
+            ))
+            .map_err(plot_err)?
+            .label(if r.kind == VerdictKind::Gust {
+                "continuous Φ(f)"
+            } else {
+                "continuous |G|²Φ"
+            })
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], RGBColor(120, 120, 120)));
+    }
+    let mc = RGBColor(30, 100, 230);
+    chart
+        .draw_series(LineSeries::new(
+            bins.line(|j| r.verdict.psd_mean[j]),
+            mc.stroke_width(3),
+        ))
+        .map_err(plot_err)?
+        .label("Monte-Carlo mean")
+        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], mc.stroke_width(3)));
+    chart
+        .draw_series(LineSeries::new(
+            bins.line(|j| r.expected[j]),
+            BLACK.stroke_width(1),
+        ))
+        .map_err(plot_err)?
+        .label("expected Welch (theory)")
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], BLACK));
     Ok(())
 }
 

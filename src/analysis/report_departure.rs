@@ -39,12 +39,15 @@ fn panel<DB: DrawingBackend>(
         return Ok(());
     }
     // Bins 2 … N/2 − 1, as in the cells' PSD panels.
-    let js: Vec<usize> = (2..n).collect();
+    let bins = super::report::Bins {
+        freqs,
+        js: (2..n).collect(),
+    };
+    let js = &bins.js;
     let theory = lin.and_then(|r| {
         let v = r.verdict.as_ref()?;
         (r.expected.len() > n).then_some((r, v))
     });
-    let pos = |x: f64| x.is_finite() && x > 0.0;
     let mut ys: Vec<f64> = js
         .iter()
         .flat_map(|&j| [d.psd_linear[j], d.psd_nonlinear[j]])
@@ -52,7 +55,7 @@ fn panel<DB: DrawingBackend>(
             js.iter()
                 .flat_map(move |&j| [v.band_lo * r.expected[j], v.band_hi * r.expected[j]])
         }))
-        .filter(|&x| pos(x))
+        .filter(|&x| super::report::positive(x))
         .collect();
     ys.sort_by(f64::total_cmp);
     let (Some(&y0), Some(&y1)) = (ys.first(), ys.last()) else {
@@ -83,37 +86,54 @@ fn panel<DB: DrawingBackend>(
         )
         .map_err(plot_err)?;
     super::report::draw_psd_mesh(&mut chart, &d.channel)?;
-    let line = |f: &dyn Fn(usize) -> f64| -> Vec<(f64, f64)> {
-        js.iter()
-            .map(|&j| (freqs[j], f(j)))
-            .filter(|p| pos(p.1))
-            .collect()
-    };
     if let Some((r, v)) = theory {
-        let band: Vec<(f64, f64)> = line(&|j| v.band_lo * r.expected[j])
-            .into_iter()
-            .chain(line(&|j| v.band_hi * r.expected[j]).into_iter().rev())
-            .collect();
-        chart
-            .draw_series(std::iter::once(Polygon::new(band, BLUE.mix(0.15))))
-            .map_err(plot_err)?
-            .label("linear theory, 99 % band")
-            .legend(|(x, y)| {
-                Rectangle::new([(x, y - 4), (x + 16, y + 4)], BLUE.mix(0.15).filled())
-            });
-        chart
-            .draw_series(LineSeries::new(
-                line(&|j| r.expected[j]),
-                BLACK.stroke_width(1),
-            ))
-            .map_err(plot_err)?
-            .label("linear theory (expected Welch)")
-            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], BLACK));
+        draw_linear_theory(&mut chart, &bins, r, v)?;
     }
+    draw_twins(&mut chart, &bins, d)?;
+    if legend {
+        super::report::draw_legend(&mut chart, SeriesLabelPosition::LowerLeft)?;
+    }
+    Ok(())
+}
+
+/// The linear theory of a response channel: its expected Welch estimate and 99 % band.
+fn draw_linear_theory<DB: DrawingBackend>(
+    chart: &mut super::report::LogChart<DB>,
+    bins: &super::report::Bins,
+    r: &ChannelResult,
+    v: &crate::stats::ensemble::CellVerdict,
+) -> Result<()> {
+    let band: Vec<(f64, f64)> = bins
+        .line(|j| v.band_lo * r.expected[j])
+        .into_iter()
+        .chain(bins.line(|j| v.band_hi * r.expected[j]).into_iter().rev())
+        .collect();
+    chart
+        .draw_series(std::iter::once(Polygon::new(band, BLUE.mix(0.15))))
+        .map_err(plot_err)?
+        .label("linear theory, 99 % band")
+        .legend(|(x, y)| Rectangle::new([(x, y - 4), (x + 16, y + 4)], BLUE.mix(0.15).filled()));
+    chart
+        .draw_series(LineSeries::new(
+            bins.line(|j| r.expected[j]),
+            BLACK.stroke_width(1),
+        ))
+        .map_err(plot_err)?
+        .label("linear theory (expected Welch)")
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], BLACK));
+    Ok(())
+}
+
+/// The twins' Monte-Carlo mean PSDs, linear and nonlinear.
+fn draw_twins<DB: DrawingBackend>(
+    chart: &mut super::report::LogChart<DB>,
+    bins: &super::report::Bins,
+    d: &Departure,
+) -> Result<()> {
     let (cl, cn) = (RGBColor(30, 100, 230), RGBColor(220, 90, 0));
     chart
         .draw_series(LineSeries::new(
-            line(&|j| d.psd_linear[j]),
+            bins.line(|j| d.psd_linear[j]),
             cl.stroke_width(3),
         ))
         .map_err(plot_err)?
@@ -121,22 +141,12 @@ fn panel<DB: DrawingBackend>(
         .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], cl.stroke_width(3)));
     chart
         .draw_series(LineSeries::new(
-            line(&|j| d.psd_nonlinear[j]),
+            bins.line(|j| d.psd_nonlinear[j]),
             cn.stroke_width(2),
         ))
         .map_err(plot_err)?
         .label(format!("nonlinear cell {} (Monte Carlo)", d.nonlinear_cell))
         .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], cn.stroke_width(2)));
-    if legend {
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::LowerLeft)
-            .background_style(WHITE.mix(0.85))
-            .border_style(RGBColor(200, 200, 200))
-            .label_font((FONT, 11))
-            .draw()
-            .map_err(plot_err)?;
-    }
     Ok(())
 }
 
