@@ -84,49 +84,8 @@ pub fn check_time(t: &str) -> Result<()> {
 /// The batch scripts for campaign `c`.
 pub fn scripts(c: &Campaign, o: &SlurmOptions) -> Result<SlurmScripts> {
     let n_blocks = c.n_blocks();
-    if o.tasks == 0 {
-        return Err(Error::invalid("--tasks", "must be at least 1"));
-    }
-    if o.tasks > n_blocks {
-        return Err(Error::invalid(
-            "--tasks",
-            format!(
-                "{} tasks for {n_blocks} blocks (the shard unit): at most {n_blocks} tasks have work; lower --tasks or campaign.block_size",
-                o.tasks
-            ),
-        ));
-    }
-    if o.cpus_per_task == 0 {
-        return Err(Error::invalid("--cpus-per-task", "must be at least 1"));
-    }
-    if let Some(t) = &o.time {
-        check_time(t)?;
-    }
-    if let Some(p) = &o.partition {
-        if p.is_empty()
-            || !p
-                .chars()
-                .all(|ch| ch.is_ascii_alphanumeric() || "_-.,".contains(ch))
-        {
-            return Err(Error::invalid(
-                "--partition",
-                format!("'{p}' is not a partition name (letters, digits, _ - . ,)"),
-            ));
-        }
-    }
-    let name: String = c
-        .spec
-        .campaign
-        .name
-        .chars()
-        .map(|ch| {
-            if ch.is_ascii_alphanumeric() || ch == '-' || ch == '_' {
-                ch
-            } else {
-                '_'
-            }
-        })
-        .collect();
+    check_options(o, n_blocks)?;
+    let name = job_name(&c.spec.campaign.name);
     let logs = o.out.join("slurm/logs");
     let (bin, spec, out, logs) = (
         shell_quote(path_str(&o.binary)?),
@@ -200,6 +159,56 @@ exit "$rc"
 "#
     );
     Ok(SlurmScripts { run, analyze })
+}
+
+/// The options' own checks: tasks (1 … the campaign's `n_blocks`, the shard unit),
+/// CPUs per task, the time limit's syntax, the partition's name.
+fn check_options(o: &SlurmOptions, n_blocks: u64) -> Result<()> {
+    if o.tasks == 0 {
+        return Err(Error::invalid("--tasks", "must be at least 1"));
+    }
+    if o.tasks > n_blocks {
+        return Err(Error::invalid(
+            "--tasks",
+            format!(
+                "{} tasks for {n_blocks} blocks (the shard unit): at most {n_blocks} tasks have work; lower --tasks or campaign.block_size",
+                o.tasks
+            ),
+        ));
+    }
+    if o.cpus_per_task == 0 {
+        return Err(Error::invalid("--cpus-per-task", "must be at least 1"));
+    }
+    if let Some(t) = &o.time {
+        check_time(t)?;
+    }
+    if let Some(p) = &o.partition {
+        if p.is_empty()
+            || !p
+                .chars()
+                .all(|ch| ch.is_ascii_alphanumeric() || "_-.,".contains(ch))
+        {
+            return Err(Error::invalid(
+                "--partition",
+                format!("'{p}' is not a partition name (letters, digits, _ - . ,)"),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// The campaign's name as a job name: letters, digits, `-` and `_`, anything else `_`.
+fn job_name(campaign: &str) -> String {
+    campaign
+        .chars()
+        .map(|ch| {
+            if ch.is_ascii_alphanumeric() || ch == '-' || ch == '_' {
+                ch
+            } else {
+                '_'
+            }
+        })
+        .collect()
 }
 
 #[cfg(test)]
