@@ -174,49 +174,95 @@ fn mean_se(x: &[f64]) -> (f64, f64) {
     (m, (s2 / n).sqrt())
 }
 
+/// The twins' moments compared: (ln variance ratio, its SE, mean difference, its SE,
+/// runs), or none when a run's channel does not vary (no ln-ratio can be taken).
+type Moments = (f64, f64, f64, f64, usize);
+
+/// Paired (common random numbers): the per-replicate ln variance ratios and mean
+/// differences, the runs both cells completed.
+fn paired_moments(
+    d: &DepartureData,
+    a: &BTreeMap<u64, &RunSummary>,
+    b: &BTreeMap<u64, &RunSummary>,
+    ch: &str,
+) -> Option<Moments> {
+    let stat = |r: &RunSummary| r.stats.get(ch).copied();
+    let pairs: Vec<((f64, f64), (f64, f64))> = a
+        .iter()
+        .filter_map(|(rep, ra)| Some((stat(ra)?, stat(b.get(rep)?)?)))
+        .collect();
+    if !pairs
+        .iter()
+        .all(|(x, y)| varies(x.1, x.0, d.n_samples) && varies(y.1, y.0, d.n_samples))
+    {
+        return None;
+    }
+    let lv: Vec<f64> = pairs.iter().map(|(x, y)| (x.1 / y.1).ln()).collect();
+    let dm: Vec<f64> = pairs.iter().map(|(x, y)| x.0 - y.0).collect();
+    let (l, ls) = mean_se(&lv);
+    let (m, ms) = mean_se(&dm);
+    Some((l, ls, m, ms, pairs.len()))
+}
+
+/// Independent cells: each cell's mean ln variance and mean, their differences with
+/// the SEs combined, n the smaller cell's runs.
+fn unpaired_moments(
+    d: &DepartureData,
+    a: &BTreeMap<u64, &RunSummary>,
+    b: &BTreeMap<u64, &RunSummary>,
+    ch: &str,
+) -> Option<Moments> {
+    let stat = |r: &RunSummary| r.stats.get(ch).copied();
+    let col = |c: &BTreeMap<u64, &RunSummary>, f: fn((f64, f64)) -> f64| -> Vec<f64> {
+        c.values().filter_map(|r| stat(r)).map(f).collect()
+    };
+    if !a
+        .values()
+        .chain(b.values())
+        .filter_map(|r| stat(r))
+        .all(|s| varies(s.1, s.0, d.n_samples))
+    {
+        return None;
+    }
+    let (la, lsa) = mean_se(&col(a, |s| s.1.ln()));
+    let (lb, lsb) = mean_se(&col(b, |s| s.1.ln()));
+    let (ma, msa) = mean_se(&col(a, |s| s.0));
+    let (mb, msb) = mean_se(&col(b, |s| s.0));
+    Some((
+        la - lb,
+        lsa.hypot(lsb),
+        ma - mb,
+        msa.hypot(msb),
+        a.len().min(b.len()),
+    ))
+}
+
+/// The mean PSD of `ch` over the replicates `reps` of `cell` (none without any).
+fn mean_psd(d: &DepartureData, reps: Vec<u64>, cell: u64, ch: &str) -> Option<Vec<f64>> {
+    let mut sum: Vec<f64> = vec![];
+    let mut k = 0usize;
+    for rep in reps {
+        let Some(p) = d.psd.get(&(rep * d.n_cells + cell, ch.to_string())) else {
+            continue;
+        };
+        if sum.is_empty() {
+            sum = vec![0.0; p.len()];
+        }
+        for (s, v) in sum.iter_mut().zip(p) {
+            *s += v;
+        }
+        k += 1;
+    }
+    (k > 0).then(|| sum.into_iter().map(|s| s / k as f64).collect())
+}
+
 fn departure(d: &DepartureData, nl: u64, lin: u64, ch: &str) -> Option<Departure> {
     let a = completed_by_replicate(d, nl);
     let b = completed_by_replicate(d, lin);
-    let stat = |r: &RunSummary| r.stats.get(ch).copied();
     let (lvr, lvr_se, md, md_se, n) = if d.common_random_numbers {
-        let pairs: Vec<((f64, f64), (f64, f64))> = a
-            .iter()
-            .filter_map(|(rep, ra)| Some((stat(ra)?, stat(b.get(rep)?)?)))
-            .collect();
-        if !pairs
-            .iter()
-            .all(|(x, y)| varies(x.1, x.0, d.n_samples) && varies(y.1, y.0, d.n_samples))
-        {
-            return None;
-        }
-        let lv: Vec<f64> = pairs.iter().map(|(x, y)| (x.1 / y.1).ln()).collect();
-        let dm: Vec<f64> = pairs.iter().map(|(x, y)| x.0 - y.0).collect();
-        let (l, ls) = mean_se(&lv);
-        let (m, ms) = mean_se(&dm);
-        (l, ls, m, ms, pairs.len())
+        paired_moments(d, &a, &b, ch)?
     } else {
-        let col = |c: &BTreeMap<u64, &RunSummary>, f: fn((f64, f64)) -> f64| -> Vec<f64> {
-            c.values().filter_map(|r| stat(r)).map(f).collect()
-        };
-        if !a
-            .values()
-            .chain(b.values())
-            .filter_map(|r| stat(r))
-            .all(|s| varies(s.1, s.0, d.n_samples))
-        {
-            return None;
-        }
-        let (la, lsa) = mean_se(&col(&a, |s| s.1.ln()));
-        let (lb, lsb) = mean_se(&col(&b, |s| s.1.ln()));
-        let (ma, msa) = mean_se(&col(&a, |s| s.0));
-        let (mb, msb) = mean_se(&col(&b, |s| s.0));
-        (
-            la - lb,
-            lsa.hypot(lsb),
-            ma - mb,
-            msa.hypot(msb),
-            a.len().min(b.len()),
-        )
+        unpaired_moments(d, &a, &b, ch)?
     };
     // Paired: the PSDs of the replicates both cells completed; else each cell's own.
     let reps = |own: &BTreeMap<u64, &RunSummary>, other: &BTreeMap<u64, &RunSummary>| -> Vec<u64> {
@@ -225,25 +271,8 @@ fn departure(d: &DepartureData, nl: u64, lin: u64, ch: &str) -> Option<Departure
             .filter(|r| !d.common_random_numbers || other.contains_key(r))
             .collect()
     };
-    let mean_psd = |reps: Vec<u64>, cell: u64| -> Option<Vec<f64>> {
-        let mut sum: Vec<f64> = vec![];
-        let mut k = 0usize;
-        for rep in reps {
-            let Some(p) = d.psd.get(&(rep * d.n_cells + cell, ch.to_string())) else {
-                continue;
-            };
-            if sum.is_empty() {
-                sum = vec![0.0; p.len()];
-            }
-            for (s, v) in sum.iter_mut().zip(p) {
-                *s += v;
-            }
-            k += 1;
-        }
-        (k > 0).then(|| sum.into_iter().map(|s| s / k as f64).collect())
-    };
-    let pn = mean_psd(reps(&a, &b), nl)?;
-    let pl = mean_psd(reps(&b, &a), lin)?;
+    let pn = mean_psd(d, reps(&a, &b), nl, ch)?;
+    let pl = mean_psd(d, reps(&b, &a), lin, ch)?;
     let nb = pn.len().min(pl.len()).min(d.freqs.len());
     let ratios: Vec<(usize, f64)> = (2..nb.saturating_sub(1))
         .filter(|&j| pn[j] > 0.0 && pl[j] > 0.0)

@@ -112,7 +112,6 @@ fn provenance(c: &Campaign, b: u64) -> Vec<(String, String)> {
 fn runs_table(c: &Campaign, rows: &[RunRecord]) -> Table {
     let cs = &c.spec.campaign;
     let mut t = Table::default();
-    let cells: Vec<&Cell> = rows.iter().map(|r| &c.cells[r.cell as usize]).collect();
     t.push(
         "run_index",
         Col::U64(rows.iter().map(|r| r.run_index).collect()),
@@ -126,6 +125,16 @@ fn runs_table(c: &Campaign, rows: &[RunRecord]) -> Table {
         Col::U64(rows.iter().map(|r| r.replicate).collect()),
     );
     t.push("seed", Col::U64(rows.iter().map(|_| cs.seed).collect()));
+    settings_columns(&mut t, c, rows);
+    status_columns(&mut t, rows);
+    statistics_columns(&mut t, c, rows);
+    t
+}
+
+/// The cell's settings of every run (null where a setting does not apply); the columns
+/// of later issues' settings only in campaigns that use them.
+fn settings_columns(t: &mut Table, c: &Campaign, rows: &[RunRecord]) {
+    let cells: Vec<&Cell> = rows.iter().map(|r| &c.cells[r.cell as usize]).collect();
     macro_rules! fcol {
         ($($name:literal => $f:ident),*) => {$( t.push($name, Col::F64OrNull(cells.iter().map(|c| c.$f).collect())); )*};
     }
@@ -162,6 +171,10 @@ fn runs_table(c: &Campaign, rows: &[RunRecord]) -> Table {
             Col::Str(cells.iter().map(|c| c.fix_states.to_string()).collect()),
         );
     }
+}
+
+/// How every run ended and the solver's work.
+fn status_columns(t: &mut Table, rows: &[RunRecord]) {
     t.push(
         "status",
         Col::Str(rows.iter().map(|r| r.status.name().to_string()).collect()),
@@ -202,6 +215,10 @@ fn runs_table(c: &Campaign, rows: &[RunRecord]) -> Table {
         "wall_time_s",
         Col::F64(rows.iter().map(|r| r.wall_s).collect()),
     );
+}
+
+/// The per-channel statistics, the predicted and the start-up mean squares.
+fn statistics_columns(t: &mut Table, c: &Campaign, rows: &[RunRecord]) {
     for (k, ch) in c.written_channels().iter().enumerate().skip(1) {
         for (s, stat) in Stat::ALL.iter().enumerate() {
             t.push(
@@ -228,7 +245,6 @@ fn runs_table(c: &Campaign, rows: &[RunRecord]) -> Table {
             Col::F64(rows.iter().map(|r| r.startup_ms[a]).collect()),
         );
     }
-    t
 }
 
 /// The `psd/` table of a block: long format, completed runs only.

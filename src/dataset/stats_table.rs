@@ -8,99 +8,126 @@ use crate::error::Result;
 use std::path::Path;
 
 /// Write `verdicts.parquet` (one row per cell × channel × check) and
-/// `ensemble_psd.parquet` into `stats_dir` (a dataset's `stats/`, or `--stats-out`) (cell, channel, frequency, mean PSD, band, theory).
+/// `ensemble_psd.parquet` (cell, channel, frequency, mean PSD, band, theory) into
+/// `stats_dir` (a dataset's `stats/`, or `--stats-out`), and `departures.parquet`.
 pub fn write_stats(stats_dir: &Path, a: &Analysis) -> Result<()> {
-    let mut t = Table::default();
-    let mut kind = vec![];
-    let mut gating: Vec<String> = vec![];
-    let (mut cell, mut ch, mut name, mut val, mut se, mut lim, mut pass, mut nr, mut ne) = (
-        vec![],
-        vec![],
-        vec![],
-        vec![],
-        vec![],
-        vec![],
-        vec![],
-        vec![],
-        vec![],
-    );
+    let (schema, batch) = verdicts_table(a).batch()?;
+    super::parquet::write_batches(&stats_dir.join("verdicts.parquet"), schema, &[batch], &[])?;
+    let (schema, batch) = ensemble_psd_table(a).batch()?;
+    super::parquet::write_batches(
+        &stats_dir.join("ensemble_psd.parquet"),
+        schema,
+        &[batch],
+        &[],
+    )?;
+    write_departures(stats_dir, a)
+}
+
+/// The columns of `verdicts.parquet`, a row at a time.
+#[derive(Default)]
+struct VerdictRows {
+    cell: Vec<u64>,
+    channel: Vec<String>,
+    kind: Vec<String>,
+    statistic: Vec<String>,
+    value: Vec<f64>,
+    se: Vec<f64>,
+    limit: Vec<f64>,
+    verdict: Vec<String>,
+    n_runs: Vec<u64>,
+    n_excluded: Vec<u64>,
+    gating: Vec<String>,
+}
+
+impl VerdictRows {
+    /// One statistic of result `r`: (name, value, se, limit), its verdict, whether it
+    /// gates.
+    fn push(
+        &mut self,
+        r: &crate::analysis::ChannelResult,
+        (name, value, se, limit): (&str, f64, f64, f64),
+        verdict: &str,
+        gates: bool,
+    ) {
+        self.cell.push(r.cell_index);
+        self.channel.push(r.channel.clone());
+        self.kind.push(r.kind.name().to_string());
+        self.statistic.push(name.to_string());
+        self.value.push(value);
+        self.se.push(se);
+        self.limit.push(limit);
+        self.verdict.push(verdict.to_string());
+        self.n_runs.push(r.n_runs as u64);
+        self.n_excluded.push(r.n_excluded as u64);
+        self.gating
+            .push(if gates { "yes" } else { "no" }.to_string());
+    }
+}
+
+/// Every judged channel's checks and overall verdict (gating or not), and its
+/// informative figures.
+fn verdicts_table(a: &Analysis) -> Table {
+    let mut rows = VerdictRows::default();
     for r in &a.results {
-        if let Some(v) = &r.verdict {
-            for c in v
-                .checks
-                .iter()
-                .chain(std::iter::once(&crate::stats::ensemble::Check {
-                    name: "overall".into(),
-                    value: f64::NAN,
-                    se: f64::NAN,
-                    limit: f64::NAN,
-                    pass: v.pass,
-                }))
-            {
-                cell.push(r.cell_index);
-                ch.push(r.channel.clone());
-                kind.push(r.kind.name().to_string());
-                name.push(c.name.clone());
-                val.push(c.value);
-                se.push(c.se);
-                lim.push(c.limit);
-                pass.push(if c.pass { "pass" } else { "fail" }.to_string());
-                nr.push(r.n_runs as u64);
-                ne.push(r.n_excluded as u64);
-                let always = a
-                    .cells
-                    .get(r.cell_index as usize)
-                    .is_some_and(crate::analysis::response_always_gated);
-                let gates = !r.informative
-                    && (r.kind == crate::analysis::VerdictKind::Gust || a.response_gated || always);
-                gating.push(if gates { "yes" } else { "no" }.to_string());
-            }
-            // Informative (never gating): the realised and the predicted intensity
-            // against the nominal σ², the "effective σ² ratio" of the set-up.
-            let info = [
-                ("effective_sigma2_ratio", r.variance_ratio_observed),
-                (
-                    "effective_sigma2_ratio_predicted",
-                    r.variance_ratio_predicted,
-                ),
-                // von Kármán: the rational fit's largest |ln(filter/exact)| on the bins.
-                ("spectrum_fit_max_abs_log", r.spectrum_fit_max_abs_log),
-            ];
-            for (n, value) in info.into_iter().filter(|(_, v)| v.is_finite()) {
-                cell.push(r.cell_index);
-                ch.push(r.channel.clone());
-                kind.push(r.kind.name().to_string());
-                name.push(n.to_string());
-                val.push(value);
-                se.push(f64::NAN);
-                lim.push(f64::NAN);
-                pass.push("info".to_string());
-                nr.push(r.n_runs as u64);
-                ne.push(r.n_excluded as u64);
-                gating.push("no".to_string());
-            }
+        let Some(v) = &r.verdict else {
+            continue;
+        };
+        let always = a
+            .cells
+            .get(r.cell_index as usize)
+            .is_some_and(crate::analysis::response_always_gated);
+        let gates = !r.informative
+            && (r.kind == crate::analysis::VerdictKind::Gust || a.response_gated || always);
+        let overall = crate::stats::ensemble::Check {
+            name: "overall".into(),
+            value: f64::NAN,
+            se: f64::NAN,
+            limit: f64::NAN,
+            pass: v.pass,
+        };
+        for c in v.checks.iter().chain(std::iter::once(&overall)) {
+            let verdict = if c.pass { "pass" } else { "fail" };
+            rows.push(r, (&c.name, c.value, c.se, c.limit), verdict, gates);
+        }
+        // Informative (never gating): the realised and the predicted intensity
+        // against the nominal σ², the "effective σ² ratio" of the set-up.
+        let info = [
+            ("effective_sigma2_ratio", r.variance_ratio_observed),
+            (
+                "effective_sigma2_ratio_predicted",
+                r.variance_ratio_predicted,
+            ),
+            // von Kármán: the rational fit's largest |ln(filter/exact)| on the bins.
+            ("spectrum_fit_max_abs_log", r.spectrum_fit_max_abs_log),
+        ];
+        for (n, value) in info.into_iter().filter(|(_, v)| v.is_finite()) {
+            rows.push(r, (n, value, f64::NAN, f64::NAN), "info", false);
         }
     }
-    t.push("cell_index", Col::U64(cell));
-    t.push("channel", Col::Str(ch));
-    t.push("kind", Col::Str(kind));
-    t.push("statistic", Col::Str(name));
-    t.push("value", Col::F64(val));
-    t.push("se", Col::F64(se));
-    t.push("limit", Col::F64(lim));
-    t.push("verdict", Col::Str(pass));
-    t.push("n_runs", Col::U64(nr));
-    t.push("n_excluded", Col::U64(ne));
-    t.push("gating", Col::Str(gating));
-    let (schema, batch) = t.batch()?;
-    super::parquet::write_batches(&stats_dir.join("verdicts.parquet"), schema, &[batch], &[])?;
+    let mut t = Table::default();
+    t.push("cell_index", Col::U64(rows.cell));
+    t.push("channel", Col::Str(rows.channel));
+    t.push("kind", Col::Str(rows.kind));
+    t.push("statistic", Col::Str(rows.statistic));
+    t.push("value", Col::F64(rows.value));
+    t.push("se", Col::F64(rows.se));
+    t.push("limit", Col::F64(rows.limit));
+    t.push("verdict", Col::Str(rows.verdict));
+    t.push("n_runs", Col::U64(rows.n_runs));
+    t.push("n_excluded", Col::U64(rows.n_excluded));
+    t.push("gating", Col::Str(rows.gating));
+    t
+}
+
+/// Every spectral verdict's ensemble-mean PSD, band, expected and continuous theory per
+/// frequency (channels judged on their moments only have no rows).
+fn ensemble_psd_table(a: &Analysis) -> Table {
     let mut t = Table::default();
     let (mut cell, mut ch, mut f, mut pm, mut lo, mut hi, mut th) =
         (vec![], vec![], vec![], vec![], vec![], vec![], vec![]);
     let mut cont = vec![];
     let mut kind = vec![];
     for r in &a.results {
-        // Channels judged on their moments only have no spectral rows.
         if let Some(v) = r.verdict.as_ref().filter(|v| !v.psd_mean.is_empty()) {
             for (j, fr) in a.frequencies_hz.iter().enumerate() {
                 cell.push(r.cell_index);
@@ -124,14 +151,7 @@ pub fn write_stats(stats_dir: &Path, a: &Analysis) -> Result<()> {
     t.push("band99_hi", Col::F64(hi));
     t.push("psd_expected", Col::F64(th));
     t.push("psd_continuous", Col::F64(cont));
-    let (schema, batch) = t.batch()?;
-    super::parquet::write_batches(
-        &stats_dir.join("ensemble_psd.parquet"),
-        schema,
-        &[batch],
-        &[],
-    )?;
-    write_departures(stats_dir, a)
+    t
 }
 
 /// `departures.parquet`: each nonlinear cell's departure from its linear twin per
