@@ -477,6 +477,41 @@ fn explicit_turbulence_keys(spec: &CampaignSpec) -> Vec<String> {
     out
 }
 
+/// The campaign file's error for a preset that cannot be resolved, at the key to fix:
+/// the preset, the custom intensities or the altitude (the severities' table).
+fn preset_err(file: &str, at: &dyn Fn(&str) -> String, preset: Preset, e: Error) -> Error {
+    let key = match &e {
+        Error::InvalidInput { what, .. } if what == "turbulence.preset" => "turbulence.preset",
+        _ if preset == Preset::Custom => "turbulence.sigma_u",
+        _ => "operating_point.altitude",
+    };
+    match e {
+        Error::InvalidInput { why, .. } => spec_err(file, &at(key), why),
+        other => spec_err(file, &at(key), other),
+    }
+}
+
+/// The campaign file's error for a cell whose run spec is invalid, at the key to fix.
+fn validation_err(file: &str, at: &dyn Fn(&str) -> String, cell_index: u64, e: Error) -> Error {
+    match e {
+        Error::InvalidInput { what, why } => {
+            let key = match what.as_str() {
+                k @ ("integrator.min_step"
+                | "integrator.max_step"
+                | "integrator.step"
+                | "integrator.rtol"
+                | "integrator.atol"
+                | "turbulence.noise"
+                | "turbulence.start"
+                | "turbulence.spectrum") => k,
+                _ => "integrator.method",
+            };
+            spec_err(file, &at(key), why)
+        }
+        other => spec_err(file, &format!("cell {cell_index}"), other),
+    }
+}
+
 /// The cell of `combo`: the run spec resolved (preset, integrator settings) and validated.
 fn resolve(
     file: &str,
@@ -501,10 +536,6 @@ fn resolve(
     let preset = combo.preset.expect(need);
     let convention = combo.convention.expect(need);
     let method = combo.method.expect(need);
-    let map = |key: &str, e: Error| match e {
-        Error::InvalidInput { why, .. } => spec_err(file, &at(key), why),
-        other => spec_err(file, &at(key), other),
-    };
     let resolved = preset
         .resolve(
             sigma,
@@ -513,16 +544,7 @@ fn resolve(
             op[1],
             combo.spectrum.expect(need),
         )
-        .map_err(|e| {
-            let key = match &e {
-                Error::InvalidInput { what, .. } if what == "turbulence.preset" => {
-                    "turbulence.preset"
-                }
-                _ if preset == Preset::Custom => "turbulence.sigma_u",
-                _ => "operating_point.altitude",
-            };
-            map(key, e)
-        })?;
+        .map_err(|e| preset_err(file, at, preset, e))?;
     let step_opt = method.is_fixed_step().then_some(combo.step);
     let settings = Settings {
         method,
@@ -572,26 +594,31 @@ fn resolve(
         initial: combo.initial,
         ..RunSpec::default()
     };
-    run.validate().map_err(|e| match e {
-        Error::InvalidInput { what, why } => {
-            let key = match what.as_str() {
-                k @ ("integrator.min_step"
-                | "integrator.max_step"
-                | "integrator.step"
-                | "integrator.rtol"
-                | "integrator.atol"
-                | "turbulence.noise"
-                | "turbulence.start"
-                | "turbulence.spectrum") => k,
-                _ => "integrator.method",
-            };
-            spec_err(file, &at(key), why)
-        }
-        other => spec_err(file, &format!("cell {cell_index}"), other),
-    })?;
+    run.validate()
+        .map_err(|e| validation_err(file, at, cell_index, e))?;
+    Ok(cell_of(
+        cell_index,
+        op,
+        combo,
+        (preset, convention),
+        (filter, noise, start),
+        run,
+    ))
+}
+
+/// The cell's columns (the settings as the runs/ table records them) and its run spec.
+fn cell_of(
+    cell_index: u64,
+    op: [f64; 5],
+    combo: &Combo,
+    (preset, convention): (Preset, LengthConvention),
+    (filter, noise, start): (FilterVariant, NoiseMode, FilterStart),
+    run: RunSpec,
+) -> Cell {
+    let need = "every axis applied";
     let p = run.turbulence.as_ref().map(|t| t.params);
     let g = |f: fn(&DrydenParams) -> f64| p.as_ref().map_or(0.0, f);
-    Ok(Cell {
+    Cell {
         cell_index,
         speed_mps: op[0],
         altitude_m: op[1],
@@ -612,15 +639,15 @@ fn resolve(
         start,
         spectrum: combo.spectrum.expect(need),
         rotational: combo.rotational,
-        integrator: method,
+        integrator: run.integrator.method,
         rtol: combo.rtol,
         atol: combo.atol,
         min_step_s: combo.min_step,
         max_step_s: combo.max_step,
-        step_s: step_opt.unwrap_or(f64::NAN),
+        step_s: run.integrator.step.unwrap_or(f64::NAN),
         min_step_policy: combo.policy.expect(need),
         fix_states: combo.fix,
         model: combo.model.expect(need),
         run,
-    })
+    }
 }
