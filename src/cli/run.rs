@@ -89,26 +89,7 @@ pub fn run_run(a: &RunArgs) -> Result<u8> {
         print_dry_run(&c, a.json)?;
         return Ok(0);
     }
-    // Inside a Slurm job array the shard comes from the environment (task ids counted
-    // from SLURM_ARRAY_TASK_MIN, 0 for the scripts `beaver-mc slurm` writes).
-    let shard = match (
-        &a.shard,
-        std::env::var("SLURM_ARRAY_TASK_ID"),
-        std::env::var("SLURM_ARRAY_TASK_COUNT"),
-    ) {
-        (Some(s), _, _) => s.parse::<Shard>()?,
-        (None, Ok(i), Ok(n)) => {
-            let min: u64 = std::env::var("SLURM_ARRAY_TASK_MIN")
-                .ok()
-                .and_then(|m| m.parse().ok())
-                .unwrap_or(0);
-            let i: u64 = i
-                .parse()
-                .with_context(|| format!("SLURM_ARRAY_TASK_ID={i} is not a task id"))?;
-            format!("{}/{n}", i.saturating_sub(min)).parse::<Shard>()?
-        }
-        _ => Shard::default(),
-    };
+    let shard = shard_of(a)?;
     if let Some(n) = a.threads {
         if !(1..=MAX_THREADS).contains(&n) {
             anyhow::bail!("invalid --threads: must be in 1..={MAX_THREADS}, got {n}");
@@ -125,16 +106,7 @@ pub fn run_run(a: &RunArgs) -> Result<u8> {
             a.out.display()
         );
     }
-    let stop = Arc::new(AtomicBool::new(false));
-    {
-        let s = stop.clone();
-        let _ = ctrlc::set_handler(move || {
-            if s.swap(true, Ordering::SeqCst) {
-                std::process::exit(130); // second Ctrl-C: leave now (committed blocks are safe)
-            }
-            eprintln!("\ninterrupt: finishing the runs in progress; committed blocks stay (run again with --resume)");
-        });
-    }
+    let stop = interrupt_flag();
     let mine = (0..c.n_blocks())
         .filter(|b| b % shard.count == shard.index)
         .map(|b| c.block_runs(b).count() as u64)
@@ -175,28 +147,7 @@ pub fn run_run(a: &RunArgs) -> Result<u8> {
     let elapsed = progress.start.elapsed().as_secs_f64();
     print_summary(a, &c, &s, shard, elapsed)?;
     if a.report && !s.interrupted {
-        if s.dataset_blocks_committed == s.dataset_blocks_total {
-            let (an, files) = beaver_mc::analysis::analyze_and_report(
-                &a.out,
-                &Default::default(),
-                Some(&a.out.join("stats")),
-                &a.out.join("report"),
-            )?;
-            if !a.json {
-                println!(
-                    "  statistics: gusts {}, response vs linear model {} (informative); report: {} ({} files)",
-                    if an.pass { "PASS" } else { "FAIL" },
-                    if an.pass_response { "PASS" } else { "FAIL" },
-                    a.out.join("report/index.html").display(),
-                    files.len()
-                );
-            }
-        } else if !a.json {
-            println!(
-                "  report: not written, {}/{} blocks committed (the other shards are still to run)",
-                s.dataset_blocks_committed, s.dataset_blocks_total
-            );
-        }
+        report_after_run(a, &s)?;
     }
     if s.interrupted {
         eprintln!(
@@ -206,6 +157,74 @@ pub fn run_run(a: &RunArgs) -> Result<u8> {
         return Ok(130);
     }
     Ok(if s.failed() > 0 { 1 } else { 0 })
+}
+
+/// The shard to run: `--shard`, else inside a Slurm job array the environment's (task
+/// ids counted from SLURM_ARRAY_TASK_MIN, 0 for the scripts `beaver-mc slurm` writes),
+/// else the whole campaign.
+fn shard_of(a: &RunArgs) -> Result<Shard> {
+    Ok(
+        match (
+            &a.shard,
+            std::env::var("SLURM_ARRAY_TASK_ID"),
+            std::env::var("SLURM_ARRAY_TASK_COUNT"),
+        ) {
+            (Some(s), _, _) => s.parse::<Shard>()?,
+            (None, Ok(i), Ok(n)) => {
+                let min: u64 = std::env::var("SLURM_ARRAY_TASK_MIN")
+                    .ok()
+                    .and_then(|m| m.parse().ok())
+                    .unwrap_or(0);
+                let i: u64 = i
+                    .parse()
+                    .with_context(|| format!("SLURM_ARRAY_TASK_ID={i} is not a task id"))?;
+                format!("{}/{n}", i.saturating_sub(min)).parse::<Shard>()?
+            }
+            _ => Shard::default(),
+        },
+    )
+}
+
+/// The flag a first Ctrl-C sets (the runs in progress finish, committed blocks stay); a
+/// second one leaves at once.
+fn interrupt_flag() -> Arc<AtomicBool> {
+    let stop = Arc::new(AtomicBool::new(false));
+    let s = stop.clone();
+    let _ = ctrlc::set_handler(move || {
+        if s.swap(true, Ordering::SeqCst) {
+            std::process::exit(130); // second Ctrl-C: leave now (committed blocks are safe)
+        }
+        eprintln!("\ninterrupt: finishing the runs in progress; committed blocks stay (run again with --resume)");
+    });
+    stop
+}
+
+/// `--report`: analyse and report the dataset when every block is committed (else say
+/// why not: other shards are still to run).
+fn report_after_run(a: &RunArgs, s: &beaver_mc::campaign::executor::Summary) -> Result<()> {
+    if s.dataset_blocks_committed == s.dataset_blocks_total {
+        let (an, files) = beaver_mc::analysis::analyze_and_report(
+            &a.out,
+            &Default::default(),
+            Some(&a.out.join("stats")),
+            &a.out.join("report"),
+        )?;
+        if !a.json {
+            println!(
+                "  statistics: gusts {}, response vs linear model {} (informative); report: {} ({} files)",
+                if an.pass { "PASS" } else { "FAIL" },
+                if an.pass_response { "PASS" } else { "FAIL" },
+                a.out.join("report/index.html").display(),
+                files.len()
+            );
+        }
+    } else if !a.json {
+        println!(
+            "  report: not written, {}/{} blocks committed (the other shards are still to run)",
+            s.dataset_blocks_committed, s.dataset_blocks_total
+        );
+    }
+    Ok(())
 }
 
 fn print_dry_run(c: &Campaign, json: bool) -> Result<()> {
