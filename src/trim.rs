@@ -246,17 +246,7 @@ pub fn trim(model: &Beaver, spec: &TrimSpec) -> Result<TrimPoint> {
                     .into(),
             });
         }
-        let mut jac = SMatrix::<f64, 6, 6>::zeros();
-        for j in 0..6 {
-            let h = 1e-6 * z[j].abs().max(1.0);
-            let mut zp = z;
-            let mut zm = z;
-            zp[j] += h;
-            zm[j] -= h;
-            let col = (residual(model, spec, &zp) - residual(model, spec, &zm)) / (2.0 * h);
-            jac.set_column(j, &col);
-        }
-        let Some(dz) = jac.lu().solve(&(-r)) else {
+        let Some(dz) = jacobian(model, spec, &z).lu().solve(&(-r)) else {
             return Err(Error::TrimNoConvergence {
                 iterations,
                 residual: norm,
@@ -264,24 +254,9 @@ pub fn trim(model: &Beaver, spec: &TrimSpec) -> Result<TrimPoint> {
                 why: "singular Jacobian".into(),
             });
         };
-        // Backtracking: halve the step until the residual decreases.
-        let mut lambda = 1.0;
-        let mut accepted = false;
-        for _ in 0..30 {
-            let zt = z + dz * lambda;
-            let rt = residual(model, spec, &zt);
-            let nt = rt.amax();
-            if nt.is_finite() && nt < norm {
-                z = zt;
-                r = rt;
-                norm = nt;
-                accepted = true;
-                break;
-            }
-            lambda *= 0.5;
-        }
-        if !accepted {
-            break; // stagnated at round-off level (or diverging): judged below
+        match backtrack(model, spec, &z, &dz, norm) {
+            Some((zt, rt, nt)) => (z, r, norm) = (zt, rt, nt),
+            None => break, // stagnated at round-off level (or diverging): judged below
         }
     }
     if norm.is_nan() || norm > TRIM_TOLERANCE {
@@ -297,6 +272,58 @@ pub fn trim(model: &Beaver, spec: &TrimSpec) -> Result<TrimPoint> {
     }
     let (x, u, gamma) = assemble(spec, &z);
     check_physical(spec, &x, &u)?;
+    let warnings = warnings(spec, &u);
+    Ok(TrimPoint {
+        spec: *spec,
+        x: State::from_vector(&x),
+        u: Input::from_vector(&u),
+        gamma_rad: gamma,
+        residual: norm,
+        iterations,
+        warnings,
+    })
+}
+
+/// ∂residual/∂z by central differences (steps 1e-6·max(|z_j|, 1)).
+fn jacobian(model: &Beaver, spec: &TrimSpec, z: &SVector<f64, 6>) -> SMatrix<f64, 6, 6> {
+    let mut jac = SMatrix::<f64, 6, 6>::zeros();
+    for j in 0..6 {
+        let h = 1e-6 * z[j].abs().max(1.0);
+        let mut zp = *z;
+        let mut zm = *z;
+        zp[j] += h;
+        zm[j] -= h;
+        let col = (residual(model, spec, &zp) - residual(model, spec, &zm)) / (2.0 * h);
+        jac.set_column(j, &col);
+    }
+    jac
+}
+
+/// Backtracking along the Newton step `dz`: the step halved (at most 30 times) until
+/// the residual's max-norm falls below `norm`; the new (z, residual, norm), or none.
+fn backtrack(
+    model: &Beaver,
+    spec: &TrimSpec,
+    z: &SVector<f64, 6>,
+    dz: &SVector<f64, 6>,
+    norm: f64,
+) -> Option<(SVector<f64, 6>, SVector<f64, 6>, f64)> {
+    let mut lambda = 1.0;
+    for _ in 0..30 {
+        let zt = z + dz * lambda;
+        let rt = residual(model, spec, &zt);
+        let nt = rt.amax();
+        if nt.is_finite() && nt < norm {
+            return Some((zt, rt, nt));
+        }
+        lambda *= 0.5;
+    }
+    None
+}
+
+/// What a trim that converged should warn of: an airspeed outside the aerodynamic
+/// model's validity range, control deflections beyond 20°.
+fn warnings(spec: &TrimSpec, u: &Vec12) -> Vec<String> {
     let mut warnings = Vec::new();
     if spec.v_mps < V_VALID_MIN_MPS || spec.v_mps > V_VALID_MAX_MPS {
         warnings.push(format!(
@@ -313,15 +340,7 @@ pub fn trim(model: &Beaver, spec: &TrimSpec) -> Result<TrimPoint> {
             warnings.push(format!("{name} deflection {val:.4} rad exceeds 20 deg"));
         }
     }
-    Ok(TrimPoint {
-        spec: *spec,
-        x: State::from_vector(&x),
-        u: Input::from_vector(&u),
-        gamma_rad: gamma,
-        residual: norm,
-        iterations,
-        warnings,
-    })
+    warnings
 }
 
 fn check_physical(spec: &TrimSpec, x: &Vec12, u: &Vec12) -> Result<()> {
