@@ -48,6 +48,15 @@ fn theory_val_linear_cells_gated_and_nonlinear_departure() {
         }
     }
     assert!(an.pass, "{:?}", an.lacking_evidence);
+    check_gating(&an);
+    check_departures_against_runs(&an, &dir);
+    check_stats_and_report(&an, &dir);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The linear cells gate, with and without fixed states; the fixed and the cut-off
+/// channels are not judged; a failed linear verdict fails the gate.
+fn check_gating(an: &beaver_mc::analysis::Analysis) {
     let gated: Vec<bool> = an.cells.iter().map(response_always_gated).collect();
     assert_eq!(gated, [false, true, false, true, false, true]);
     let judged = |cell: u64| -> Vec<_> {
@@ -107,7 +116,11 @@ fn theory_val_linear_cells_gated_and_nonlinear_departure() {
         .unwrap();
     bad[k].verdict.as_mut().unwrap().pass = false;
     assert!(!linear_response_passes(&an.cells, &bad));
+}
 
+/// The twins, and every departure statistic recomputed from the runs/ table (paired by
+/// replicate, 1e-12).
+fn check_departures_against_runs(an: &beaver_mc::analysis::Analysis, dir: &std::path::Path) {
     // Departures against a recomputation from runs/.
     let mut pairs: Vec<(u64, u64)> = an
         .departures
@@ -174,9 +187,13 @@ fn theory_val_linear_cells_gated_and_nonlinear_departure() {
             d.channel, d.log_variance_ratio, d.log_variance_ratio_se, d.psd_log_bias
         );
     }
+}
+
+/// The stats table and the report carry the departures.
+fn check_stats_and_report(an: &beaver_mc::analysis::Analysis, dir: &std::path::Path) {
     // The stats table and the report carry them.
     let stats = dir.join("stats");
-    beaver_mc::analysis::write_stats(&stats, &an).unwrap();
+    beaver_mc::analysis::write_stats(&stats, an).unwrap();
     let (t, _) = read_parquet(&stats.join("departures.parquet")).unwrap();
     assert_eq!(
         t.iter().map(|b| b.num_rows()).sum::<usize>(),
@@ -184,11 +201,10 @@ fn theory_val_linear_cells_gated_and_nonlinear_departure() {
     );
     let report = dir.join("report");
     std::fs::create_dir_all(&report).unwrap();
-    let files = beaver_mc::analysis::report::write_report(&an, &report).unwrap();
+    let files = beaver_mc::analysis::report::write_report(an, &report).unwrap();
     assert!(files
         .iter()
         .any(|f| f.ends_with("departure_cell2_vs_cell3.svg")));
     let html = std::fs::read_to_string(report.join("index.html")).unwrap();
     assert!(html.contains("Nonlinear departure from the linear twin"));
-    let _ = std::fs::remove_dir_all(&dir);
 }

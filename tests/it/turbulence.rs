@@ -91,10 +91,41 @@ fn check_against_theory(
         let name = GUSTS[ax.index()];
         let n = runs[0].channel(name).unwrap().len() - skip;
         let r = sampled_autocovariance(p, ax, v_mean, ts, model, nperseg.max(n));
-        // 1. Variance: ensemble mean of the per-run mean square vs R[0].
+        let c = AxisCheck {
+            runs,
+            name,
+            skip,
+            n,
+            z,
+            r: &r,
+        };
+        c.variance(&mut failures);
+        c.psd(&mut welch, fs, &mut failures);
+        let exact = (model == SampledModel::Exact).then_some((p, ax, v_mean));
+        c.autocovariance(&lags, ts, exact, &mut failures);
+    }
+    Verdict { failures, checks }
+}
+
+/// One gust channel's checks against its sampled autocovariance `r` (n samples a run
+/// after `skip`, family-wise z).
+struct AxisCheck<'a> {
+    runs: &'a [RunOutput],
+    name: &'a str,
+    skip: usize,
+    n: usize,
+    z: f64,
+    r: &'a [f64],
+}
+
+impl AxisCheck<'_> {
+    /// Check 1, the variance: the ensemble mean of the per-run mean square against R[0].
+    fn variance(&self, failures: &mut Vec<String>) {
+        let (runs, name, skip, n, z, r) = (self.runs, self.name, self.skip, self.n, self.z, self.r);
+        let m = runs.len();
         let ms = mean_squares(runs, name, skip);
         let (ms_mean, ms_sd) = mean_sd(&ms);
-        let se = (mean_square_variance(&r, n) / m as f64)
+        let se = (mean_square_variance(r, n) / m as f64)
             .sqrt()
             .max(ms_sd / (m as f64).sqrt());
         let dev = ms_mean - r[0];
@@ -112,8 +143,15 @@ fn check_against_theory(
                 dev / se
             ));
         }
-        // 2. PSD: ensemble-mean Welch vs the expected estimate, band 3·df … fs/4.
-        let expected = welch.expected(&r, fs).unwrap();
+    }
+
+    /// Check 2, the PSD: the ensemble-mean Welch estimate against the expected one over
+    /// the band 3·df … fs/4 (coverage of the per-bin 99 % band, log-spectral bias).
+    fn psd(&self, welch: &mut Welch, fs: f64, failures: &mut Vec<String>) {
+        let (runs, name, skip, n, z, r) = (self.runs, self.name, self.skip, self.n, self.z, self.r);
+        let m = runs.len();
+        let nperseg = welch.config().nperseg;
+        let expected = welch.expected(r, fs).unwrap();
         let k = welch.config().segments(n);
         let nu = m as f64 * welch.edof(k);
         let (lo, hi) = (
@@ -159,8 +197,20 @@ fn check_against_theory(
                 all / se_b
             ));
         }
-        // 3. Autocovariance at lags 0 … 5 s vs the continuous R(τ) (u: σ²e^(−Vτ/L)).
-        for &lag in &lags {
+    }
+
+    /// Check 3, the autocovariance at `lags` against the sampled R[k], or the continuous
+    /// R(τ) of `exact` = (parameters, axis, airspeed) (u: σ²e^(−Vτ/L)).
+    fn autocovariance(
+        &self,
+        lags: &[usize],
+        ts: f64,
+        exact: Option<(&DrydenParams, Axis, f64)>,
+        failures: &mut Vec<String>,
+    ) {
+        let (runs, name, skip, n, z, r) = (self.runs, self.name, self.skip, self.n, self.z, self.r);
+        let m = runs.len();
+        for &lag in lags {
             let est: Vec<f64> = runs
                 .iter()
                 .map(|o| {
@@ -169,10 +219,9 @@ fn check_against_theory(
                 })
                 .collect();
             let (mean, sd) = mean_sd(&est);
-            let want = if model == SampledModel::Exact {
-                autocovariance(p, ax, lag as f64 * ts, v_mean)
-            } else {
-                r[lag]
+            let want = match exact {
+                Some((p, ax, v_mean)) => autocovariance(p, ax, lag as f64 * ts, v_mean),
+                None => r[lag],
             };
             let se = sd / (m as f64).sqrt();
             if (mean - want).abs() > z * se {
@@ -184,7 +233,6 @@ fn check_against_theory(
             }
         }
     }
-    Verdict { failures, checks }
 }
 
 fn spec(filter: FilterVariant, integrator: Settings) -> RunSpec {
