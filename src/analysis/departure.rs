@@ -178,63 +178,71 @@ fn mean_se(x: &[f64]) -> (f64, f64) {
 /// runs), or none when a run's channel does not vary (no ln-ratio can be taken).
 type Moments = (f64, f64, f64, f64, usize);
 
-/// Paired (common random numbers): the per-replicate ln variance ratios and mean
-/// differences, the runs both cells completed.
-fn paired_moments(
-    d: &DepartureData,
-    a: &BTreeMap<u64, &RunSummary>,
-    b: &BTreeMap<u64, &RunSummary>,
-    ch: &str,
-) -> Option<Moments> {
-    let stat = |r: &RunSummary| r.stats.get(ch).copied();
-    let pairs: Vec<((f64, f64), (f64, f64))> = a
-        .iter()
-        .filter_map(|(rep, ra)| Some((stat(ra)?, stat(b.get(rep)?)?)))
-        .collect();
-    if !pairs
-        .iter()
-        .all(|(x, y)| varies(x.1, x.0, d.n_samples) && varies(y.1, y.0, d.n_samples))
-    {
-        return None;
-    }
-    let lv: Vec<f64> = pairs.iter().map(|(x, y)| (x.1 / y.1).ln()).collect();
-    let dm: Vec<f64> = pairs.iter().map(|(x, y)| x.0 - y.0).collect();
-    let (l, ls) = mean_se(&lv);
-    let (m, ms) = mean_se(&dm);
-    Some((l, ls, m, ms, pairs.len()))
+/// Channel `ch` of a nonlinear cell's completed runs `a` and its twin's `b`, by
+/// replicate.
+struct Twins<'a, 'b> {
+    d: &'b DepartureData<'a>,
+    a: BTreeMap<u64, &'a RunSummary>,
+    b: BTreeMap<u64, &'a RunSummary>,
+    ch: &'b str,
 }
 
-/// Independent cells: each cell's mean ln variance and mean, their differences with
-/// the SEs combined, n the smaller cell's runs.
-fn unpaired_moments(
-    d: &DepartureData,
-    a: &BTreeMap<u64, &RunSummary>,
-    b: &BTreeMap<u64, &RunSummary>,
-    ch: &str,
-) -> Option<Moments> {
-    let stat = |r: &RunSummary| r.stats.get(ch).copied();
-    let col = |c: &BTreeMap<u64, &RunSummary>, f: fn((f64, f64)) -> f64| -> Vec<f64> {
-        c.values().filter_map(|r| stat(r)).map(f).collect()
-    };
-    if !a
-        .values()
-        .chain(b.values())
-        .filter_map(|r| stat(r))
-        .all(|s| varies(s.1, s.0, d.n_samples))
-    {
-        return None;
+impl Twins<'_, '_> {
+    /// (mean, variance) of the channel in run `r`.
+    fn stat(&self, r: &RunSummary) -> Option<(f64, f64)> {
+        r.stats.get(self.ch).copied()
     }
-    let (la, lsa) = mean_se(&col(a, |s| s.1.ln()));
-    let (lb, lsb) = mean_se(&col(b, |s| s.1.ln()));
-    let (ma, msa) = mean_se(&col(a, |s| s.0));
-    let (mb, msb) = mean_se(&col(b, |s| s.0));
-    Some((
-        la - lb,
-        lsa.hypot(lsb),
-        ma - mb,
-        msa.hypot(msb),
-        a.len().min(b.len()),
-    ))
+
+    /// Paired (common random numbers): the per-replicate ln variance ratios and mean
+    /// differences, the runs both cells completed.
+    fn paired_moments(&self) -> Option<Moments> {
+        let (d, a, b) = (self.d, &self.a, &self.b);
+        let stat = |r: &RunSummary| self.stat(r);
+        let pairs: Vec<((f64, f64), (f64, f64))> = a
+            .iter()
+            .filter_map(|(rep, ra)| Some((stat(ra)?, stat(b.get(rep)?)?)))
+            .collect();
+        if !pairs
+            .iter()
+            .all(|(x, y)| varies(x.1, x.0, d.n_samples) && varies(y.1, y.0, d.n_samples))
+        {
+            return None;
+        }
+        let lv: Vec<f64> = pairs.iter().map(|(x, y)| (x.1 / y.1).ln()).collect();
+        let dm: Vec<f64> = pairs.iter().map(|(x, y)| x.0 - y.0).collect();
+        let (l, ls) = mean_se(&lv);
+        let (m, ms) = mean_se(&dm);
+        Some((l, ls, m, ms, pairs.len()))
+    }
+
+    /// Independent cells: each cell's mean ln variance and mean, their differences with
+    /// the SEs combined, n the smaller cell's runs.
+    fn unpaired_moments(&self) -> Option<Moments> {
+        let (d, a, b) = (self.d, &self.a, &self.b);
+        let stat = |r: &RunSummary| self.stat(r);
+        let col = |c: &BTreeMap<u64, &RunSummary>, f: fn((f64, f64)) -> f64| -> Vec<f64> {
+            c.values().filter_map(|r| stat(r)).map(f).collect()
+        };
+        if !a
+            .values()
+            .chain(b.values())
+            .filter_map(|r| stat(r))
+            .all(|s| varies(s.1, s.0, d.n_samples))
+        {
+            return None;
+        }
+        let (la, lsa) = mean_se(&col(a, |s| s.1.ln()));
+        let (lb, lsb) = mean_se(&col(b, |s| s.1.ln()));
+        let (ma, msa) = mean_se(&col(a, |s| s.0));
+        let (mb, msb) = mean_se(&col(b, |s| s.0));
+        Some((
+            la - lb,
+            lsa.hypot(lsb),
+            ma - mb,
+            msa.hypot(msb),
+            a.len().min(b.len()),
+        ))
+    }
 }
 
 /// The mean PSD of `ch` over the replicates `reps` of `cell` (none without any).
@@ -257,13 +265,18 @@ fn mean_psd(d: &DepartureData, reps: Vec<u64>, cell: u64, ch: &str) -> Option<Ve
 }
 
 fn departure(d: &DepartureData, nl: u64, lin: u64, ch: &str) -> Option<Departure> {
-    let a = completed_by_replicate(d, nl);
-    let b = completed_by_replicate(d, lin);
-    let (lvr, lvr_se, md, md_se, n) = if d.common_random_numbers {
-        paired_moments(d, &a, &b, ch)?
-    } else {
-        unpaired_moments(d, &a, &b, ch)?
+    let twins = Twins {
+        d,
+        a: completed_by_replicate(d, nl),
+        b: completed_by_replicate(d, lin),
+        ch,
     };
+    let (lvr, lvr_se, md, md_se, n) = if d.common_random_numbers {
+        twins.paired_moments()?
+    } else {
+        twins.unpaired_moments()?
+    };
+    let (a, b) = (twins.a, twins.b);
     // Paired: the PSDs of the replicates both cells completed; else each cell's own.
     let reps = |own: &BTreeMap<u64, &RunSummary>, other: &BTreeMap<u64, &RunSummary>| -> Vec<u64> {
         own.keys()
