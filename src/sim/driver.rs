@@ -140,18 +140,8 @@ impl Aircraft<'_> {
     /// `air_path_m`: the run's z[[`AIR_PATH`]] (the distance flown through the air, in
     /// runs whose von Kármán filters vary with the airspeed; unused otherwise).
     pub(super) fn held(&mut self, k: u64, t: f64, air_path_m: f64) {
-        self.held_with(k, t, air_path_m, None);
-    }
-    /// [`Aircraft::held`] with the von Kármán modes' decays given (lanes share them).
-    pub(super) fn held_with(
-        &mut self,
-        k: u64,
-        t: f64,
-        air_path_m: f64,
-        decay: Option<&super::turb::Decays>,
-    ) {
         if let Some(tb) = self.turb.as_mut() {
-            tb.held_with(k, t, air_path_m, decay);
+            tb.held(k, t, air_path_m);
         }
     }
     /// `air_path_m` as in [`Aircraft::held`].

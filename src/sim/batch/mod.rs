@@ -307,17 +307,8 @@ impl Plant<NB> for Batch<'_> {
     // The lanes never run filters that read the air path (only the airspeed-varying
     // von Kármán filters do, and they are not batched), so it is passed as zero.
     fn held(&mut self, k: u64, t: f64, _z: &ZB) {
-        // von Kármán: every lane's modes decay alike to t (one set of filters, one
-        // segment start): the exponentials once, from lane 0's filters.
-        let decay = self.vk_states.and(
-            self.lanes[0]
-                .turb
-                .as_ref()
-                .and_then(|tb| tb.vk_held_constant())
-                .map(|vk| vk.decays(t)),
-        );
         for a in &mut self.lanes {
-            a.held_with(k, t, 0.0, decay.as_ref());
+            a.held(k, t, 0.0);
         }
         if self.vk_states.is_some() {
             self.gather_vk_states();

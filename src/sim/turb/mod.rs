@@ -12,8 +12,8 @@ mod rot;
 
 use crate::turbulence::von_karman::{sqrt_psd, ModalFilter, MAX_STATES};
 use modal::VkDiscrete;
+pub(super) use modal::VonKarman;
 pub(super) use modal::AIR_PATH;
-pub(super) use modal::{Decays, VonKarman};
 use nalgebra::DMatrix;
 use rot::{RotDiscrete, Rotational};
 
@@ -339,16 +339,9 @@ impl Turb {
         out
     }
 
-    /// [`Turb::held_with`] computing the decays itself.
-    #[cfg(test)]
-    pub(super) fn held(&mut self, k: u64, t: f64, air_path_m: f64) {
-        self.held_with(k, t, air_path_m, None);
-    }
-
     /// Held noise / discrete: the sample for the segment starting at sample k (at time
-    /// `t`, air path `air_path_m`: z[[`AIR_PATH`]]); the von Kármán modes' decays to t
-    /// given or (`None`) computed (runs in lanes share them, [`VonKarman::decays`]).
-    pub(super) fn held_with(&mut self, k: u64, t: f64, air_path_m: f64, decay: Option<&Decays>) {
+    /// `t`, air path `air_path_m`: z[[`AIR_PATH`]]).
+    pub(super) fn held(&mut self, k: u64, t: f64, air_path_m: f64) {
         if let Some(gn) = self.gen.as_mut() {
             if k > 0 {
                 gn.g = gn.g_next;
@@ -377,7 +370,7 @@ impl Turb {
                     }
                     return;
                 }
-                vk.advance(vk.clock(t, air_path_m), self.w, decay);
+                vk.advance(vk.clock(t, air_path_m), self.w);
             }
             let s = 1.0 / self.spec.noise_dt_s.sqrt();
             for a in 0..3 {
@@ -406,7 +399,7 @@ impl Turb {
             _ => 1.0,
         };
         if let Some(vk) = self.vk.as_mut() {
-            vk.advance(vk.clock(t, air_path_m), self.w, None);
+            vk.advance(vk.clock(t, air_path_m), self.w);
         }
         self.var_w = s * s;
         for a in 0..3 {
@@ -427,7 +420,6 @@ impl Turb {
     /// The von Kármán filters with their states, when the run has constant ones
     /// (neither airspeed-varying nor discrete): what the adaptive lanes evaluate per
     /// lane ([`super::batch`]).
-    #[inline]
     pub(in crate::sim) fn vk_constant(&self) -> Option<&VonKarman> {
         let vk = self.vk.as_ref()?;
         (vk.disc.is_none() && !vk.varying).then_some(vk)
@@ -435,7 +427,6 @@ impl Turb {
 
     /// [`Turb::vk_constant`] driven by held noise: what the fixed-step lanes evaluate
     /// together, the exponentials shared ([`super::batch`]).
-    #[inline]
     pub(in crate::sim) fn vk_held_constant(&self) -> Option<&VonKarman> {
         self.vk_constant()
             .filter(|_| self.spec.noise == NoiseMode::Held)

@@ -30,9 +30,6 @@ pub(in crate::sim) struct VonKarman {
     pub(in crate::sim) v0: f64,
 }
 
-/// The decays of every axis' modes over one advance ([`VonKarman::decays`]).
-pub(in crate::sim) type Decays = [[f64; MAX_STATES]; 3];
-
 /// In von Kármán runs the Dryden filters' slots z[12..17] are unused; with the
 /// airspeed-varying filter z[12] integrates the distance flown through the air,
 /// ṡ = V [m] (the filters' clock, [`VonKarman`]).
@@ -142,37 +139,20 @@ impl VonKarman {
     }
 
     /// The modal states at the start of the segment in force, per axis.
-    #[inline]
     pub(in crate::sim) fn states(&self) -> &[[f64; MAX_STATES]; 3] {
         &self.xi
     }
 
-    /// Advance every state to clock `theta` under the noise `w` in force; the decays
-    /// e^(−ω_i (θ − θ₀)) taken from `decay` when given ([`VonKarman::decays`], shared by
-    /// runs in lanes), else computed.
-    pub(super) fn advance(&mut self, theta: f64, w: [f64; 3], decay: Option<&Decays>) {
+    /// Advance every state to clock `theta` under the noise `w` in force.
+    pub(super) fn advance(&mut self, theta: f64, w: [f64; 3]) {
         let tau = theta - self.t0;
         for a in 0..3 {
             let f = &self.f[a];
             for i in 0..f.n {
-                let e = decay.map_or_else(|| (-f.omega[i] * tau).exp(), |d| d[a][i]);
-                self.xi[a][i] = w[a] + (self.xi[a][i] - w[a]) * e;
+                self.xi[a][i] = w[a] + (self.xi[a][i] - w[a]) * (-f.omega[i] * tau).exp();
             }
         }
         self.t0 = theta;
-    }
-
-    /// The decays e^(−ω_i (θ − θ₀)) of every mode to clock `theta`, as
-    /// [`VonKarman::advance`] computes them.
-    pub(in crate::sim) fn decays(&self, theta: f64) -> Decays {
-        let tau = theta - self.t0;
-        let mut d = [[0.0; MAX_STATES]; 3];
-        for (a, f) in self.f.iter().enumerate() {
-            for i in 0..f.n {
-                d[a][i] = (-f.omega[i] * tau).exp();
-            }
-        }
-        d
     }
 }
 
