@@ -49,14 +49,13 @@ impl Batch<'_> {
         let mut u: [T; 12] = std::array::from_fn(|k| T::from(us[k]));
         let mut dxf = [T::splat(0.0); 5];
         if let (Some(tb), Some(w)) = (&a0.turb, w) {
-            let (dx, g, gd) = match tb.vk_constant() {
+            let (dx, g, gd) = if self.vk_own_time {
                 // von Kármán: each lane's modal filters at its own time, as alone (the
                 // states are not in z: no derivatives there).
-                Some(_) => {
-                    let (g, gd) = self.vk_lane_times(t, w);
-                    ([T::splat(0.0); 5], g, gd)
-                }
-                None => continuous_filters(&tb.c0, w, xf),
+                let (g, gd) = self.vk_lane_times(t, w);
+                ([T::splat(0.0); 5], g, gd)
+            } else {
+                continuous_filters(&tb.c0, w, xf)
             };
             dxf = dx;
             for a in 0..3 {

@@ -98,16 +98,34 @@ struct Batch<'a> {
     /// von Kármán cells: the lanes' modal states at the start of the segment in force,
     /// lane-major per axis and mode (gathered once a noise sample, read every stage).
     vk_states: Option<[[[f64; LANES]; MAX_STATES]; 3]>,
+    /// Adaptive von Kármán cells: each lane evaluates its own filters at its own time
+    /// (decided once for the batch, not at every evaluation).
+    vk_own_time: bool,
 }
 
 impl<'a> Batch<'a> {
+    /// The fixed-step batch of `lanes`.
     fn new(lanes: Vec<Aircraft<'a>>) -> Self {
         let mut b = Batch {
             lanes,
             vk_states: None,
+            vk_own_time: false,
         };
         b.gather_vk_states();
         b
+    }
+
+    /// The adaptive batch of `lanes` (each lane at its own time).
+    fn adaptive(lanes: Vec<Aircraft<'a>>) -> Self {
+        let vk_own_time = lanes[0]
+            .turb
+            .as_ref()
+            .is_some_and(|tb| tb.vk_constant().is_some());
+        Batch {
+            lanes,
+            vk_states: None,
+            vk_own_time,
+        }
     }
 
     /// The lanes' von Kármán states side by side (after every noise sample).
@@ -190,15 +208,16 @@ impl Batch<'_> {
         let (mut g, mut gd, mut dx_filters) = ([zero; 3], [zero; 3], None);
         if let (Some(tb), Some(w)) = (&a0.turb, w) {
             let dx;
-            (dx, g, gd) = match (tb.vk_held_constant(), &self.vk_states) {
-                (Some(vk), Some(xi)) => {
+            (dx, g, gd) = match &self.vk_states {
+                Some(xi) => {
+                    let vk = tb.vk_held_constant().expect("gathered: von Kármán lanes");
                     // The modal filters' states are not in z: no derivatives there.
                     for a in 0..3 {
                         (g[a], gd[a]) = vk.eval_lanes(a, t, w[a], &xi[a]);
                     }
                     ([zero; 5], g, gd)
                 }
-                _ => continuous_filters(&tb.c0, w, xf),
+                None => continuous_filters(&tb.c0, w, xf),
             };
             dx_filters = Some(dx);
             for a in 0..3 {
@@ -432,7 +451,7 @@ fn simulate_lanes(specs: &[RunSpec], trim_point: &TrimPoint) -> Result<(Vec<RunO
             z0[l] = zl;
             lanes.push(a);
         }
-        let mut sys = Batch::new(lanes);
+        let mut sys = Batch::adaptive(lanes);
         return Ok((
             integrate_adaptive_lanes(specs, &mut sys, z0, trim_point)?,
             true,
