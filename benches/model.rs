@@ -2,8 +2,8 @@
 //! Each bench checks its result, so a fast-but-wrong change fails.
 
 use beaver_mc::linearize::linearize;
-use beaver_mc::model::real::F64x4;
 use beaver_mc::model::{Beaver, Vec12};
+use beaver_mc::numerics::F64x4;
 use beaver_mc::trim::{trim, TrimSpec};
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 

@@ -4,8 +4,8 @@
 use beaver_mc::campaign::{execute, Campaign, ExecOptions, Shard};
 use beaver_mc::integrate::{Method, Settings};
 use beaver_mc::sim::{simulate_from, RunOutput, RunSpec, Status, CHANNELS};
-use beaver_mc::stats::{Welch, WelchConfig};
 use beaver_mc::trim::trim;
+use beaver_mc::welch::{Welch, WelchConfig};
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 
 /// The run completed with a plausible gust intensity (fast-but-wrong fails); then the

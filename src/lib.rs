@@ -93,9 +93,11 @@ pub mod integrate;
 pub mod linearize;
 pub mod model;
 pub mod names;
+pub mod numerics;
 pub mod sim;
 pub mod stats;
 pub mod trim;
 pub mod turbulence;
+pub mod welch;
 
 pub use error::Error;

@@ -33,18 +33,21 @@ pub trait Named: Sized + Copy + 'static {
     }
 }
 
-/// Serialise a value as its user-facing name (serde `serialize_with`), so outputs spell
-/// it as users write it.
-pub fn serialize_name<T: Named, S: serde::Serializer>(
-    v: &T,
-    s: S,
-) -> std::result::Result<S::Ok, S::Error> {
-    s.serialize_str(v.name())
-}
-
-/// Implements [`Named`], `FromStr` and `Display` for an enum from its name table.
+/// Implements [`Named`], `FromStr`, `Display` and serde's `Serialize`/`Deserialize` for
+/// an enum from its name table, written next to the enum: the one place a value's
+/// user-facing name is spelt (campaign files, CLI, dataset columns, manifests, JSON).
+/// `@no_from_str` leaves `FromStr` to the enum (a message of its own).
 macro_rules! named {
     ($t:ty, $what:literal { $($v:ident => $n:literal),* $(,)? }) => {
+        $crate::names::named!(@no_from_str $t, $what { $($v => $n),* });
+        impl std::str::FromStr for $t {
+            type Err = $crate::error::Error;
+            fn from_str(s: &str) -> $crate::error::Result<Self> {
+                <$t as $crate::names::Named>::from_name($what, s)
+            }
+        }
+    };
+    (@no_from_str $t:ty, $what:literal { $($v:ident => $n:literal),* $(,)? }) => {
         impl $crate::names::Named for $t {
             const ALL: &'static [Self] = &[$(<$t>::$v),*];
             fn name(self) -> &'static str {
@@ -57,67 +60,55 @@ macro_rules! named {
                 $crate::names::Named::name(self)
             }
         }
-        impl std::str::FromStr for $t {
-            type Err = $crate::error::Error;
-            fn from_str(s: &str) -> $crate::error::Result<Self> {
-                <$t as $crate::names::Named>::from_name($what, s)
-            }
-        }
         impl std::fmt::Display for $t {
             fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
                 // `pad`, so a width in a format string is honoured.
                 f.pad($crate::names::Named::name(*self))
             }
         }
+        impl serde::Serialize for $t {
+            fn serialize<S: serde::Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {
+                s.serialize_str($crate::names::Named::name(*self))
+            }
+        }
+        impl<'de> serde::Deserialize<'de> for $t {
+            fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+                let s = <String as serde::Deserialize>::deserialize(d)?;
+                <$t as $crate::names::Named>::from_name($what, &s).map_err(serde::de::Error::custom)
+            }
+        }
     };
 }
-
-use crate::integrate::{Method, MinStepPolicy};
-use crate::sim::{FilterStart, FilterVariant, ModelKind, NoiseMode};
-use crate::turbulence::Spectrum;
-use crate::turbulence::{LengthConvention, Preset, Severity};
-
-named!(FilterVariant, "filter" {
-    Constant => "constant", Varying => "varying", Discrete => "discrete",
-    Hdbk1797Discrete => "hdbk-1797-discrete", JsbsimTustin => "jsbsim-tustin",
-    ForwardEuler => "forward-euler",
-});
-named!(NoiseMode, "noise" { Held => "held", PerStep => "per-step", PerStepScaled => "per-step-scaled" });
-named!(Spectrum, "spectrum" { Dryden => "dryden", VonKarman => "von-karman" });
-named!(ModelKind, "model" { Nonlinear => "nonlinear", Linear => "linear" });
-named!(FilterStart, "start" { Stationary => "stationary", Zero => "zero" });
-named!(MinStepPolicy, "min_step_policy" { Accept => "accept", Fail => "fail" });
-named!(LengthConvention, "length_convention" { Mil8785c => "mil-f-8785c", Mil1797 => "mil-hdbk-1797" });
-named!(Severity, "severity" { Light => "light", Moderate => "moderate", Severe => "severe" });
-named!(Preset, "turbulence" {
-    None => "none", Oloop2 => "oloop2", Custom => "custom",
-    Light => "light", Moderate => "moderate", Severe => "severe", Cs25Design => "cs25-design",
-});
-
-// Methods keep their own `FromStr` ("unknown method …"); their names are listed here.
-impl Named for Method {
-    const ALL: &'static [Self] = &Method::ALL;
-    fn name(self) -> &'static str {
-        Method::name(self)
-    }
-}
+pub(crate) use named;
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::integrate::{Method, MinStepPolicy};
+    use crate::sim::{FilterStart, FilterVariant, ModelKind, NoiseMode, Status};
+    use crate::turbulence::{LengthConvention, Preset, Severity, Spectrum};
 
-    /// Serde's names (the run spec's JSON) and the user-facing names agree where both
-    /// exist, and every name parses back to its value.
+    /// Every enumerated setting: its name parses back to it, serde writes the name (the
+    /// run spec's JSON, manifests) and reads it back, and an unknown name is refused by
+    /// both with the list of names.
     #[test]
     fn names_round_trip() {
-        fn check<T: Named + PartialEq + std::fmt::Debug + std::str::FromStr>()
+        fn check<T>()
         where
+            T: Named + PartialEq + std::fmt::Debug + std::str::FromStr,
+            T: serde::Serialize + serde::de::DeserializeOwned,
             T::Err: std::fmt::Debug,
         {
+            assert!(!T::ALL.is_empty());
             for v in T::ALL {
                 assert_eq!(v.name().parse::<T>().unwrap(), *v);
+                let json = serde_json::to_value(v).unwrap();
+                assert_eq!(json, v.name());
+                assert_eq!(serde_json::from_value::<T>(json).unwrap(), *v);
             }
             assert!("no-such-name".parse::<T>().is_err());
+            let e = serde_json::from_value::<T>("no-such-name".into()).unwrap_err();
+            assert!(e.to_string().contains(T::ALL[0].name()), "{e}");
         }
         check::<FilterVariant>();
         check::<NoiseMode>();
@@ -128,13 +119,20 @@ mod tests {
         check::<Preset>();
         check::<Method>();
         check::<ModelKind>();
-        for v in NoiseMode::ALL {
-            assert_eq!(serde_json::to_value(v).unwrap(), v.name());
-        }
+        check::<Spectrum>();
+        check::<Status>();
+        // The names users write, where serde's kebab-case once spelt them otherwise.
+        assert_eq!(LengthConvention::Mil8785c.name(), "mil-f-8785c");
+        assert_eq!(
+            serde_json::to_value(LengthConvention::Mil1797).unwrap(),
+            "mil-hdbk-1797"
+        );
         let e = "fancy".parse::<FilterVariant>().unwrap_err().to_string();
         assert!(
             e.contains("unknown value 'fancy', expected one of constant, varying, discrete"),
             "{e}"
         );
+        let e = "fancy".parse::<Method>().unwrap_err().to_string();
+        assert!(e.contains("unknown method 'fancy'"), "{e}");
     }
 }

@@ -10,7 +10,7 @@ fn main() {
     let with_psd = std::env::args().skip(2).any(|a| a == "psd");
     let rk45 = std::env::args().skip(2).any(|a| a == "rk45");
     let mut welch =
-        beaver_mc::stats::Welch::new(beaver_mc::stats::WelchConfig::half_overlap(1024)).unwrap();
+        beaver_mc::welch::Welch::new(beaver_mc::welch::WelchConfig::half_overlap(1024)).unwrap();
     let mut psd = vec![0.0; 513];
     let n: usize = std::env::args()
         .nth(1)

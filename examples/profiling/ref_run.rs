@@ -9,7 +9,7 @@ fn main() {
     // reference-run bench does.
     let with_psd = std::env::args().nth(2).as_deref() == Some("psd");
     let mut welch =
-        beaver_mc::stats::Welch::new(beaver_mc::stats::WelchConfig::half_overlap(1024)).unwrap();
+        beaver_mc::welch::Welch::new(beaver_mc::welch::WelchConfig::half_overlap(1024)).unwrap();
     let mut psd = vec![0.0; 513];
     let n: usize = std::env::args()
         .nth(1)

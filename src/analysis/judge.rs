@@ -15,13 +15,13 @@ use crate::error::{Error, Result};
 use crate::sim::{FilterStart, FilterVariant, GUST_CHANNELS};
 use crate::stats::ensemble::{compare, CellSeries, Reference, Startup, Tolerances};
 use crate::stats::response::{is_response_channel, ResponseModel};
-use crate::stats::Welch;
 use crate::trim::TrimPoint;
 use crate::turbulence::per_step::{sample_variance, PerStepProcess};
 use crate::turbulence::rotational::{filter_state_space, RotAxis};
 use crate::turbulence::spectra::autocovariance;
 use crate::turbulence::von_karman::{self, ModalFilter};
 use crate::turbulence::{Axis, Spectrum};
+use crate::welch::Welch;
 use std::collections::BTreeMap;
 
 /// Largest |ln(filter/exact)| a von Kármán cell's filters may have over the drawn bins

@@ -10,13 +10,13 @@ use crate::error::{Error, Result};
 use crate::sim::FilterStart;
 use crate::sim::Spectrum;
 use crate::stats::response::{is_response_channel, ResponseModel};
-use crate::stats::Welch;
 use crate::trim::TrimPoint;
 use crate::turbulence::per_step::{sample_variance, PerStepProcess};
 use crate::turbulence::rotational::{self, RotAxis};
 use crate::turbulence::spectra::{psd_per_hz, sampled_autocovariance};
 use crate::turbulence::von_karman::{self, ModalFilter};
 use crate::turbulence::{Axis, DrydenParams};
+use crate::welch::Welch;
 use std::collections::BTreeMap;
 
 /// The theory of one gust channel of a cell.

@@ -16,8 +16,8 @@ use crate::dataset::staging::clean_block;
 use crate::dataset::{committed_blocks, BlockMarker};
 use crate::error::{Error, Result};
 use crate::sim::{simulate_from, RunOutput, RunSpec, Status, CHANNELS};
-use crate::stats::{Welch, WelchConfig};
 use crate::trim::TrimPoint;
+use crate::welch::{Welch, WelchConfig};
 use rayon::prelude::*;
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::PathBuf;
@@ -170,7 +170,7 @@ fn run_chunk(
 ) -> Result<Vec<RunRecord>> {
     let runs: Vec<_> = run_indices.iter().map(|&ri| c.run(ri)).collect();
     let cell = runs[0].0.cell_index;
-    let lanes = crate::model::real::LANES;
+    let lanes = crate::numerics::LANES;
     let tp = match &trims[cell as usize] {
         Ok(tp)
             if run_indices.len() == lanes
@@ -281,7 +281,7 @@ impl Workers<'_> {
         }
         let chunks: Vec<&[u64]> = by_cell
             .values()
-            .flat_map(|group| group.chunks(crate::model::real::LANES))
+            .flat_map(|group| group.chunks(crate::numerics::LANES))
             .collect();
         let done: Vec<Option<Result<Vec<RunRecord>>>> = chunks
             .par_iter()

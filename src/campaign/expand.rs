@@ -36,7 +36,6 @@ pub struct Cell {
     /// Flight-path angle [rad].
     pub gamma_rad: f64,
     /// Turbulence preset (`none`, `oloop2`, `custom`, `light`, `moderate`, `severe`).
-    #[serde(serialize_with = "crate::names::serialize_name")]
     pub turbulence: Preset,
     /// Resolved σu [m/s].
     pub sigma_u_mps: f64,
@@ -51,31 +50,23 @@ pub struct Cell {
     /// Resolved Lw [m] (MIL-F-8785C).
     pub length_w_m: f64,
     /// Convention the lengths were given in.
-    #[serde(serialize_with = "crate::names::serialize_name")]
     pub length_convention: LengthConvention,
     /// Filter variant.
-    #[serde(serialize_with = "crate::names::serialize_name")]
     pub filter: FilterVariant,
     /// Noise mode.
-    #[serde(serialize_with = "crate::names::serialize_name")]
     pub noise: NoiseMode,
     /// Noise sample time [s].
     pub noise_dt_s: f64,
     /// Filter start.
-    #[serde(serialize_with = "crate::names::serialize_name")]
     pub start: FilterStart,
     /// Spectrum (Dryden: not serialised, so manifests of earlier campaigns are unchanged).
-    #[serde(
-        serialize_with = "crate::names::serialize_name",
-        skip_serializing_if = "Spectrum::is_dryden"
-    )]
+    #[serde(skip_serializing_if = "Spectrum::is_dryden")]
     pub spectrum: Spectrum,
     /// Rotational gusts (off: not serialised, so manifests of earlier campaigns are
     /// unchanged).
     #[serde(skip_serializing_if = "std::ops::Not::not")]
     pub rotational: bool,
     /// Integrator.
-    #[serde(serialize_with = "crate::names::serialize_name")]
     pub integrator: Method,
     /// Relative tolerance.
     pub rtol: f64,
@@ -88,7 +79,6 @@ pub struct Cell {
     /// Fixed step [s] (fixed-step methods; NaN otherwise).
     pub step_s: f64,
     /// Policy at min_step.
-    #[serde(serialize_with = "crate::names::serialize_name")]
     pub min_step_policy: MinStepPolicy,
     /// Fixed states (none: not serialised).
     #[serde(skip_serializing_if = "FixedStates::is_empty")]

@@ -34,7 +34,7 @@ mod trims;
 
 use crate::error::{Error, Result};
 use crate::sim::RunSpec;
-use crate::stats::WelchConfig;
+use crate::welch::WelchConfig;
 use expand::Cell;
 use sha2::{Digest, Sha256};
 use spec::{CampaignSpec, TimeseriesSetting};

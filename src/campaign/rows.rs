@@ -4,7 +4,7 @@
 use super::Campaign;
 use crate::dataset::schema::RunRecord;
 use crate::sim::{RunOutput, Status, GUST_CHANNELS, ROT_CHANNELS};
-use crate::stats::Welch;
+use crate::welch::Welch;
 
 /// Statistics of a recorded channel after the warm-up: mean, variance (about the
 /// mean, 1/n), min, max. NaN when nothing was recorded.

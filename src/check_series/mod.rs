@@ -21,9 +21,9 @@ pub mod plot;
 
 use crate::error::{require_positive, Error, Result};
 use crate::stats::ensemble::{compare, CellSeries, CellVerdict, Reference, Tolerances};
-use crate::stats::{Welch, WelchConfig};
 use crate::turbulence::spectra::{psd_per_hz, sampled_autocovariance, SampledModel};
 use crate::turbulence::{von_karman, Axis, DrydenParams, LengthConvention};
+use crate::welch::{Welch, WelchConfig};
 use std::path::Path;
 
 pub use input::{read_records, Records};
@@ -131,7 +131,6 @@ pub struct SeriesCheck {
     /// Sampled process of the theory.
     pub sampling: Sampling,
     /// Convention of the given lengths.
-    #[serde(serialize_with = "crate::names::serialize_name")]
     pub length_convention: LengthConvention,
     /// Sample rate [Hz].
     pub fs_hz: f64,

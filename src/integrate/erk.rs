@@ -6,7 +6,7 @@ use super::tableau::{self, ConstTableau, Tableau};
 use super::{
     all_finite, eval, EmbeddedStages, FixedStages, Method, Settings, Stats, StepError, System,
 };
-use crate::model::real::{Lanes, Real, LANES};
+use crate::numerics::{Lanes, Real, LANES};
 use nalgebra::SVector;
 
 /// A right-hand side on state arrays, for [`rk_stages_array`]. Implementations mark

@@ -4,8 +4,7 @@
 use crate::error::{Error, Result};
 
 /// Integration method (names as in campaign files and on the CLI).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "kebab-case")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Method {
     /// Forward Euler, fixed step.
     Euler,
@@ -23,6 +22,12 @@ pub enum Method {
     Gear,
 }
 
+// Methods keep their own `FromStr` ("unknown method …").
+crate::names::named!(@no_from_str Method, "integrator" {
+    Euler => "euler", Rk4 => "rk4", Rk23 => "rk23", Rk45 => "rk45",
+    Rk45Fehlberg => "rk45-fehlberg", Adams => "adams", Gear => "gear",
+});
+
 impl Method {
     /// All methods, in documentation order.
     pub const ALL: [Method; 7] = [
@@ -34,27 +39,9 @@ impl Method {
         Method::Adams,
         Method::Gear,
     ];
-    /// The name used in campaign files and on the CLI.
-    pub fn name(self) -> &'static str {
-        match self {
-            Method::Euler => "euler",
-            Method::Rk4 => "rk4",
-            Method::Rk23 => "rk23",
-            Method::Rk45 => "rk45",
-            Method::Rk45Fehlberg => "rk45-fehlberg",
-            Method::Adams => "adams",
-            Method::Gear => "gear",
-        }
-    }
     /// Fixed-step methods take `step`; the others are adaptive.
     pub fn is_fixed_step(self) -> bool {
         matches!(self, Method::Euler | Method::Rk4)
-    }
-}
-
-impl std::fmt::Display for Method {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.name())
     }
 }
 
@@ -77,8 +64,7 @@ impl std::str::FromStr for Method {
 }
 
 /// What to do when the controller wants a step below `min_step`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "kebab-case")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum MinStepPolicy {
     /// Take the step at `min_step` regardless of the error, and count it (Simulink).
     #[default]
@@ -86,6 +72,8 @@ pub enum MinStepPolicy {
     /// Stop with [`StepError::StepSizeTooSmall`].
     Fail,
 }
+
+crate::names::named!(MinStepPolicy, "min_step_policy" { Accept => "accept", Fail => "fail" });
 
 /// Integrator settings.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]

@@ -50,7 +50,7 @@ pub fn density_gravity(h_m: f64) -> (f64, f64) {
 /// g(H) as [`gravity`]; ρ(H) from [`DensityTable`] (1.7 ulp of the exact formula at
 /// worst, see there), lane i equal to the `f64` result of lane i's H bit for bit.
 #[inline(always)]
-pub fn density_gravity_t<T: super::real::Real>(h_m: T) -> (T, T) {
+pub fn density_gravity_t<T: crate::numerics::Real>(h_m: T) -> (T, T) {
     let k = T::splat(R_EARTH_M) / (h_m + R_EARTH_M);
     let g = T::splat(G0_MPS2) * k * k;
     (DENSITY_TABLE.density(h_m), g)
@@ -63,7 +63,10 @@ pub fn density_gravity_t<T: super::real::Real>(h_m: T) -> (T, T) {
 pub fn density_exact(h_m: f64) -> f64 {
     let t = T0_K - h_m * LAPSE_K_PER_M;
     let g = gravity(h_m);
-    RHO_REF * super::trig::exp((g * INV_LAMBDA_R - 1.0) * super::trig::ln(t * INV_T0))
+    RHO_REF
+        * crate::numerics::trig::exp(
+            (g * INV_LAMBDA_R - 1.0) * crate::numerics::trig::ln(t * INV_T0),
+        )
 }
 
 const RHO_REF: f64 = P0_PA / (R_AIR * T0_K);
@@ -81,11 +84,11 @@ fn node_density(h_m: f64) -> f64 {
     use dd::Dd;
     let t = Dd::from(T0_K).add(Dd::prod(-LAPSE_K_PER_M, h_m));
     let x = t.div(Dd::from(T0_K));
-    let ln_x = Dd::sum(super::trig::ln(x.hi), x.lo / x.hi);
+    let ln_x = Dd::sum(crate::numerics::trig::ln(x.hi), x.lo / x.hi);
     let k = Dd::from(R_EARTH_M).div(Dd::from(R_EARTH_M + h_m));
     let e = Dd::from(G0_MPS2).mul(k.mul(k)).div(Dd::from(LAMBDA_R));
     let y = e.add(Dd::from(-1.0)).mul(ln_x);
-    let ey = super::trig::exp(y.hi);
+    let ey = crate::numerics::trig::exp(y.hi);
     let ey = Dd::sum(ey, ey * y.lo);
     let rho_ref = Dd::from(P0_PA).div(Dd::prod(R_AIR, T0_K));
     rho_ref.mul(ey).hi
@@ -212,7 +215,7 @@ impl DensityTable {
             .map(|i| {
                 let h = Self::H_MIN_M + i as f64 * Self::SPACING_M;
                 let t = T0_K - h * LAPSE_K_PER_M;
-                let ln_x = super::trig::ln(t * INV_T0);
+                let ln_x = crate::numerics::trig::ln(t * INV_T0);
                 let e_i = gravity(h) * INV_LAMBDA_R;
                 let a = LAPSE_K_PER_M / t;
                 let b = 1.0 / (R_EARTH_M + h);
@@ -250,7 +253,7 @@ impl DensityTable {
     /// ρ at altitude `h_m` (each lane's): the polynomial of the nearest node in δ =
     /// H − H_i; off the grid (or H not a number), [`density_exact`].
     #[inline(always)]
-    pub fn density<T: super::real::Real>(&self, h_m: T) -> T {
+    pub fn density<T: crate::numerics::Real>(&self, h_m: T) -> T {
         let fi = Self::position(h_m);
         if fi.all_lanes(Self::on_grid) {
             self.polynomial(h_m, fi)
@@ -261,7 +264,7 @@ impl DensityTable {
 
     /// (H − H_min)/spacing + ½: the nearest node's index plus a fraction.
     #[inline(always)]
-    fn position<T: super::real::Real>(h_m: T) -> T {
+    fn position<T: crate::numerics::Real>(h_m: T) -> T {
         (h_m - Self::H_MIN_M) * (1.0 / Self::SPACING_M) + 0.5
     }
 
@@ -271,7 +274,7 @@ impl DensityTable {
     }
 
     #[inline(always)]
-    fn polynomial<T: super::real::Real>(&self, h_m: T, fi: T) -> T {
+    fn polynomial<T: crate::numerics::Real>(&self, h_m: T, fi: T) -> T {
         let [r0, d1, d2, d3, d4, d5, h_i, _] = fi.gather(|v| &self.nodes[v as usize].0);
         let dh = h_m - h_i;
         let dh2 = dh * dh;
@@ -415,7 +418,7 @@ mod pow_tests {
     /// lane off the grid included.
     #[test]
     fn density_lanes_equal_scalar() {
-        use crate::model::real::F64x4;
+        use crate::numerics::F64x4;
         let h = [609.6, -2500.0, 3000.25, 12_223.9];
         let (rho, g) = density_gravity_t(F64x4(h));
         for i in 0..4 {

@@ -6,8 +6,8 @@
 
 use super::atmosphere::{atmosphere, density_gravity_t, G0_MPS2};
 use super::params::{aero::*, prop::*, *};
-use super::real::{avx_or_portable, F64x4, Real, LANES};
 use super::state::Vec12;
+use crate::numerics::{avx_or_portable, F64x4, Real, LANES};
 
 /// How the β̇-dependent side force CYβ̇·β̇·b/(2V) is treated (docs/design/model.md §6.3).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
@@ -138,10 +138,10 @@ const INV_MASS: f64 = 1.0 / MASS_KG;
 /// ρ·S·b·CYβ̇/(4m), the xdotcorr coefficient without ρ and cos β.
 const XDOTCORR_K: f64 = S_M2 * B_M * CYBDOT / (4.0 * MASS_KG);
 
-/// The lanes of `v` as [`super::real::F64x4Avx`] (for the AVX-compiled evaluations).
+/// The lanes of `v` as [`crate::numerics::F64x4Avx`] (for the AVX-compiled evaluations).
 #[inline(always)]
-fn to_avx(v: &[F64x4; 12]) -> [super::real::F64x4Avx; 12] {
-    v.map(|l| super::real::F64x4Avx::from(l.0))
+fn to_avx(v: &[F64x4; 12]) -> [crate::numerics::F64x4Avx; 12] {
+    v.map(|l| crate::numerics::F64x4Avx::from(l.0))
 }
 
 impl Beaver {
@@ -462,7 +462,7 @@ impl Beaver {
             xa * INV_MG0,
             ya * INV_MG0,
             -za * INV_MG0,
-            super::trig::asin((hdot / v).clamp(-1.0, 1.0)),
+            crate::numerics::trig::asin((hdot / v).clamp(-1.0, 1.0)),
         ]
     }
 

@@ -4,9 +4,8 @@
 pub mod atmosphere;
 pub mod beaver;
 pub mod params;
-pub mod real;
+
 pub mod state;
-pub mod trig;
 
 pub use beaver::{Beaver, BetaDotMode, Coefficients, Evaluation};
 pub use state::{Input, State, Vec12, INPUT_NAMES, STATE_NAMES};

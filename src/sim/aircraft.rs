@@ -3,7 +3,7 @@
 //! trimmed start, the inputs at a time (controls, turbulence, discrete gusts), the
 //! right-hand side, and the explicit Runge–Kutta stages computed here with the model
 //! inlined (AVX-compiled where the CPU has it, through
-//! [`crate::model::real::avx_or_portable`]).
+//! [`crate::numerics::avx_or_portable`]).
 
 use super::signals::{ControlInput, DiscreteGust, Shape};
 use super::spec::RunSpec;
@@ -11,8 +11,8 @@ use super::turb::Turb;
 use super::{ix, NZ, NZR};
 use crate::integrate::tableau::ConstTableau;
 use crate::integrate::{rk_stages_array, ArrayRhs, EmbeddedStages, FixedStages, System};
-use crate::model::real::avx_or_portable;
 use crate::model::{Beaver, Vec12};
+use crate::numerics::avx_or_portable;
 use crate::trim::TrimPoint;
 use nalgebra::SVector;
 

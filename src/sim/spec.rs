@@ -14,10 +14,7 @@ pub use crate::turbulence::Spectrum;
 use crate::turbulence::{DrydenParams, LengthConvention};
 
 /// Dryden filter variant.
-#[derive(
-    Debug, Clone, Copy, PartialEq, Eq, Hash, Default, serde::Serialize, serde::Deserialize,
-)]
-#[serde(rename_all = "kebab-case")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
 pub enum FilterVariant {
     /// FDC UDRYD1/VDRYD1/WDRYD1: coefficients fixed at the trim airspeed.
     #[default]
@@ -29,7 +26,6 @@ pub enum FilterVariant {
     /// MIL-HDBK-1797's first-order difference equations at `noise_dt` (JSBSim
     /// `ttMilspec`, the Aerospace Blockset's discrete Dryden block), outside the
     /// integrator ([`crate::turbulence::generators`]).
-    #[serde(rename = "hdbk-1797-discrete")]
     Hdbk1797Discrete,
     /// JSBSim's Tustin form (`ttTustin`) at `noise_dt`, outside the integrator.
     JsbsimTustin,
@@ -37,6 +33,12 @@ pub enum FilterVariant {
     /// integrator.
     ForwardEuler,
 }
+
+crate::names::named!(FilterVariant, "filter" {
+    Constant => "constant", Varying => "varying", Discrete => "discrete",
+    Hdbk1797Discrete => "hdbk-1797-discrete", JsbsimTustin => "jsbsim-tustin",
+    ForwardEuler => "forward-euler",
+});
 
 impl FilterVariant {
     /// The other tools' form this variant reproduces, if it is one.
@@ -58,10 +60,7 @@ impl FilterVariant {
 }
 
 /// How the white noise meets the integrator.
-#[derive(
-    Debug, Clone, Copy, PartialEq, Eq, Hash, Default, serde::Serialize, serde::Deserialize,
-)]
-#[serde(rename_all = "kebab-case")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
 pub enum NoiseMode {
     /// Band-limited: held over `noise_dt`, variance 1/noise_dt, breakpoints at boundaries.
     #[default]
@@ -72,11 +71,10 @@ pub enum NoiseMode {
     PerStepScaled,
 }
 
+crate::names::named!(NoiseMode, "noise" { Held => "held", PerStep => "per-step", PerStepScaled => "per-step-scaled" });
+
 /// Initial state of the filters.
-#[derive(
-    Debug, Clone, Copy, PartialEq, Eq, Hash, Default, serde::Serialize, serde::Deserialize,
-)]
-#[serde(rename_all = "kebab-case")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
 pub enum FilterStart {
     /// Drawn from the stationary distribution (no warm-up transient).
     #[default]
@@ -84,6 +82,8 @@ pub enum FilterStart {
     /// Zero (as Simulink's transfer-function blocks).
     Zero,
 }
+
+crate::names::named!(FilterStart, "start" { Stationary => "stationary", Zero => "zero" });
 
 /// The filters' start as users set it: `auto` (the default) or a given start.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -443,8 +443,7 @@ fn check_form_stable(t: &TurbulenceSpec, v: f64) -> Result<()> {
 }
 
 /// How a run ended.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "snake_case")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Status {
     /// Reached the end time.
     Completed,
@@ -462,17 +461,8 @@ pub enum Status {
     StepBudgetExceeded,
 }
 
-impl Status {
-    /// Name in outputs.
-    pub fn name(self) -> &'static str {
-        match self {
-            Status::Completed => "completed",
-            Status::TrimFailed => "trim_failed",
-            Status::Diverged => "diverged",
-            Status::EnvelopeExceeded => "envelope_exceeded",
-            Status::StepSizeTooSmall => "step_size_too_small",
-            Status::NewtonFailure => "newton_failure",
-            Status::StepBudgetExceeded => "step_budget_exceeded",
-        }
-    }
-}
+crate::names::named!(Status, "status" {
+    Completed => "completed", TrimFailed => "trim_failed", Diverged => "diverged",
+    EnvelopeExceeded => "envelope_exceeded", StepSizeTooSmall => "step_size_too_small",
+    NewtonFailure => "newton_failure", StepBudgetExceeded => "step_budget_exceeded",
+});

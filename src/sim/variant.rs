@@ -35,10 +35,7 @@ use nalgebra::SMatrix;
 use nalgebra::SVector;
 
 /// Which aircraft model a run integrates.
-#[derive(
-    Debug, Clone, Copy, PartialEq, Eq, Hash, Default, serde::Serialize, serde::Deserialize,
-)]
-#[serde(rename_all = "kebab-case")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
 pub enum ModelKind {
     /// The nonlinear FDC Beaver (OLOOP1, OLOOP2).
     #[default]
@@ -46,6 +43,8 @@ pub enum ModelKind {
     /// Its linearisation at the run's trim (OLOOP1-L).
     Linear,
 }
+
+crate::names::named!(ModelKind, "model" { Nonlinear => "nonlinear", Linear => "linear" });
 
 impl ModelKind {
     /// Is it the nonlinear model (the default, not written into run specs)?

@@ -3,7 +3,8 @@
 //! significant and larger than an engineering tolerance, |dev| > max(z·SE, tol), with
 //! z = 3.26 (family-wise α = 1 %, Bonferroni over 9 scalar tests).
 
-use super::psd::{chi2_over_nu_quantile, mean_square_variance, Welch};
+use super::distribution::{chi2_over_nu_quantile, mean_square_variance};
+use crate::welch::Welch;
 
 /// z of the acceptance rule.
 pub const Z_ACCEPT: f64 = 3.26;

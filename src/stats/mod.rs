@@ -1,7 +1,6 @@
-//! Statistics: Welch PSD, its expectation for a known process, confidence bands.
+//! Statistics: the acceptance rule of the ensemble tests, the distributions behind it,
+//! the linear response prediction. (The Welch estimator is [`crate::welch`].)
 
+pub mod distribution;
 pub mod ensemble;
-pub mod psd;
-
-pub use psd::{Welch, WelchConfig};
 pub mod response;

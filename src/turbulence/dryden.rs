@@ -24,8 +24,7 @@ pub const KT_MPS: f64 = 1852.0 / 3600.0;
 /// MIL-HDBK-1797 halves the v and w lengths of MIL-F-8785C and changes the spectrum
 /// formula so that the spectra are identical (docs/design/turbulence.md §1.1). Internally all
 /// filters use 8785C lengths; 1797 lengths are converted (L_v, L_w × 2).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "kebab-case")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum LengthConvention {
     /// MIL-F-8785C lengths (FDC's and the engine's internal convention).
     #[default]
@@ -33,6 +32,8 @@ pub enum LengthConvention {
     /// MIL-HDBK-1797 lengths (L_v = L_u/2, L_w = h/2 at low altitude).
     Mil1797,
 }
+
+crate::names::named!(LengthConvention, "length_convention" { Mil8785c => "mil-f-8785c", Mil1797 => "mil-hdbk-1797" });
 
 impl LengthConvention {
     /// Label used in outputs (its name, [`crate::names::Named`]).
@@ -42,8 +43,7 @@ impl LengthConvention {
 }
 
 /// Turbulence intensity class for the MIL-F-8785C presets.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "kebab-case")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Severity {
     /// W20 = 15 kt; exceedance curve 3 (probability 10⁻²).
     Light,
@@ -52,6 +52,8 @@ pub enum Severity {
     /// W20 = 45 kt; exceedance curve 6 (10⁻⁵).
     Severe,
 }
+
+crate::names::named!(Severity, "severity" { Light => "light", Moderate => "moderate", Severe => "severe" });
 
 impl Severity {
     /// Wind speed at 20 ft [m/s] (MIL-F-8785C §3.7.3).
@@ -445,8 +447,7 @@ mod tests {
 
 /// A turbulence setting as users name it: calm air, OLOOP2's, custom intensities and
 /// lengths, or a MIL-F-8785C severity at the flight altitude.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize)]
-#[serde(rename_all = "kebab-case")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Preset {
     /// No turbulence.
     None,
@@ -464,6 +465,11 @@ pub enum Preset {
     /// U_σ by altitude; [`super::cs25`]).
     Cs25Design,
 }
+
+crate::names::named!(Preset, "turbulence" {
+    None => "none", Oloop2 => "oloop2", Custom => "custom",
+    Light => "light", Moderate => "moderate", Severe => "severe", Cs25Design => "cs25-design",
+});
 
 impl Preset {
     /// The MIL-F-8785C severity of a severity preset.

@@ -17,10 +17,7 @@ pub use noise::{NoiseStream, Stream};
 pub use spectra::Axis;
 
 /// The turbulence spectrum the filters realise.
-#[derive(
-    Debug, Clone, Copy, PartialEq, Eq, Hash, Default, serde::Serialize, serde::Deserialize,
-)]
-#[serde(rename_all = "kebab-case")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
 pub enum Spectrum {
     /// Dryden (rational; FDC's filters).
     #[default]
@@ -29,6 +26,8 @@ pub enum Spectrum {
     /// [`crate::turbulence::von_karman`] (docs/turbulence-von-karman.md).
     VonKarman,
 }
+
+crate::names::named!(Spectrum, "spectrum" { Dryden => "dryden", VonKarman => "von-karman" });
 
 impl Spectrum {
     /// Is it Dryden (the default, not written into specs)?

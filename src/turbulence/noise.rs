@@ -14,8 +14,8 @@
 //! results may differ in the last bit between CPUs (glibc picks FMA variants at run
 //! time) and versions: the same address gives the same bits on every machine.
 
-use crate::model::real::{F64x4, Lanes, LANES};
-use crate::model::trig;
+use crate::numerics::trig;
+use crate::numerics::{F64x4, Lanes, LANES};
 use rand_chacha::ChaCha8Rng;
 use rand_core::{RngCore, SeedableRng};
 
@@ -140,9 +140,9 @@ impl NoiseStream {
 /// the CPU has AVX (and the build does not assume it), else on [`F64x4`]; the same bits.
 #[inline(always)]
 fn box_muller(w: &[u64; GROUP]) -> [f64; GROUP] {
-    crate::model::real::avx_or_portable(
+    crate::numerics::avx_or_portable(
         #[inline(always)]
-        || box_muller_lanes::<crate::model::real::F64x4Avx>(w),
+        || box_muller_lanes::<crate::numerics::F64x4Avx>(w),
         #[inline(always)]
         || box_muller_lanes::<F64x4>(w),
     )

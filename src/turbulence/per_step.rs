@@ -26,7 +26,7 @@ use super::dryden::DrydenParams;
 use super::rotational::StateSpace;
 use super::spectra::{discrete_lyapunov, state_form, zoh, Axis};
 use super::von_karman::{ModalFilter, MAX_STATES};
-use crate::stats::Welch;
+use crate::welch::Welch;
 use nalgebra::{DMatrix, Matrix2, SMatrix, SVector, Vector2};
 
 /// Variance of the sample drawn for a step of length `h_s`: 1 for `per-step`, 1/h for

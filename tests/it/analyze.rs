@@ -371,10 +371,10 @@ step = 0.01
 #[test]
 fn theory_val_first_order_filter_for_v_and_w_fails() {
     use beaver_mc::stats::ensemble::{compare, CellSeries, Reference, Tolerances};
-    use beaver_mc::stats::{Welch, WelchConfig};
     use beaver_mc::turbulence::noise::{NoiseStream, Stream};
     use beaver_mc::turbulence::spectra::{sampled_autocovariance, SampledModel};
     use beaver_mc::turbulence::Axis;
+    use beaver_mc::welch::{Welch, WelchConfig};
     let p = DrydenParams::OLOOP2;
     let (v, dt, n, m) = (45.0, 0.02, 10_001usize, 40u64);
     let cfg = WelchConfig::half_overlap(1024);

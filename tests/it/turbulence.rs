@@ -12,10 +12,12 @@ use beaver_mc::linearize::linearize;
 use beaver_mc::sim::{
     simulate, FilterStart, FilterVariant, NoiseMode, RunOutput, RunSpec, TurbulenceSpec,
 };
-use beaver_mc::stats::psd::{chi2_over_nu_quantile, mean_square_variance, normal_quantile};
-use beaver_mc::stats::{Welch, WelchConfig};
+use beaver_mc::stats::distribution::{
+    chi2_over_nu_quantile, mean_square_variance, normal_quantile,
+};
 use beaver_mc::turbulence::spectra::{autocovariance, sampled_autocovariance, SampledModel};
 use beaver_mc::turbulence::{Axis, DrydenParams};
+use beaver_mc::welch::{Welch, WelchConfig};
 
 const GUSTS: [&str; 3] = ["ug_mps", "vg_mps", "wg_mps"];
 

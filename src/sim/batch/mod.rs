@@ -40,7 +40,7 @@ use crate::integrate::{
     all_finite, err_norm_lanes, rk_stages_array, rk_stages_lanes, ArrayRhs, FixedStages, LaneNeed,
     LanesRhs, Method, Solver, StepError, System,
 };
-use crate::model::real::{avx_or_portable, avx_or_portable_on, F64x4, F64x4Avx, Lanes, LANES};
+use crate::numerics::{avx_or_portable, avx_or_portable_on, F64x4, F64x4Avx, Lanes, LANES};
 use crate::trim::TrimPoint;
 use crate::turbulence::von_karman::MAX_STATES;
 use nalgebra::SVector;

@@ -506,7 +506,7 @@ impl Turb {
 /// force and states `x` = z[12..17] (u: x; v, w: x1, x2): state derivatives, gust
 /// velocities and gust rates — for one run (`f64`) or runs in lanes.
 #[inline(always)]
-pub(super) fn continuous_filters<T: crate::model::real::Real>(
+pub(super) fn continuous_filters<T: crate::numerics::Real>(
     c: &[Coeffs; 3],
     w: [T; 3],
     x: [T; 5],

@@ -1,7 +1,7 @@
 //! The von Kármán filters of a run in modal form, evaluated in closed form between noise
 //! samples (held or per-step noise) or exactly discretised ([`VonKarman`]).
 
-use crate::model::real::{Lanes, LANES};
+use crate::numerics::{Lanes, LANES};
 use crate::sim::turb::NoiseStream;
 use crate::turbulence::von_karman::{ModalFilter, MAX_STATES};
 use nalgebra::DMatrix;

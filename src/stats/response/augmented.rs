@@ -3,7 +3,7 @@
 //! Welch estimate of a run as the engine makes it (module [`super`]).
 
 use super::{NN, THEORY_CHANNELS};
-use crate::stats::Welch;
+use crate::welch::Welch;
 use nalgebra::{Complex, Const, DimMin, SMatrix, SVector};
 
 /// Aircraft + turbulence filters of `N` states in all, linear: ż = F z + G n, y = H z.

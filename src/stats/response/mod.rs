@@ -55,11 +55,11 @@ mod build;
 
 pub use augmented::Augmented;
 
-use super::Welch;
 use crate::fixed::FixedStates;
 use crate::linearize::LinearModel;
 use crate::model::state::ix;
 use crate::turbulence::{DrydenParams, Spectrum};
+use crate::welch::Welch;
 use augmented::row;
 use nalgebra::Complex;
 

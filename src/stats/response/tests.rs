@@ -11,10 +11,10 @@ pub(super) fn dryden(m: &ResponseModel) -> &Augmented<NA, { NA + NN }> {
     }
 }
 use crate::model::Beaver;
-use crate::stats::WelchConfig;
 use crate::trim::{trim, TrimSpec};
 use crate::turbulence::spectra::{psd_per_hz, sampled_autocovariance, SampledModel};
 use crate::turbulence::Axis;
+use crate::welch::WelchConfig;
 
 fn model() -> (ResponseModel, f64) {
     let b = Beaver::default();

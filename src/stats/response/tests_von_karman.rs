@@ -5,12 +5,12 @@ use super::build::VK_OFFSETS;
 use super::*;
 use crate::model::state::iu;
 use crate::model::Beaver;
-use crate::stats::WelchConfig;
 use crate::trim::{trim, TrimSpec};
 use crate::turbulence::rotational::{self, RotAxis};
 use crate::turbulence::spectra::SampledModel;
 use crate::turbulence::von_karman::ModalFilter;
 use crate::turbulence::Axis;
+use crate::welch::WelchConfig;
 use nalgebra::{SMatrix, SVector};
 
 type Vk = Augmented<NA_VK, { NA_VK + NN }>;

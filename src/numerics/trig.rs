@@ -20,7 +20,8 @@
 // Coefficients are written exactly as published in fdlibm (k_sin.c, k_cos.c).
 #![allow(clippy::excessive_precision)]
 
-use super::real::{Lanes, Real, LANES};
+use super::lanes::LANES;
+use super::real::{Lanes, Real};
 
 const S1: f64 = -1.666_666_666_666_663_243_48e-1;
 const S2: f64 = 8.333_333_333_322_489_461_24e-3;

@@ -1,82 +1,8 @@
-//! The number type of the model's equations: `f64` for one run, [`F64x4`] for four runs
-//! evaluated together in SIMD lanes.
-//!
-//! Every operation of [`F64x4`] is the IEEE operation of `f64` applied lane by lane (no
-//! fused multiply-add, no reassociation), and what is done per lane (angle reductions,
-//! table lookups) is the very same scalar code, so lane i of a batched evaluation equals
-//! the scalar evaluation of run i bit for bit.
+//! The lane types: [`F64x4`] (four `f64` runs in lockstep) and, inside code compiled
+//! with AVX, [`F64x4Avx`]; their lane-wise IEEE operations and the crate's one CPU
+//! dispatch ([`avx_or_portable`]). [`super::real::Real`] for them is in [`super::impls`].
 
 use std::ops::{Add, Div, Mul, Neg, Sub};
-
-/// Arithmetic the model needs, for `f64` and for lanes of `f64`.
-pub trait Real:
-    Copy
-    + Add<Output = Self>
-    + Sub<Output = Self>
-    + Mul<Output = Self>
-    + Div<Output = Self>
-    + Neg<Output = Self>
-    + Add<f64, Output = Self>
-    + Sub<f64, Output = Self>
-    + Mul<f64, Output = Self>
-    + Div<f64, Output = Self>
-{
-    /// The constant `c` in every lane.
-    fn splat(c: f64) -> Self;
-    /// (sin x, cos x) as [`super::trig::sin_cos`].
-    fn sin_cos(self) -> (Self, Self);
-    /// [`Real::sin_cos`] of four values, each the same bits as alone. For `f64` the four
-    /// angles go through the kernels on SIMD lanes at once (one evaluation of the
-    /// polynomials instead of four); lane types take them one after another.
-    #[inline(always)]
-    fn sin_cos4(a: [Self; 4]) -> [(Self, Self); 4] {
-        // Written out, not `a.map(Self::sin_cos)`: `map` is not inlined into the AVX
-        // frame of the lane batch, and the AVX lane operations then run out of line
-        // (measured: the lane run 1.86× the instructions).
-        [
-            a[0].sin_cos(),
-            a[1].sin_cos(),
-            a[2].sin_cos(),
-            a[3].sin_cos(),
-        ]
-    }
-    /// Does `pred` hold for every lane's value?
-    fn all_lanes(self, pred: impl Fn(f64) -> bool) -> bool;
-    /// `f` of each lane's value.
-    fn map_lanes(self, f: impl Fn(f64) -> f64) -> Self;
-    /// A table lookup per lane: the row `f(v)` for each lane's value v, gathered column
-    /// by column (element j holds each lane's row[j]).
-    fn gather<'a, const N: usize>(self, f: impl Fn(f64) -> &'a [f64; N]) -> [Self; N];
-}
-
-impl Real for f64 {
-    #[inline(always)]
-    fn splat(c: f64) -> Self {
-        c
-    }
-    #[inline(always)]
-    fn sin_cos(self) -> (Self, Self) {
-        super::trig::sin_cos(self)
-    }
-    #[inline(always)]
-    fn sin_cos4(a: [f64; 4]) -> [(f64, f64); 4] {
-        // On [`F64x4`] (two SSE2 registers; VEX-encoded inside the model's AVX frame): a
-        // nested AVX dispatch here cost more than the 256-bit registers saved.
-        sin_cos4_on::<F64x4>(a)
-    }
-    #[inline(always)]
-    fn all_lanes(self, pred: impl Fn(f64) -> bool) -> bool {
-        pred(self)
-    }
-    #[inline(always)]
-    fn map_lanes(self, f: impl Fn(f64) -> f64) -> Self {
-        f(self)
-    }
-    #[inline(always)]
-    fn gather<'a, const N: usize>(self, f: impl Fn(f64) -> &'a [f64; N]) -> [Self; N] {
-        *f(self)
-    }
-}
 
 /// Number of lanes of [`F64x4`].
 pub const LANES: usize = 4;
@@ -233,35 +159,6 @@ lanewise!(Sub, sub, sub_s);
 lanewise!(Mul, mul, mul_s);
 lanewise!(Div, div, div_s);
 
-/// [`Real`] for a four-lane type `$t` (its lanes in field 0): the lane-wise parts by the
-/// shared helpers below, so [`F64x4`] and [`F64x4Avx`] differ only in their arithmetic.
-macro_rules! lanes_real {
-    ($t:ident) => {
-        impl $crate::model::real::Real for $t {
-            #[inline(always)]
-            fn splat(c: f64) -> Self {
-                $t([c; $crate::model::real::LANES])
-            }
-            #[inline(always)]
-            fn sin_cos(self) -> (Self, Self) {
-                $crate::model::real::lanes_sin_cos(self, self.0, $t)
-            }
-            #[inline(always)]
-            fn all_lanes(self, pred: impl Fn(f64) -> bool) -> bool {
-                self.0.iter().all(|&v| pred(v))
-            }
-            #[inline(always)]
-            fn map_lanes(self, f: impl Fn(f64) -> f64) -> Self {
-                $t(self.0.map(f))
-            }
-            #[inline(always)]
-            fn gather<'a, const N: usize>(self, f: impl Fn(f64) -> &'a [f64; N]) -> [Self; N] {
-                $crate::model::real::lanes_gather(self.0, f, $t)
-            }
-        }
-    };
-}
-
 impl Neg for F64x4 {
     type Output = F64x4;
     #[inline(always)]
@@ -381,50 +278,6 @@ mod avx_ops {
             F64x4Avx([-a[0], -a[1], -a[2], -a[3]])
         }
     }
-
-    lanes_real!(F64x4Avx);
-}
-
-/// sin/cos of lanes `x` (values `a`): the polynomial kernels on all lanes at once when
-/// every lane is in their domain, else lane by lane (the scalar function, reduction
-/// included) — lane i equals [`super::trig::sin_cos`] of `a[i]` either way.
-#[inline(always)]
-fn lanes_sin_cos<T: Real>(x: T, a: [f64; LANES], wrap: fn([f64; LANES]) -> T) -> (T, T) {
-    if a.iter().all(|&v| super::trig::in_sin_cos_kernel_domain(v)) {
-        super::trig::kernels(x)
-    } else {
-        let mut s = [0.0; LANES];
-        let mut c = [0.0; LANES];
-        for i in 0..LANES {
-            (s[i], c[i]) = super::trig::sin_cos(a[i]);
-        }
-        (wrap(s), wrap(c))
-    }
-}
-
-/// (sin, cos) of the four values `a` on the lanes of `T` (lane i: the bits of
-/// [`super::trig::sin_cos`] of `a[i]`, by [`lanes_sin_cos`]).
-#[inline(always)]
-fn sin_cos4_on<T: Lanes>(a: [f64; LANES]) -> [(f64, f64); LANES] {
-    let (s, c) = lanes_sin_cos(T::from(a), a, T::from);
-    let (s, c): ([f64; LANES], [f64; LANES]) = (s.into(), c.into());
-    std::array::from_fn(|i| (s[i], c[i]))
-}
-
-/// [`Real::gather`] for lanes of values `a`: the four rows, transposed.
-#[inline(always)]
-fn lanes_gather<'a, T, const N: usize>(
-    a: [f64; LANES],
-    f: impl Fn(f64) -> &'a [f64; N],
-    wrap: fn([f64; LANES]) -> T,
-) -> [T; N] {
-    let (r0, r1, r2, r3) = (f(a[0]), f(a[1]), f(a[2]), f(a[3]));
-    if std::ptr::eq(r0, r1) && std::ptr::eq(r0, r2) && std::ptr::eq(r0, r3) {
-        // The usual case (the runs of a batch fly near one another): one row, broadcast.
-        std::array::from_fn(|j| wrap([r0[j]; LANES]))
-    } else {
-        std::array::from_fn(|j| wrap([r0[j], r1[j], r2[j], r3[j]]))
-    }
 }
 
 impl From<F64x4> for [f64; LANES] {
@@ -440,13 +293,6 @@ impl From<[f64; LANES]> for F64x4 {
         F64x4(a)
     }
 }
-
-/// A lane type the batch integrator can run on: [`F64x4`], or [`F64x4Avx`] inside
-/// AVX-compiled code.
-pub(crate) trait Lanes: Real + From<[f64; LANES]> + Into<[f64; LANES]> {}
-impl<T: Real + From<[f64; LANES]> + Into<[f64; LANES]>> Lanes for T {}
-
-lanes_real!(F64x4);
 
 /// Outside builds that can detect AVX at run time (a build that assumes AVX, or another
 /// architecture), the AVX lane type is [`F64x4`] itself: code written for both paths
