@@ -33,6 +33,7 @@ pub mod report_departure;
 mod report_index;
 pub mod report_per_step;
 mod report_variance;
+pub mod stats_table;
 
 use crate::campaign::Campaign;
 use crate::dataset::reader::Dataset;
@@ -42,10 +43,9 @@ use crate::stats::response::{is_response_channel, THEORY_CHANNELS};
 use crate::turbulence::DrydenParams;
 use crate::welch::{Welch, WelchConfig};
 use judge::{judge_cell, CellRuns};
+pub use stats_table::write_stats;
 use std::collections::BTreeMap;
 use std::path::Path;
-
-pub use crate::dataset::stats_table::write_stats;
 
 /// What a verdict judges.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize)]
@@ -182,7 +182,7 @@ pub struct Frame {
     pub segments: usize,
     /// Channels with a theory that the dataset has PSDs of.
     pub theory: Vec<&'static str>,
-    /// Samples of each cell's start-up windows ([`crate::campaign::STARTUP_CHANNELS`]: u,
+    /// Samples of each cell's start-up windows ([`crate::sim::STARTUP_CHANNELS`]: u,
     /// v, w, then p, q, r — 0 where the cell has no rotational gusts).
     pub startup_samples: Vec<Option<[usize; 6]>>,
 }
@@ -219,7 +219,8 @@ pub fn analyze(dir: &Path, opts: &AnalyzeOptions) -> Result<Analysis> {
     if !opts.no_verify {
         crate::dataset::integrity::refuse_damaged(dir)?;
     }
-    let c = &ds.campaign;
+    let campaign = Campaign::from_manifest(&ds.manifest, &dir.join("manifest.json"))?;
+    let c = &campaign;
     if !ds.is_complete() && !opts.allow_partial {
         return Err(Error::Spec(format!(
             "{}: dataset incomplete: {}/{} blocks committed (run the campaign again with --resume, or analyze with --allow-partial)",
@@ -243,7 +244,7 @@ pub fn analyze(dir: &Path, opts: &AnalyzeOptions) -> Result<Analysis> {
     let psd = ds.psds(&frame.theory)?;
     let mut by = BTreeMap::new();
     for r in runs.values() {
-        *by.entry(r.status.clone()).or_insert(0u64) += 1;
+        *by.entry(r.status.name().to_string()).or_insert(0u64) += 1;
     }
     let mut welch = Welch::new(frame.cfg)?;
     // Response theory needs the trims and the linear model; only when the dataset has a

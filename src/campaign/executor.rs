@@ -10,8 +10,8 @@ use crate::dataset::blocks::marker_path;
 use crate::dataset::claims::{
     claim_block, refresh_block_claim, release_block, BlockClaim, HEARTBEAT,
 };
-use crate::dataset::manifest::{prepare, utc_now, write_manifest};
-use crate::dataset::schema::{write_block, RunRecord};
+use crate::dataset::manifest::{prepare, utc_now, write_manifest, CampaignIdentity};
+use crate::dataset::schema::{write_block, BlockContext, RunRecord};
 use crate::dataset::staging::clean_block;
 use crate::dataset::{committed_blocks, BlockMarker};
 use crate::error::{Error, Result};
@@ -200,6 +200,9 @@ fn run_chunk(
 /// What the workers of one execution share.
 struct Workers<'a> {
     c: &'a Campaign,
+    /// What the block writer and the manifest are told of the campaign.
+    block: BlockContext,
+    identity: CampaignIdentity,
     opts: &'a ExecOptions<'a>,
     trims: Vec<std::result::Result<TrimPoint, String>>,
     cfg: WelchConfig,
@@ -296,7 +299,7 @@ impl Workers<'_> {
         }
         rows.sort_by_key(|r| r.run_index);
         let t0 = std::time::Instant::now();
-        let written = write_block(c, &self.opts.out, b, &rows);
+        let written = write_block(&self.block, &self.opts.out, b, &rows);
         self.busy(t0);
         written.map(Some)
     }
@@ -314,7 +317,7 @@ impl Workers<'_> {
         }
         let mut last = self.manifest_written.lock().expect("lock");
         if last.elapsed() >= std::time::Duration::from_secs(2) {
-            if let Err(e) = write_manifest(self.c, &self.opts.out, &self.started, None) {
+            if let Err(e) = write_manifest(&self.identity, &self.opts.out, &self.started, None) {
                 return self.fail(e);
             }
             *last = std::time::Instant::now();
@@ -377,13 +380,13 @@ fn in_pool(threads: Option<usize>, work: impl FnOnce() + Send) -> Result<usize> 
 /// processes (shards) may commit blocks meanwhile, and the last writer must never leave
 /// a stale manifest behind. The committed markers and the manifest written.
 fn final_manifest(
-    c: &Campaign,
+    c: &CampaignIdentity,
     out: &std::path::Path,
     started: &str,
 ) -> Result<(BTreeMap<u64, BlockMarker>, serde_json::Value)> {
     let mut all = committed_blocks(out)?;
     loop {
-        let complete = all.len() as u64 == c.n_blocks();
+        let complete = all.len() as u64 == c.n_blocks;
         let manifest = write_manifest(c, out, started, complete.then(utc_now).as_deref())?;
         let again = committed_blocks(out)?;
         if again.len() == all.len() {
@@ -402,8 +405,9 @@ pub fn execute(c: &Campaign, opts: &ExecOptions) -> Result<Summary> {
     })?;
     // Every operating point trims, or the campaign is refused before anything is written.
     let (trim_points, trims_computed) = trims_checked(c)?;
-    let started = prepare(c, out)?;
-    write_manifest(c, out, &started, None)?;
+    let identity = c.identity();
+    let started = prepare(&identity, out)?;
+    write_manifest(&identity, out, &started, None)?;
     let plan = plan(c, out, opts.shard, opts.resume)?;
     let (mine, todo) = (&plan.mine, &plan.todo);
     let trims = trim_points.into_iter().map(Ok).collect();
@@ -412,6 +416,8 @@ pub fn execute(c: &Campaign, opts: &ExecOptions) -> Result<Summary> {
     Welch::new(cfg)?;
     let workers = Workers {
         c,
+        block: c.block_context(),
+        identity,
         opts,
         trims,
         cfg,
@@ -442,7 +448,7 @@ pub fn execute(c: &Campaign, opts: &ExecOptions) -> Result<Summary> {
         return Err(e);
     }
     let markers = workers.markers.into_inner().expect("lock");
-    let (all, manifest) = final_manifest(c, out, &started)?;
+    let (all, manifest) = final_manifest(&workers.identity, out, &started)?;
     let mut s = Summary {
         blocks_run: markers.len() as u64,
         blocks_skipped: (mine.len() - todo.len()) as u64,

@@ -20,34 +20,46 @@ use crate::trim::{TrimSpec, Vertical};
 use crate::turbulence::{DrydenParams, LengthConvention, Preset};
 use serde::Serialize;
 
-/// One resolved combination of settings.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+/// One resolved combination of settings. Its JSON (a manifest's `spec_resolved.cells`)
+/// writes a setting that does not apply (NaN) as null and reads null back as NaN.
+#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
 pub struct Cell {
     /// Position in the expansion.
     pub cell_index: u64,
     /// True airspeed [m/s].
+    #[serde(deserialize_with = "f64_or_nan")]
     pub speed_mps: f64,
     /// Altitude [m].
+    #[serde(deserialize_with = "f64_or_nan")]
     pub altitude_m: f64,
     /// Flaps [rad].
+    #[serde(deserialize_with = "f64_or_nan")]
     pub flaps_rad: f64,
     /// Engine speed [RPM].
+    #[serde(deserialize_with = "f64_or_nan")]
     pub rpm: f64,
     /// Flight-path angle [rad].
+    #[serde(deserialize_with = "f64_or_nan")]
     pub gamma_rad: f64,
     /// Turbulence preset (`none`, `oloop2`, `custom`, `light`, `moderate`, `severe`).
     pub turbulence: Preset,
     /// Resolved σu [m/s].
+    #[serde(deserialize_with = "f64_or_nan")]
     pub sigma_u_mps: f64,
     /// Resolved σv [m/s].
+    #[serde(deserialize_with = "f64_or_nan")]
     pub sigma_v_mps: f64,
     /// Resolved σw [m/s].
+    #[serde(deserialize_with = "f64_or_nan")]
     pub sigma_w_mps: f64,
     /// Resolved Lu [m] (MIL-F-8785C).
+    #[serde(deserialize_with = "f64_or_nan")]
     pub length_u_m: f64,
     /// Resolved Lv [m] (MIL-F-8785C).
+    #[serde(deserialize_with = "f64_or_nan")]
     pub length_v_m: f64,
     /// Resolved Lw [m] (MIL-F-8785C).
+    #[serde(deserialize_with = "f64_or_nan")]
     pub length_w_m: f64,
     /// Convention the lengths were given in.
     pub length_convention: LengthConvention,
@@ -56,39 +68,50 @@ pub struct Cell {
     /// Noise mode.
     pub noise: NoiseMode,
     /// Noise sample time [s].
+    #[serde(deserialize_with = "f64_or_nan")]
     pub noise_dt_s: f64,
     /// Filter start.
     pub start: FilterStart,
     /// Spectrum (Dryden: not serialised, so manifests of earlier campaigns are unchanged).
-    #[serde(skip_serializing_if = "Spectrum::is_dryden")]
+    #[serde(default, skip_serializing_if = "Spectrum::is_dryden")]
     pub spectrum: Spectrum,
     /// Rotational gusts (off: not serialised, so manifests of earlier campaigns are
     /// unchanged).
-    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub rotational: bool,
     /// Integrator.
     pub integrator: Method,
     /// Relative tolerance.
+    #[serde(deserialize_with = "f64_or_nan")]
     pub rtol: f64,
     /// Absolute tolerance.
+    #[serde(deserialize_with = "f64_or_nan")]
     pub atol: f64,
     /// Minimum step [s].
+    #[serde(deserialize_with = "f64_or_nan")]
     pub min_step_s: f64,
     /// Maximum step [s].
+    #[serde(deserialize_with = "f64_or_nan")]
     pub max_step_s: f64,
     /// Fixed step [s] (fixed-step methods; NaN otherwise).
+    #[serde(deserialize_with = "f64_or_nan")]
     pub step_s: f64,
     /// Policy at min_step.
     pub min_step_policy: MinStepPolicy,
     /// Fixed states (none: not serialised).
-    #[serde(skip_serializing_if = "FixedStates::is_empty")]
+    #[serde(default, skip_serializing_if = "FixedStates::is_empty")]
     pub fix_states: FixedStates,
     /// Aircraft model (nonlinear: not serialised).
-    #[serde(skip_serializing_if = "ModelKind::is_nonlinear")]
+    #[serde(default, skip_serializing_if = "ModelKind::is_nonlinear")]
     pub model: ModelKind,
     /// The run spec of replicate 0 (seed and replicate are set per run).
     #[serde(skip)]
     pub run: RunSpec,
+}
+
+/// A number as a manifest writes it: null (JSON has no NaN) read as NaN.
+fn f64_or_nan<'de, D: serde::Deserializer<'de>>(d: D) -> std::result::Result<f64, D::Error> {
+    Ok(<Option<f64> as serde::Deserialize>::deserialize(d)?.unwrap_or(f64::NAN))
 }
 
 pub(super) fn spec_err(file: &str, path: &str, why: impl std::fmt::Display) -> Error {

@@ -31,6 +31,7 @@ mod rows;
 pub mod slurm;
 pub mod spec;
 mod trims;
+mod written;
 
 use crate::error::{Error, Result};
 use crate::sim::RunSpec;
@@ -40,12 +41,11 @@ use sha2::{Digest, Sha256};
 use spec::{CampaignSpec, TimeseriesSetting};
 use std::path::Path;
 
-pub use crate::dataset::manifest::{check_out, utc_now, write_manifest};
-pub use crate::dataset::{committed_blocks, BlockMarker, NUMERICS_VERSION};
 pub use executor::{execute, ExecOptions, Observer, Summary};
-pub use rows::{startup_samples, STARTUP_CHANNELS};
+pub use rows::startup_samples;
 pub(crate) use trims::trims;
 pub(crate) use trims::trims_checked;
+pub use written::cell_columns;
 
 /// Most cells a campaign may expand into.
 pub const MAX_CELLS: usize = 100_000;

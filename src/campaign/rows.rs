@@ -3,7 +3,7 @@
 
 use super::Campaign;
 use crate::dataset::schema::RunRecord;
-use crate::sim::{RunOutput, Status, GUST_CHANNELS, ROT_CHANNELS};
+use crate::sim::{RunOutput, Status, STARTUP_CHANNELS};
 use crate::welch::Welch;
 
 /// Statistics of a recorded channel after the warm-up: mean, variance (about the
@@ -22,17 +22,6 @@ fn channel_stats(x: &[f64]) -> [f64; 4] {
     }
     [mean, var, lo, hi]
 }
-
-/// Channels with a start-up mean square: the gusts u, v, w, then the rotational gusts
-/// p, q, r (kept only in campaigns that have them, NaN in cells without them).
-pub const STARTUP_CHANNELS: [&str; 6] = [
-    GUST_CHANNELS[0],
-    GUST_CHANNELS[1],
-    GUST_CHANNELS[2],
-    ROT_CHANNELS[0],
-    ROT_CHANNELS[1],
-    ROT_CHANNELS[2],
-];
 
 /// Samples of the start-up window T/N_eff = 2∫ρ² of each [`STARTUP_CHANNELS`] entry for
 /// `cell` (none without turbulence; 0 for the rotational gusts of a cell without them):

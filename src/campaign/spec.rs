@@ -152,6 +152,10 @@ impl<'de> Deserialize<'de> for TimeseriesSetting {
             fn visit_str<E: de::Error>(self, v: &str) -> Result<Self::Value, E> {
                 Ok(TimeseriesSetting::Word(v.to_string()))
             }
+            // `Off` as a manifest writes it (JSON null); TOML has no null.
+            fn visit_unit<E: de::Error>(self) -> Result<Self::Value, E> {
+                Ok(TimeseriesSetting::Off)
+            }
             fn visit_map<A: de::MapAccess<'de>>(self, map: A) -> Result<Self::Value, A::Error> {
                 TimeseriesTable::deserialize(de::value::MapAccessDeserializer::new(map))
                     .map(TimeseriesSetting::Table)

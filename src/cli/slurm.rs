@@ -71,7 +71,7 @@ pub fn run_slurm(a: &SlurmArgs) -> Result<u8> {
     let c = Campaign::load(&a.spec)?;
     let out = absolute(&a.out)?;
     // A folder of another campaign is refused now, not by every task later.
-    beaver_mc::campaign::check_out(&c, &out)?;
+    c.check_out(&out)?;
     let dir = out.join("slurm");
     // A frozen copy of the spec: re-submitted tasks read exactly what the first ones did.
     let spec_copy = dir.join(

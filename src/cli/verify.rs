@@ -45,7 +45,7 @@ pub fn run_verify(a: &VerifyArgs) -> Result<u8> {
             "{}",
             serde_json::to_string_pretty(&serde_json::json!({
                 "dir": a.dir, "blocks_committed": ds.markers.len(),
-                "blocks_total": ds.campaign.n_blocks(), "parts": parts,
+                "blocks_total": ds.n_blocks, "parts": parts,
                 "intact": fatal == 0, "problems": list,
             }))?
         );
@@ -58,7 +58,7 @@ pub fn run_verify(a: &VerifyArgs) -> Result<u8> {
             "{}: {} of {} blocks committed, {parts} parts: {}",
             a.dir.display(),
             ds.markers.len(),
-            ds.campaign.n_blocks(),
+            ds.n_blocks,
             if fatal == 0 {
                 "intact".to_string()
             } else {

@@ -3,7 +3,6 @@
 
 use super::blocks::{committed_blocks, NUMERICS_VERSION};
 use super::claims::{claim_campaign, read_campaign_claim, CampaignClaim};
-use crate::campaign::Campaign;
 use crate::error::{Error, Result};
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -33,9 +32,29 @@ pub fn utc_now() -> String {
     )
 }
 
-/// Write `manifest.json` from the spec and the committed markers.
+/// What the manifest records of a campaign, and what a folder is checked against: plain
+/// values (the campaign module makes them, `Campaign::identity`), so the on-disk format
+/// needs no campaign type.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CampaignIdentity {
+    /// Campaign name.
+    pub name: String,
+    /// Where the spec was read from.
+    pub file: String,
+    /// The spec as given.
+    pub raw: String,
+    /// SHA-256 of `raw`, hex.
+    pub sha256: String,
+    /// The spec as resolved (`spec_resolved`: the campaign section, the cells, their run
+    /// specs, the counts).
+    pub resolved: serde_json::Value,
+    /// Number of blocks.
+    pub n_blocks: u64,
+}
+
+/// Write `manifest.json` from the campaign's identity and the committed markers.
 pub fn write_manifest(
-    c: &Campaign,
+    c: &CampaignIdentity,
     out: &Path,
     started_at: &str,
     finished_at: Option<&str>,
@@ -49,12 +68,11 @@ pub fn write_manifest(
     }
     let parts: Vec<&String> = markers.values().flat_map(|m| m.parts.iter()).collect();
     let manifest = serde_json::json!({
-        "name": c.spec.campaign.name,
+        "name": c.name,
         "spec_file": c.file,
         "spec_as_given": c.raw,
         "spec_sha256": c.sha256,
-        "spec_resolved": { "campaign": c.spec.campaign, "cells": c.cells, "n_cells": c.n_cells(), "replicates": c.spec.campaign.replicates,
-                           "n_runs": c.n_runs(), "block_size": c.block_size(), "n_blocks": c.n_blocks(), "channels": c.written_channels().to_vec() },
+        "spec_resolved": c.resolved,
         "crate_version": env!("CARGO_PKG_VERSION"),
         "git_commit": env!("BEAVER_MC_GIT_COMMIT"),
         "schema_version": super::parquet::SCHEMA_VERSION,
@@ -64,7 +82,7 @@ pub fn write_manifest(
         "runs_by_status": by,
         "committed_blocks": markers.keys().collect::<Vec<_>>(),
         "n_blocks_committed": markers.len(),
-        "complete": markers.len() as u64 == c.n_blocks(),
+        "complete": markers.len() as u64 == c.n_blocks,
         "parts": parts,
     });
     let text = serde_json::to_string_pretty(&manifest).expect("serialisable");
@@ -73,18 +91,18 @@ pub fn write_manifest(
 }
 
 /// Check that `out` is absent, empty or holds this very campaign (its manifest and every
-/// block marker carry this spec's hash), as [`crate::campaign::execute`] does before it writes.
-pub fn check_out(c: &Campaign, out: &Path) -> Result<()> {
+/// block marker carry this spec's hash), as the campaign's `execute` does before it writes.
+pub fn check_out(c: &CampaignIdentity, out: &Path) -> Result<()> {
     held_campaign(c, out).map(|_| ())
 }
 
 /// Make `out` this campaign's: check that it is empty or holds this very campaign, then
 /// claim it ([`super::claims::claim_campaign`]: of several processes starting different
 /// campaigns at once exactly one wins). Returns the start time to keep.
-pub(crate) fn prepare(c: &Campaign, out: &Path) -> Result<String> {
+pub(crate) fn prepare(c: &CampaignIdentity, out: &Path) -> Result<String> {
     let started = held_campaign(c, out)?;
     let claim = CampaignClaim {
-        name: c.spec.campaign.name.clone(),
+        name: c.name.clone(),
         spec_sha256: c.sha256.clone(),
         numerics: NUMERICS_VERSION,
     };
@@ -105,7 +123,7 @@ pub(crate) fn prepare(c: &Campaign, out: &Path) -> Result<String> {
 
 /// Check that `out` is empty or holds this very campaign (by its manifest and markers);
 /// returns the start time to keep.
-fn held_campaign(c: &Campaign, out: &Path) -> Result<String> {
+fn held_campaign(c: &CampaignIdentity, out: &Path) -> Result<String> {
     let mpath = out.join("manifest.json");
     let markers = committed_blocks(out)?;
     for m in markers.values() {

@@ -14,7 +14,7 @@ pub mod reader;
 pub mod run_file;
 pub mod schema;
 pub mod staging;
-pub mod stats_table;
+
 pub mod table;
 
 pub use blocks::{committed_blocks, BlockMarker, NUMERICS_VERSION};

@@ -1,14 +1,13 @@
-//! The typed reader of a campaign dataset: the manifest and the campaign it holds, the
-//! committed blocks, and their `runs/` and `psd/` rows decoded by the column names of
+//! The typed reader of a campaign dataset: the manifest as written, the committed blocks, and their `runs/` and `psd/` rows decoded by the column names of
 //! [`super::schema`] (null read as NaN). `analyze`, `report` and the tests read
 //! through it.
 
 use super::blocks::{committed_blocks, BlockMarker};
 use super::parquet::read_parquet;
 use super::schema::{predicted_column, startup_column, stat_column, Stat};
-use crate::campaign::Campaign;
 use crate::error::{Error, Result};
-use crate::sim::GUST_CHANNELS;
+use crate::names::Named;
+use crate::sim::{Status, GUST_CHANNELS};
 use arrow_array::{Array, Float64Array, RecordBatch, StringArray, UInt64Array};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -20,8 +19,8 @@ pub struct Dataset {
     pub dir: PathBuf,
     /// `manifest.json` as written.
     pub manifest: serde_json::Value,
-    /// The campaign it holds (re-parsed from the spec as given).
-    pub campaign: Campaign,
+    /// Blocks of the campaign (`spec_resolved.n_blocks`).
+    pub n_blocks: u64,
     /// Committed blocks by number.
     pub markers: BTreeMap<u64, BlockMarker>,
 }
@@ -31,8 +30,8 @@ pub struct Dataset {
 pub struct RunSummary {
     /// Cell index.
     pub cell: u64,
-    /// Status name (`completed`, `envelope_exceeded`, …).
-    pub status: String,
+    /// How the run ended.
+    pub status: Status,
     /// (mean, variance) after the warm-up of each channel asked for.
     pub stats: BTreeMap<String, (f64, f64)>,
     /// Mean square of ug, vg, wg over the start-up window.
@@ -45,7 +44,7 @@ pub struct RunSummary {
 impl RunSummary {
     /// Did the run complete?
     pub fn completed(&self) -> bool {
-        self.status == "completed"
+        self.status == Status::Completed
     }
 }
 
@@ -74,22 +73,23 @@ impl Dataset {
         })?;
         let manifest: serde_json::Value = serde_json::from_str(&text)
             .map_err(|e| Error::Output(format!("{}: {e}", mpath.display())))?;
-        let raw = manifest["spec_as_given"]
-            .as_str()
-            .ok_or_else(|| Error::Output(format!("{}: no spec_as_given", mpath.display())))?;
-        let campaign = Campaign::parse(raw, manifest["spec_file"].as_str().unwrap_or("spec"))?;
+        let n_blocks = manifest["spec_resolved"]["n_blocks"]
+            .as_u64()
+            .ok_or_else(|| {
+                Error::Output(format!("{}: no spec_resolved.n_blocks", mpath.display()))
+            })?;
         let markers = committed_blocks(dir)?;
         Ok(Dataset {
             dir: dir.to_path_buf(),
             manifest,
-            campaign,
+            n_blocks,
             markers,
         })
     }
 
     /// Are all the campaign's blocks committed?
     pub fn is_complete(&self) -> bool {
-        self.markers.len() as u64 == self.campaign.n_blocks()
+        self.markers.len() as u64 == self.n_blocks
     }
 
     /// The committed parts of table `table` (`runs`, `psd`, `timeseries`), in block order.
@@ -122,7 +122,7 @@ impl Dataset {
                 // u, v, w always; p, q, r where the campaign has rotational gusts.
                 let mut startup_cols = Vec::with_capacity(6);
                 // A column present but unreadable is a damaged dataset, not an absent one.
-                for (k, g) in crate::campaign::STARTUP_CHANNELS.iter().enumerate() {
+                for (k, g) in crate::sim::STARTUP_CHANNELS.iter().enumerate() {
                     let name = startup_column(g);
                     let present = k < 3 || b.column_by_name(&name).is_some();
                     startup_cols.push(if present {
@@ -148,9 +148,12 @@ impl Dataset {
                     };
                     let predicted = std::array::from_fn(|a| at(&predicted_cols, a));
                     let startup = std::array::from_fn(|a| at(&startup_cols, a));
+                    let status = Status::from_name("status", st.value(i)).map_err(|e| {
+                        Error::Output(format!("{}: run {}: {e}", path.display(), ri.value(i)))
+                    })?;
                     let summary = RunSummary {
                         cell: ci.value(i),
-                        status: st.value(i).to_string(),
+                        status,
                         stats,
                         startup,
                         predicted,

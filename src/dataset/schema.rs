@@ -7,12 +7,67 @@ use super::integrity::PartRecord;
 use super::parquet::{write_atomic, write_batches};
 use super::staging::{roll_forward, staged_path};
 use super::table::{Col, Table};
-use crate::campaign::expand::Cell;
-use crate::campaign::Campaign;
 use crate::error::Result;
-use crate::sim::{Status, GUST_CHANNELS};
+use crate::sim::{Status, GUST_CHANNELS, STARTUP_CHANNELS};
+use crate::welch::WelchConfig;
 use std::collections::BTreeMap;
+use std::ops::Range;
 use std::path::Path;
+
+/// What the block writer needs to know of a campaign, as plain values: the format sits
+/// below the runner (`campaign` makes this once per campaign, `Campaign::block_context`).
+#[derive(Debug, Clone)]
+pub struct BlockContext {
+    /// SHA-256 of the spec as given (hex), written into every part and marker.
+    pub spec_sha256: String,
+    /// The campaign seed.
+    pub seed: u64,
+    /// Runs per block.
+    pub block_size: u64,
+    /// Runs of the campaign.
+    pub n_runs: u64,
+    /// The output rate of the recorded channels [Hz].
+    pub output_rate_hz: f64,
+    /// The Welch set-up of the PSDs.
+    pub welch: WelchConfig,
+    /// The channels of `psd/`, in the order of [`RunRecord::psd`].
+    pub psd_channels: Vec<String>,
+    /// The recorded channels, `time_s` first ([`RunRecord::ch_stats`] without it).
+    pub written_channels: &'static [&'static str],
+    /// The channels of `timeseries/` (none: no time series).
+    pub timeseries_channels: Option<Vec<String>>,
+    /// The rotational gusts' start-up columns are written.
+    pub rotational: bool,
+    /// The settings columns of `runs/`, one value per cell, in column order.
+    pub cell_columns: Vec<CellColumn>,
+}
+
+impl BlockContext {
+    /// Run indices of block `b`.
+    pub fn block_runs(&self, b: u64) -> Range<u64> {
+        let lo = b * self.block_size;
+        lo..(lo + self.block_size).min(self.n_runs)
+    }
+}
+
+/// A settings column of `runs/`: its name and one value per cell (every run of a cell
+/// has its cell's value).
+#[derive(Debug, Clone, PartialEq)]
+pub struct CellColumn {
+    /// Column name.
+    pub name: &'static str,
+    /// Values by cell index.
+    pub values: CellValues,
+}
+
+/// The values of a [`CellColumn`] by cell index.
+#[derive(Debug, Clone, PartialEq)]
+pub enum CellValues {
+    /// Numbers; NaN ("does not apply") written as null.
+    Numbers(Vec<f64>),
+    /// Names (strings).
+    Names(Vec<String>),
+}
 
 /// A per-run statistic of a recorded channel after the warm-up (`runs/` columns
 /// `<channel>_<stat>`).
@@ -94,14 +149,11 @@ pub struct RunRecord {
 }
 
 /// Provenance key-values of every part of block `b`.
-fn provenance(c: &Campaign, b: u64) -> Vec<(String, String)> {
+fn provenance(c: &BlockContext, b: u64) -> Vec<(String, String)> {
     let r = c.block_runs(b);
     vec![
-        ("beaver_mc.spec_sha256".into(), c.sha256.clone()),
-        (
-            "beaver_mc.campaign_seed".into(),
-            c.spec.campaign.seed.to_string(),
-        ),
+        ("beaver_mc.spec_sha256".into(), c.spec_sha256.clone()),
+        ("beaver_mc.campaign_seed".into(), c.seed.to_string()),
         ("beaver_mc.block".into(), b.to_string()),
         ("beaver_mc.runs".into(), format!("{}..{}", r.start, r.end)),
     ]
@@ -109,8 +161,7 @@ fn provenance(c: &Campaign, b: u64) -> Vec<(String, String)> {
 
 /// The `runs/` table of a block: one row per run — indices, the cell's settings (null
 /// where a setting does not apply), status, solver work, per-channel statistics.
-fn runs_table(c: &Campaign, rows: &[RunRecord]) -> Table {
-    let cs = &c.spec.campaign;
+fn runs_table(c: &BlockContext, rows: &[RunRecord]) -> Table {
     let mut t = Table::default();
     t.push(
         "run_index",
@@ -124,51 +175,24 @@ fn runs_table(c: &Campaign, rows: &[RunRecord]) -> Table {
         "replicate",
         Col::U64(rows.iter().map(|r| r.replicate).collect()),
     );
-    t.push("seed", Col::U64(rows.iter().map(|_| cs.seed).collect()));
+    t.push("seed", Col::U64(rows.iter().map(|_| c.seed).collect()));
     settings_columns(&mut t, c, rows);
     status_columns(&mut t, rows);
     statistics_columns(&mut t, c, rows);
     t
 }
 
-/// The cell's settings of every run (null where a setting does not apply); the columns
-/// of later issues' settings only in campaigns that use them.
-fn settings_columns(t: &mut Table, c: &Campaign, rows: &[RunRecord]) {
-    let cells: Vec<&Cell> = rows.iter().map(|r| &c.cells[r.cell as usize]).collect();
-    macro_rules! fcol {
-        ($($name:literal => $f:ident),*) => {$( t.push($name, Col::F64OrNull(cells.iter().map(|c| c.$f).collect())); )*};
-    }
-    macro_rules! scol {
-        ($($name:literal => $f:ident),*) => {$( t.push($name, Col::Str(cells.iter().map(|c| c.$f.name().to_string()).collect())); )*};
-    }
-    fcol!("speed_mps" => speed_mps, "altitude_m" => altitude_m, "flaps_rad" => flaps_rad, "rpm" => rpm, "gamma_rad" => gamma_rad);
-    scol!("turbulence" => turbulence);
-    fcol!("sigma_u_mps" => sigma_u_mps, "sigma_v_mps" => sigma_v_mps, "sigma_w_mps" => sigma_w_mps, "length_u_m" => length_u_m, "length_v_m" => length_v_m, "length_w_m" => length_w_m);
-    scol!("length_convention" => length_convention, "filter" => filter, "noise" => noise);
-    fcol!("noise_dt_s" => noise_dt_s);
-    scol!("start" => start, "integrator" => integrator);
-    fcol!("rtol" => rtol, "atol" => atol, "min_step_s" => min_step_s, "max_step_s" => max_step_s, "step_s" => step_s);
-    scol!("min_step_policy" => min_step_policy);
-    // Issue 19's settings: columns only in campaigns that use them (docs/linear.md), so
-    // other campaigns' runs/ tables are as before.
-    if c.cells.iter().any(|cell| !cell.model.is_nonlinear()) {
-        scol!("model" => model);
-    }
-    // Issue 20's spectrum: likewise only where a cell is not Dryden.
-    if c.cells.iter().any(|cell| !cell.spectrum.is_dryden()) {
-        scol!("spectrum" => spectrum);
-    }
-    // Issue 20's rotational gusts: likewise.
-    if c.rotational() {
+/// The cell's settings of every run (null where a setting does not apply), as the
+/// campaign declared them ([`BlockContext::cell_columns`]).
+fn settings_columns(t: &mut Table, c: &BlockContext, rows: &[RunRecord]) {
+    for col in &c.cell_columns {
+        let cell = |r: &RunRecord| r.cell as usize;
         t.push(
-            "rotational",
-            Col::Str(cells.iter().map(|c| c.rotational.to_string()).collect()),
-        );
-    }
-    if c.cells.iter().any(|cell| !cell.fix_states.is_empty()) {
-        t.push(
-            "fix_states",
-            Col::Str(cells.iter().map(|c| c.fix_states.to_string()).collect()),
+            col.name,
+            match &col.values {
+                CellValues::Numbers(v) => Col::F64OrNull(rows.iter().map(|r| v[cell(r)]).collect()),
+                CellValues::Names(v) => Col::Str(rows.iter().map(|r| v[cell(r)].clone()).collect()),
+            },
         );
     }
 }
@@ -218,8 +242,8 @@ fn status_columns(t: &mut Table, rows: &[RunRecord]) {
 }
 
 /// The per-channel statistics, the predicted and the start-up mean squares.
-fn statistics_columns(t: &mut Table, c: &Campaign, rows: &[RunRecord]) {
-    for (k, ch) in c.written_channels().iter().enumerate().skip(1) {
+fn statistics_columns(t: &mut Table, c: &BlockContext, rows: &[RunRecord]) {
+    for (k, ch) in c.written_channels.iter().enumerate().skip(1) {
         for (s, stat) in Stat::ALL.iter().enumerate() {
             t.push(
                 stat_column(ch, *stat),
@@ -234,12 +258,8 @@ fn statistics_columns(t: &mut Table, c: &Campaign, rows: &[RunRecord]) {
         );
     }
     // The rotational gusts' start-up mean squares only in campaigns that have them.
-    let n_startup = if c.rotational() { 6 } else { 3 };
-    for (a, ch) in crate::campaign::STARTUP_CHANNELS
-        .iter()
-        .enumerate()
-        .take(n_startup)
-    {
+    let n_startup = if c.rotational { 6 } else { 3 };
+    for (a, ch) in STARTUP_CHANNELS.iter().enumerate().take(n_startup) {
         t.push(
             startup_column(ch),
             Col::F64(rows.iter().map(|r| r.startup_ms[a]).collect()),
@@ -248,12 +268,11 @@ fn statistics_columns(t: &mut Table, c: &Campaign, rows: &[RunRecord]) {
 }
 
 /// The `psd/` table of a block: long format, completed runs only.
-fn psd_table(c: &Campaign, rows: &[RunRecord]) -> Table {
-    let cs = &c.spec.campaign;
-    let freqs = c.welch_config().frequencies(cs.output_rate);
+fn psd_table(c: &BlockContext, rows: &[RunRecord]) -> Table {
+    let freqs = c.welch.frequencies(c.output_rate_hz);
     let (mut ri, mut chn, mut fr, mut ps) = (vec![], vec![], vec![], vec![]);
     for r in rows.iter().filter(|r| r.status == Status::Completed) {
-        for (ch, spec) in cs.psd.channels.iter().zip(&r.psd) {
+        for (ch, spec) in c.psd_channels.iter().zip(&r.psd) {
             for (f, p) in freqs.iter().zip(spec) {
                 ri.push(r.run_index);
                 chn.push(ch.clone());
@@ -271,8 +290,8 @@ fn psd_table(c: &Campaign, rows: &[RunRecord]) -> Table {
 }
 
 /// The `timeseries/` table of a block (long format, decimated), when asked.
-fn timeseries_table(c: &Campaign, rows: &[RunRecord]) -> Option<Table> {
-    let (_, chans) = c.timeseries_selection()?;
+fn timeseries_table(c: &BlockContext, rows: &[RunRecord]) -> Option<Table> {
+    let chans = c.timeseries_channels.as_ref()?;
     let mut t = Table::default();
     let mut run_col = vec![];
     let mut time_col = vec![];
@@ -299,12 +318,16 @@ fn timeseries_table(c: &Campaign, rows: &[RunRecord]) -> Option<Table> {
 /// (each hashed as written), then its marker with every part's size, rows and SHA-256 —
 /// the block is committed exactly when the marker exists — then the parts moved into
 /// place ([`super::staging`]).
-pub fn write_block(c: &Campaign, out: &Path, b: u64, rows: &[RunRecord]) -> Result<BlockMarker> {
-    let cs = &c.spec.campaign;
+pub fn write_block(
+    c: &BlockContext,
+    out: &Path,
+    b: u64,
+    rows: &[RunRecord],
+) -> Result<BlockMarker> {
     let meta = provenance(c, b);
-    let cfg = c.welch_config();
+    let cfg = c.welch;
     let mut meta_psd = meta.clone();
-    meta_psd.push(("beaver_mc.psd".into(), format!("welch hann nperseg={} noverlap={} density one-sided no-detrend fs={} Hz; units (channel unit)^2/Hz", cfg.nperseg, cfg.noverlap, cs.output_rate)));
+    meta_psd.push(("beaver_mc.psd".into(), format!("welch hann nperseg={} noverlap={} density one-sided no-detrend fs={} Hz; units (channel unit)^2/Hz", cfg.nperseg, cfg.noverlap, c.output_rate_hz)));
     let mut tables = vec![
         ("runs", runs_table(c, rows), &meta),
         ("psd", psd_table(c, rows), &meta_psd),
@@ -337,7 +360,7 @@ pub fn write_block(c: &Campaign, out: &Path, b: u64, rows: &[RunRecord]) -> Resu
         runs_by_status: by,
         parts: files.iter().map(|f| f.path.clone()).collect(),
         files,
-        spec_sha256: c.sha256.clone(),
+        spec_sha256: c.spec_sha256.clone(),
         numerics: NUMERICS_VERSION,
     };
     let text = serde_json::to_string_pretty(&marker).expect("serialisable");

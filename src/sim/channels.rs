@@ -149,6 +149,17 @@ pub fn written_channels(rotational: bool) -> &'static [&'static str] {
 /// The rotational gusts p_g, q_g, r_g (judged against their theory where a cell has them).
 pub const ROT_CHANNELS: [&str; 3] = of_kind::<3>(ChannelKind::RotationalGust);
 
+/// Channels with a start-up mean square: the gusts u, v, w, then the rotational gusts
+/// p, q, r (kept only in campaigns that have them, NaN in cells without them).
+pub const STARTUP_CHANNELS: [&str; 6] = [
+    GUST_CHANNELS[0],
+    GUST_CHANNELS[1],
+    GUST_CHANNELS[2],
+    ROT_CHANNELS[0],
+    ROT_CHANNELS[1],
+    ROT_CHANNELS[2],
+];
+
 /// Column index of a channel.
 pub fn channel_index(name: &str) -> Option<usize> {
     CHANNELS.iter().position(|c| *c == name)

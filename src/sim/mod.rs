@@ -42,7 +42,7 @@ use nalgebra::SVector;
 
 pub use channels::{
     channel_index, written_channels, ChannelKind, CHANNELS, CHANNEL_TABLE, GUST_CHANNELS,
-    ROT_CHANNELS,
+    ROT_CHANNELS, STARTUP_CHANNELS,
 };
 pub use driver::{simulate, simulate_from, RunOutput};
 pub use initial::InitialCondition;

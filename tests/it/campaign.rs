@@ -175,7 +175,7 @@ fn campaign_killed_midway_resumes_to_the_same_dataset() {
         !o.status.success(),
         "the test hook should have aborted the run"
     );
-    let committed = beaver_mc::campaign::committed_blocks(&cut).unwrap();
+    let committed = beaver_mc::dataset::committed_blocks(&cut).unwrap();
     assert_eq!(committed.len(), 2, "two blocks committed before the crash");
     // Without --resume the folder is refused; with it only the missing blocks run.
     let (code, _, err) = beaver(&["run", spec, "--out", cut.to_str().unwrap(), "--quiet"]);
@@ -254,9 +254,9 @@ fn campaign_resume_refuses_blocks_of_another_numerics_version() {
     let dir = out.to_str().unwrap();
     let (code, _, err) = beaver(&["run", spec, "--out", dir, "--shard", "0/4", "--quiet"]);
     assert_eq!(code, 0, "{err}");
-    let markers = beaver_mc::campaign::committed_blocks(&out).unwrap();
+    let markers = beaver_mc::dataset::committed_blocks(&out).unwrap();
     let (&b, m) = markers.iter().next().unwrap();
-    assert_eq!(m.numerics, beaver_mc::campaign::NUMERICS_VERSION);
+    assert_eq!(m.numerics, beaver_mc::dataset::NUMERICS_VERSION);
     let path = out.join("_blocks").join(format!("block-{b:06}.json"));
     let mut v: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();

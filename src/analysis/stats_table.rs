@@ -12,9 +12,14 @@ use std::path::Path;
 /// `stats_dir` (a dataset's `stats/`, or `--stats-out`), and `departures.parquet`.
 pub fn write_stats(stats_dir: &Path, a: &Analysis) -> Result<()> {
     let (schema, batch) = verdicts_table(a).batch()?;
-    super::parquet::write_batches(&stats_dir.join("verdicts.parquet"), schema, &[batch], &[])?;
+    crate::dataset::parquet::write_batches(
+        &stats_dir.join("verdicts.parquet"),
+        schema,
+        &[batch],
+        &[],
+    )?;
     let (schema, batch) = ensemble_psd_table(a).batch()?;
-    super::parquet::write_batches(
+    crate::dataset::parquet::write_batches(
         &stats_dir.join("ensemble_psd.parquet"),
         schema,
         &[batch],
@@ -203,6 +208,11 @@ fn write_departures(stats_dir: &Path, a: &Analysis) -> Result<()> {
         ),
     );
     let (schema, batch) = t.batch()?;
-    super::parquet::write_batches(&stats_dir.join("departures.parquet"), schema, &[batch], &[])?;
+    crate::dataset::parquet::write_batches(
+        &stats_dir.join("departures.parquet"),
+        schema,
+        &[batch],
+        &[],
+    )?;
     Ok(())
 }
