@@ -94,6 +94,7 @@ pub mod linearize;
 pub mod model;
 pub mod names;
 pub mod numerics;
+pub mod plot;
 pub mod sim;
 pub mod stats;
 pub mod trim;

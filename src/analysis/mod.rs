@@ -25,14 +25,10 @@
 pub mod applicability;
 pub mod departure;
 pub mod judge;
-pub mod plot_style;
+
 pub mod reference;
 pub mod report;
-pub mod report_conformance;
-pub mod report_departure;
-mod report_index;
-pub mod report_per_step;
-mod report_variance;
+
 pub mod stats_table;
 
 use crate::campaign::Campaign;

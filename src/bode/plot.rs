@@ -4,9 +4,9 @@
 //! pictures), written atomically.
 
 use super::{Bode, BodeInput};
-use crate::analysis::report::{encode_png, plot_err, register_font, FONT};
 use crate::dataset::parquet::write_atomic;
 use crate::error::{Error, Result};
+use crate::plot::{encode_png, plot_err, register_font, FONT};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::Path;

@@ -3,10 +3,10 @@
 //! ([`crate::analysis::report`]), and the check as JSON beside it.
 
 use super::SeriesCheck;
-use crate::analysis::report::{write_psd_grid, PsdPanel};
 use crate::analysis::VerdictKind;
 use crate::dataset::parquet::write_atomic;
 use crate::error::{Error, Result};
+use crate::plot::{write_psd_grid, PsdPanel};
 use std::path::{Path, PathBuf};
 
 /// Write `DIR/psd_series.{svg,png}` and `DIR/check.json`; returns the files written.
@@ -16,7 +16,7 @@ pub fn write_report(check: &SeriesCheck, title: &str, dir: &Path) -> Result<Vec<
         .iter()
         .map(|r| PsdPanel {
             channel: &r.column,
-            kind: VerdictKind::Gust,
+            kind: VerdictKind::Gust.name(),
             n_runs: r.n_records,
             verdict: &r.verdict,
             expected: &r.expected,

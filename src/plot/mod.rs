@@ -1,10 +1,39 @@
-//! The report's plotting style, shared by every picture of the crate (`report`, its
-//! per-step, departure and conformance pages, `bode`, `check-series`): the embedded
-//! font, the error conversion, PNG encoding, the PSD units, mesh and legend.
+//! The pictures' shared pieces, used by every picture of the crate (`report`, its
+//! per-step, departure, variance and conformance pictures, `bode`, `check-series`): the
+//! embedded font, the error conversion, PNG encoding, rendering to SVG and PNG at once
+//! ([`render!`]), the PSD units, mesh and legend, and the PSD panels ([`psd`]).
 
 use crate::error::{Error, Result};
 use plotters::prelude::*;
 use std::sync::Once;
+
+pub mod psd;
+pub use psd::{write_psd_grid, LogChart, PsdPanel};
+
+/// Render one picture with both backends into `dir/stem.svg` and `dir/stem.png`.
+macro_rules! render {
+    ($dir:expr, $stem:expr, $size:expr, |$area:ident| $body:expr) => {{
+        let (w, h): (u32, u32) = $size;
+        let mut svg = String::new();
+        {
+            let $area = SVGBackend::with_string(&mut svg, (w, h)).into_drawing_area();
+            $body?;
+            $area.present().map_err(crate::plot::plot_err)?;
+        }
+        let mut rgb = vec![0u8; (w * h * 3) as usize];
+        {
+            let $area = BitMapBackend::with_buffer(&mut rgb, (w, h)).into_drawing_area();
+            $body?;
+            $area.present().map_err(crate::plot::plot_err)?;
+        }
+        let svg_path = $dir.join(format!("{}.svg", $stem));
+        let png_path = $dir.join(format!("{}.png", $stem));
+        crate::dataset::parquet::write_atomic(&svg_path, svg.as_bytes())?;
+        crate::dataset::parquet::write_atomic(&png_path, &crate::plot::encode_png(&rgb, w, h)?)?;
+        vec![svg_path, png_path]
+    }};
+}
+pub(crate) use render;
 
 pub(crate) const FONT: &str = "sans-serif";
 

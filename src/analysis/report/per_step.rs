@@ -3,9 +3,10 @@
 //! curve and the nominal Dryden σ² as a line, and the "historical set-up" table (cell,
 //! integrator, step / min_step, effective σ² ratio, verdict).
 
-use super::report::{esc, fmt, plot_err, FONT};
-use super::{Analysis, VerdictKind};
+use super::text::{esc, fmt};
+use crate::analysis::{Analysis, VerdictKind};
 use crate::error::Result;
+use crate::plot::{plot_err, FONT};
 use crate::sim::NoiseMode;
 use plotters::coord::Shift;
 use plotters::prelude::*;

@@ -3,8 +3,8 @@
 //! Dryden spectrum and where each breaks (docs/generators.md). Shown when the campaign
 //! varies the filter or the noise.
 
-use super::report::{esc, fmt};
-use super::{Analysis, ChannelResult, VerdictKind};
+use super::text::{esc, fmt};
+use crate::analysis::{Analysis, ChannelResult, VerdictKind};
 use crate::sim::NoiseMode;
 
 /// One gust channel of one cell.

@@ -3,9 +3,10 @@
 //! combination of the other varying factors, ±3.26·SE bars where theory applies, the
 //! ±3 % band about 1 shaded; a log axis when the values span more than a decade.
 
-use super::report::{draw_legend, plot_err, value_text, FONT};
+use super::text::value_text;
 use super::Analysis;
 use crate::error::Result;
+use crate::plot::{draw_legend, plot_err, FONT};
 use crate::sim::GUST_CHANNELS as GUSTS;
 use crate::stats::ensemble::Z_ACCEPT;
 use plotters::coord::types::RangedCoordf64;

@@ -2,7 +2,7 @@
 //! cells and their varying factors, the verdict table (every check with its standard
 //! error and limit), the departures and the pictures.
 
-use super::report::{esc, fmt, value_text, Picture};
+use super::text::{esc, fmt, value_text, Picture};
 use super::Analysis;
 
 /// The page's head and its summary: blocks, runs by status, the overall verdicts.
@@ -67,7 +67,7 @@ pub(super) fn tables(
     h.push_str("</table>\n<h2>Verdicts</h2>\n<p>Each statistic: value, standard error, limit max(3.26·SE, tolerance) (docs/design/turbulence.md §3.1); coverage: fraction of band bins inside the per-bin 99 % χ² band.</p>\n");
     verdicts(a, h);
     if !a.departures.is_empty() {
-        h.push_str(&super::report_departure::departure_table(a));
+        h.push_str(&super::departure::departure_table(a));
     }
     h.push_str("<h2>Pictures</h2>\n");
     for (stem, cap) in pictures {

@@ -3,10 +3,11 @@
 //! channel drawn together over the linear theory with its 99 % band, and the table of
 //! the departures.
 
-use super::departure::Departure;
-use super::report::{esc, fmt, plot_err, FONT};
-use super::{Analysis, ChannelResult, VerdictKind};
+use super::text::{esc, fmt};
+use crate::analysis::departure::Departure;
+use crate::analysis::{Analysis, ChannelResult, VerdictKind};
 use crate::error::Result;
+use crate::plot::{plot_err, FONT};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
@@ -39,7 +40,7 @@ fn panel<DB: DrawingBackend>(
         return Ok(());
     }
     // Bins 2 … N/2 − 1, as in the cells' PSD panels.
-    let bins = super::report::Bins {
+    let bins = crate::plot::Bins {
         freqs,
         js: (2..n).collect(),
     };
@@ -55,7 +56,7 @@ fn panel<DB: DrawingBackend>(
             js.iter()
                 .flat_map(move |&j| [v.band_lo * r.expected[j], v.band_hi * r.expected[j]])
         }))
-        .filter(|&x| super::report::positive(x))
+        .filter(|&x| crate::plot::positive(x))
         .collect();
     ys.sort_by(f64::total_cmp);
     let (Some(&y0), Some(&y1)) = (ys.first(), ys.last()) else {
@@ -85,21 +86,21 @@ fn panel<DB: DrawingBackend>(
             (y0 / 2.0..y1 * 2.0).log_scale(),
         )
         .map_err(plot_err)?;
-    super::report::draw_psd_mesh(&mut chart, &d.channel)?;
+    crate::plot::draw_psd_mesh(&mut chart, &d.channel)?;
     if let Some((r, v)) = theory {
         draw_linear_theory(&mut chart, &bins, r, v)?;
     }
     draw_twins(&mut chart, &bins, d)?;
     if legend {
-        super::report::draw_legend(&mut chart, SeriesLabelPosition::LowerLeft)?;
+        crate::plot::draw_legend(&mut chart, SeriesLabelPosition::LowerLeft)?;
     }
     Ok(())
 }
 
 /// The linear theory of a response channel: its expected Welch estimate and 99 % band.
 fn draw_linear_theory<DB: DrawingBackend>(
-    chart: &mut super::report::LogChart<DB>,
-    bins: &super::report::Bins,
+    chart: &mut crate::plot::LogChart<DB>,
+    bins: &crate::plot::Bins,
     r: &ChannelResult,
     v: &crate::stats::ensemble::CellVerdict,
 ) -> Result<()> {
@@ -126,8 +127,8 @@ fn draw_linear_theory<DB: DrawingBackend>(
 
 /// The twins' Monte-Carlo mean PSDs, linear and nonlinear.
 fn draw_twins<DB: DrawingBackend>(
-    chart: &mut super::report::LogChart<DB>,
-    bins: &super::report::Bins,
+    chart: &mut crate::plot::LogChart<DB>,
+    bins: &crate::plot::Bins,
     d: &Departure,
 ) -> Result<()> {
     let (cl, cn) = (RGBColor(30, 100, 230), RGBColor(220, 90, 0));
