@@ -2,7 +2,7 @@
 //! (errors name the key path and index), in expansion order, each knowing where its
 //! value goes in a cell's [`Combo`].
 
-use super::expand::spec_err;
+use super::spec::spec_err;
 use super::spec::{IntegratorSection, OperatingPoint, TurbulenceSection};
 use crate::error::{Error, Result};
 use crate::fixed::FixedStates;

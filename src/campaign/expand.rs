@@ -9,6 +9,7 @@
 //! min_step_policy}.
 
 use super::axes::{axes, key_at, Combo};
+use super::spec::spec_err;
 use super::spec::{CampaignSpec, IntegratorSection, OperatingPoint, TurbulenceSection};
 use crate::error::{Error, Result};
 use crate::fixed::FixedStates;
@@ -112,10 +113,6 @@ pub struct Cell {
 /// A number as a manifest writes it: null (JSON has no NaN) read as NaN.
 fn f64_or_nan<'de, D: serde::Deserializer<'de>>(d: D) -> std::result::Result<f64, D::Error> {
     Ok(<Option<f64> as serde::Deserialize>::deserialize(d)?.unwrap_or(f64::NAN))
-}
-
-pub(super) fn spec_err(file: &str, path: &str, why: impl std::fmt::Display) -> Error {
-    Error::Spec(format!("{file}: {path}: {why}"))
 }
 
 fn merged<T: serde::de::DeserializeOwned + Serialize + Clone>(

@@ -1,7 +1,7 @@
 //! The campaign key `operating_point.initial` (docs/linear.md): every run of the group
 //! starts from a saved initial condition instead of a trim.
 
-use super::expand::spec_err;
+use super::spec::spec_err;
 use super::spec::OperatingPoint;
 use crate::error::{Error, Result};
 use crate::sim::InitialCondition;

@@ -4,6 +4,7 @@
 //! parser with line and column; value errors name the key path and index
 //! (`turbulence.sigma_u[2]: must be > 0, got -1`).
 
+use crate::error::Error;
 use serde::de::{self, Deserializer, IntoDeserializer, SeqAccess, Visitor};
 use serde::{Deserialize, Serialize};
 use std::fmt;
@@ -450,4 +451,9 @@ pub struct CellOverride {
     /// Overrides of `[integrator]`.
     #[serde(default)]
     pub integrator: Option<toml::Table>,
+}
+
+/// The campaign file's error at key `path` of `file`.
+pub(super) fn spec_err(file: &str, path: &str, why: impl std::fmt::Display) -> Error {
+    Error::Spec(format!("{file}: {path}: {why}"))
 }

@@ -22,7 +22,7 @@ pub struct BlockMarker {
     /// Size, rows and SHA-256 of every part (empty in markers of builds before
     /// checksums existed).
     #[serde(default)]
-    pub files: Vec<super::integrity::PartRecord>,
+    pub files: Vec<super::digest::PartRecord>,
     /// SHA-256 of the campaign spec.
     pub spec_sha256: String,
     /// [`NUMERICS_VERSION`] of the build that made the block (1 when absent: markers

@@ -5,79 +5,9 @@
 //! what is wrong.
 
 use super::blocks::{committed_blocks, BlockMarker, NUMERICS_VERSION};
+use super::digest::file_digest;
 use crate::error::{Error, Result};
-use sha2::{Digest, Sha256};
-use std::io::{Read, Write};
 use std::path::Path;
-
-/// What a marker records of one part.
-#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-pub struct PartRecord {
-    /// Path relative to the dataset folder (`runs/part-000003.parquet`).
-    pub path: String,
-    /// Size [bytes].
-    pub bytes: u64,
-    /// Rows.
-    pub rows: u64,
-    /// SHA-256 of the file, hex.
-    pub sha256: String,
-}
-
-/// A writer that hashes and counts what passes through it.
-pub struct Hashing<W> {
-    inner: W,
-    hasher: Sha256,
-    bytes: u64,
-}
-
-impl<W: Write> Hashing<W> {
-    /// Wrap `inner`.
-    pub fn new(inner: W) -> Self {
-        Hashing {
-            inner,
-            hasher: Sha256::new(),
-            bytes: 0,
-        }
-    }
-    /// (inner writer, bytes written, SHA-256 hex).
-    pub fn finish(self) -> (W, u64, String) {
-        (self.inner, self.bytes, hex(&self.hasher.finalize()))
-    }
-}
-
-impl<W: Write> Write for Hashing<W> {
-    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
-        let n = self.inner.write(buf)?;
-        self.hasher.update(&buf[..n]);
-        self.bytes += n as u64;
-        Ok(n)
-    }
-    fn flush(&mut self) -> std::io::Result<()> {
-        self.inner.flush()
-    }
-}
-
-/// Lower-case hex of `b`.
-pub fn hex(b: &[u8]) -> String {
-    b.iter().map(|x| format!("{x:02x}")).collect()
-}
-
-/// (size, SHA-256 hex) of the file at `path`.
-pub fn file_digest(path: &Path) -> std::io::Result<(u64, String)> {
-    let mut f = std::fs::File::open(path)?;
-    let mut h = Sha256::new();
-    let mut buf = vec![0u8; 1 << 16];
-    let mut n_total = 0u64;
-    loop {
-        let n = f.read(&mut buf)?;
-        if n == 0 {
-            break;
-        }
-        h.update(&buf[..n]);
-        n_total += n as u64;
-    }
-    Ok((n_total, hex(&h.finalize())))
-}
 
 /// Why a committed block is damaged.
 #[derive(Debug, Clone, PartialEq)]

@@ -7,6 +7,7 @@
 
 pub mod blocks;
 pub mod claims;
+pub mod digest;
 pub mod integrity;
 pub mod manifest;
 pub mod parquet;

@@ -124,7 +124,7 @@ pub fn write_batches(
             source: e,
         })?;
         let props = writer_properties(&schema, metadata);
-        let mut w = ArrowWriter::try_new(super::integrity::Hashing::new(file), schema, Some(props))
+        let mut w = ArrowWriter::try_new(super::digest::Hashing::new(file), schema, Some(props))
             .map_err(|e| out_err(path, e))?;
         for b in batches {
             w.write(b).map_err(|e| out_err(path, e))?;

@@ -3,7 +3,7 @@
 //! and nullability, and the writer that makes a block's parts and commits it.
 
 use super::blocks::{marker_path, part_name, BlockMarker, NUMERICS_VERSION};
-use super::integrity::PartRecord;
+use super::digest::PartRecord;
 use super::parquet::{write_atomic, write_batches};
 use super::staging::{roll_forward, staged_path};
 use super::table::{Col, Table};

@@ -7,7 +7,7 @@
 //! the block is claimed again ([`clean_block`]).
 
 use super::blocks::{part_name, BlockMarker};
-use super::integrity::file_digest;
+use super::digest::file_digest;
 use crate::error::{Error, Result};
 use std::path::{Path, PathBuf};
 

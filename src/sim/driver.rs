@@ -1,90 +1,18 @@
-//! The driver of a run: trim, start, the integration loop (stops at output times,
+//! The driver of a run: the integration loop (stops at output times,
 //! noise samples and input edges; restarts; per-step noise; the envelope), and the
 //! recorder of the output channels. The loop drives one run or four in SIMD lanes
 //! ([`super::batch`]) through the [`Plant`] trait.
 
 use super::aircraft::{Aircraft, Inputs};
-use super::channels::{channel_index, CHANNELS};
-use super::spec::{Envelope, NoiseMode, RunSpec, Status};
+use super::channels::CHANNELS;
+use super::spec::{Envelope, NoiseMode, RunOutput, RunSpec, Status};
 use super::turb::AIR_PATH;
-use super::{ix, NZ, NZR};
-use crate::error::{Error, Result};
+use super::{ix, NZR};
+use crate::error::Result;
 use crate::integrate::{all_finite, Solver, Stats, StepError, System};
-use crate::model::{Beaver, Vec12};
-use crate::trim::{trim, TrimPoint};
+use crate::model::Vec12;
+use crate::trim::TrimPoint;
 use nalgebra::SVector;
-
-/// Result of one run.
-#[derive(Debug, Clone, PartialEq)]
-pub struct RunOutput {
-    /// How it ended.
-    pub status: Status,
-    /// Why, when not completed.
-    pub message: String,
-    /// Time reached [s].
-    pub t_end_s: f64,
-    /// Solver statistics.
-    pub stats: Stats,
-    /// The trim it started from.
-    pub trim: Option<TrimPoint>,
-    /// One vector per entry of [`CHANNELS`], one value per output time.
-    pub channels: Vec<Vec<f64>>,
-    /// Per-step noise through constant filters: the exact expected mean square of the
-    /// gusts u, v, w at every output time, from the filter covariance propagated over
-    /// the run's own steps ([`crate::turbulence::per_step::Predictor`]); empty otherwise.
-    pub predicted_ms: Vec<[f64; 3]>,
-}
-
-impl RunOutput {
-    /// The recorded values of `name`.
-    pub fn channel(&self, name: &str) -> Option<&[f64]> {
-        channel_index(name).map(|i| self.channels[i].as_slice())
-    }
-}
-
-/// Trim at `spec.trim`, then run.
-pub fn simulate(spec: &RunSpec) -> Result<RunOutput> {
-    spec.validate()?;
-    let model = Beaver {
-        betadot_mode: spec.betadot_mode,
-    };
-    if let Some(ic) = &spec.initial {
-        return simulate_from(spec, &ic.start_point(&model, spec.trim));
-    }
-    match trim(&model, &spec.trim) {
-        Ok(t) => simulate_from(spec, &t),
-        Err(e @ (Error::TrimImpossible(_) | Error::TrimNoConvergence { .. })) => Ok(RunOutput {
-            status: Status::TrimFailed,
-            message: e.to_string(),
-            t_end_s: 0.0,
-            stats: Stats::default(),
-            trim: None,
-            channels: vec![Vec::new(); CHANNELS.len()],
-            predicted_ms: vec![],
-        }),
-        Err(e) => Err(e),
-    }
-}
-
-/// Run from an already computed trim point (campaigns trim once per operating point).
-pub fn simulate_from(spec: &RunSpec, trim_point: &TrimPoint) -> Result<RunOutput> {
-    spec.validate()?;
-    match (spec.is_variant(), spec.rotational()) {
-        (true, false) => super::variant::simulate_variant::<NZ>(spec, trim_point),
-        (true, true) => super::variant::simulate_variant::<NZR>(spec, trim_point),
-        (false, false) => run_plain::<NZ>(spec, trim_point),
-        (false, true) => run_plain::<NZR>(spec, trim_point),
-    }
-}
-
-/// The plain nonlinear run over N states ([`NZ`], or [`NZR`] with rotational gusts).
-fn run_plain<const N: usize>(spec: &RunSpec, trim_point: &TrimPoint) -> Result<RunOutput>
-where
-    nalgebra::Const<N>: nalgebra::DimMin<nalgebra::Const<N>, Output = nalgebra::Const<N>>,
-{
-    let (mut sys, mut z) = Aircraft::start::<N>(spec, trim_point);
-    Ok(integrate(spec, &mut sys, &mut z)?.single_run(trim_point))
-}
 
 /// What the integration loop drives: one run, or several in SIMD lanes ([`batch`]).
 pub(super) trait Plant<const N: usize>: System<N> {

@@ -30,6 +30,7 @@ pub mod channels;
 mod driver;
 pub mod initial;
 pub mod limits;
+mod run;
 pub mod signals;
 pub mod spec;
 #[cfg(test)]
@@ -44,14 +45,13 @@ pub use channels::{
     channel_index, written_channels, ChannelKind, CHANNELS, CHANNEL_TABLE, GUST_CHANNELS,
     ROT_CHANNELS, STARTUP_CHANNELS,
 };
-pub use driver::{simulate, simulate_from, RunOutput};
 pub use initial::InitialCondition;
+pub use run::{simulate, simulate_from};
 pub use signals::{Control, ControlInput, DiscreteGust, Shape};
 pub use spec::{
-    Envelope, FilterStart, FilterVariant, NoiseMode, RunSpec, Spectrum, StartSetting, Status,
-    TurbulenceSpec,
+    Envelope, FilterStart, FilterVariant, ModelKind, NoiseMode, RunOutput, RunSpec, Spectrum,
+    StartSetting, Status, TurbulenceSpec,
 };
-pub use variant::ModelKind;
 
 /// Dimension of the simulated system: 12 aircraft states + 5 filter states
 /// [x_u, x_v1, x_v2, x_w1, x_w2].

@@ -2,14 +2,15 @@
 //! inputs, seed), the turbulence's enumerations, the envelope, validation, and how a
 //! run ended ([`Status`]).
 
+use super::channels::channel_index;
 use super::initial::InitialCondition;
 use super::signals::{ControlInput, DiscreteGust};
-use super::variant::ModelKind;
 use crate::error::{Error, Result};
 use crate::fixed::FixedStates;
 use crate::integrate::Settings;
+use crate::integrate::Stats;
 use crate::model::BetaDotMode;
-use crate::trim::TrimSpec;
+use crate::trim::{TrimPoint, TrimSpec};
 pub use crate::turbulence::Spectrum;
 use crate::turbulence::{DrydenParams, LengthConvention};
 
@@ -466,3 +467,50 @@ crate::names::named!(Status, "status" {
     EnvelopeExceeded => "envelope_exceeded", StepSizeTooSmall => "step_size_too_small",
     NewtonFailure => "newton_failure", StepBudgetExceeded => "step_budget_exceeded",
 });
+
+/// Which aircraft model a run integrates.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum ModelKind {
+    /// The nonlinear FDC Beaver (OLOOP1, OLOOP2).
+    #[default]
+    Nonlinear,
+    /// Its linearisation at the run's trim (OLOOP1-L).
+    Linear,
+}
+
+crate::names::named!(ModelKind, "model" { Nonlinear => "nonlinear", Linear => "linear" });
+
+impl ModelKind {
+    /// Is it the nonlinear model (the default, not written into run specs)?
+    pub fn is_nonlinear(&self) -> bool {
+        *self == ModelKind::Nonlinear
+    }
+}
+
+/// Result of one run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunOutput {
+    /// How it ended.
+    pub status: Status,
+    /// Why, when not completed.
+    pub message: String,
+    /// Time reached [s].
+    pub t_end_s: f64,
+    /// Solver statistics.
+    pub stats: Stats,
+    /// The trim it started from.
+    pub trim: Option<TrimPoint>,
+    /// One vector per entry of [`CHANNELS`], one value per output time.
+    pub channels: Vec<Vec<f64>>,
+    /// Per-step noise through constant filters: the exact expected mean square of the
+    /// gusts u, v, w at every output time, from the filter covariance propagated over
+    /// the run's own steps ([`crate::turbulence::per_step::Predictor`]); empty otherwise.
+    pub predicted_ms: Vec<[f64; 3]>,
+}
+
+impl RunOutput {
+    /// The recorded values of `name`.
+    pub fn channel(&self, name: &str) -> Option<&[f64]> {
+        channel_index(name).map(|i| self.channels[i].as_slice())
+    }
+}

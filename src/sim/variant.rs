@@ -21,8 +21,8 @@
 
 use super::aircraft::Aircraft;
 use super::aircraft::Inputs;
-use super::driver::{check_envelope, integrate, push_row, Plant, Recorder, RunOutput, Violation};
-use super::spec::{Envelope, NoiseMode, RunSpec};
+use super::driver::{check_envelope, integrate, push_row, Plant, Recorder, Violation};
+use super::spec::{Envelope, ModelKind, NoiseMode, RunOutput, RunSpec};
 use super::turb::AIR_PATH;
 use super::NZR;
 use crate::error::Result;
@@ -33,25 +33,6 @@ use crate::model::Vec12;
 use crate::trim::TrimPoint;
 use nalgebra::SMatrix;
 use nalgebra::SVector;
-
-/// Which aircraft model a run integrates.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
-pub enum ModelKind {
-    /// The nonlinear FDC Beaver (OLOOP1, OLOOP2).
-    #[default]
-    Nonlinear,
-    /// Its linearisation at the run's trim (OLOOP1-L).
-    Linear,
-}
-
-crate::names::named!(ModelKind, "model" { Nonlinear => "nonlinear", Linear => "linear" });
-
-impl ModelKind {
-    /// Is it the nonlinear model (the default, not written into run specs)?
-    pub fn is_nonlinear(&self) -> bool {
-        *self == ModelKind::Nonlinear
-    }
-}
 
 /// The linear model of a run, in the form the right-hand side uses.
 struct Linear {

@@ -28,10 +28,9 @@
 
 use super::aircraft::Aircraft;
 use super::driver::{
-    check_envelope, envelope_violation, integrate, push_record, Plant, Recorder, RunOutput,
-    Violation,
+    check_envelope, envelope_violation, integrate, push_record, Plant, Recorder, Violation,
 };
-use super::spec::{Envelope, FilterVariant, NoiseMode, RunSpec, Status};
+use super::spec::{Envelope, FilterVariant, NoiseMode, RunOutput, RunSpec, Status};
 use super::turb::continuous_filters;
 use super::{ix, NZ, Z};
 use crate::error::Result;
