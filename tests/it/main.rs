@@ -1,6 +1,7 @@
 //! Integration tests: one binary, one module per area (ripgrep style).
 
 mod analyze;
+mod architecture;
 mod batch;
 mod campaign;
 mod check_series;
