@@ -15,7 +15,8 @@ use crate::error::{Error, Result};
 use crate::fixed::FixedStates;
 use crate::integrate::{Method, MinStepPolicy, Settings};
 use crate::sim::{
-    FilterStart, FilterVariant, ModelKind, NoiseMode, RunSpec, Spectrum, TurbulenceSpec,
+    FilterStart, FilterVariant, ModelKind, NoiseMode, RunBuilder, RunSpec, Spectrum,
+    TurbulenceRequest,
 };
 use crate::trim::{TrimSpec, Vertical};
 use crate::turbulence::{DrydenParams, LengthConvention, Preset};
@@ -546,15 +547,6 @@ fn resolve(
     let preset = combo.preset.expect(need);
     let convention = combo.convention.expect(need);
     let method = combo.method.expect(need);
-    let resolved = preset
-        .resolve(
-            sigma,
-            length,
-            convention,
-            op[1],
-            combo.spectrum.expect(need),
-        )
-        .map_err(|e| preset_err(file, at, preset, e))?;
     let step_opt = method.is_fixed_step().then_some(combo.step);
     let settings = Settings {
         method,
@@ -575,36 +567,39 @@ fn resolve(
             .expect(need)
             .resolve(combo.noise.expect(need), step_opt.is_some()),
     );
-    let run = RunSpec {
-        trim: TrimSpec {
+    let request = TurbulenceRequest {
+        preset,
+        sigma_mps: sigma,
+        length_m: length,
+        convention,
+        spectrum: combo.spectrum.expect(need),
+        filter,
+        noise,
+        noise_dt_s: combo.noise_dt,
+        start: combo.start.expect(need),
+        rotational: combo.rotational,
+    };
+    let turbulence = request
+        .resolve(op[1], step_opt.is_some())
+        .map_err(|e| preset_err(file, at, preset, e))?;
+    let run = RunBuilder::new()
+        .trim(TrimSpec {
             v_mps: op[0],
             h_m: op[1],
             df_rad: op[2],
             n_rpm: op[3],
             vertical: Vertical::Gamma(op[4]),
             ..TrimSpec::default()
-        },
-        duration_s: c.duration,
-        output_rate_hz: c.output_rate,
-        integrator: settings,
-        turbulence: resolved.map(|(params, convention, source)| TurbulenceSpec {
-            params,
-            source,
-            convention,
-            filter,
-            noise,
-            noise_dt_s: combo.noise_dt,
-            start,
-            spectrum: combo.spectrum.expect(need),
-            rotational: combo.rotational,
-        }),
-        seed: c.seed,
-        fix_states: combo.fix,
-        model: combo.model.expect(need),
-        initial: combo.initial,
-        ..RunSpec::default()
-    };
-    run.validate()
+        })
+        .duration_s(c.duration)
+        .output_rate_hz(c.output_rate)
+        .integrator(settings)
+        .turbulence(turbulence)
+        .seed(c.seed)
+        .fix_states(combo.fix)
+        .model(combo.model.expect(need))
+        .initial(combo.initial)
+        .build()
         .map_err(|e| validation_err(file, at, cell_index, e))?;
     Ok(cell_of(
         cell_index,

@@ -6,8 +6,8 @@ use beaver_mc::dataset::write_run;
 use beaver_mc::integrate::{Method, MinStepPolicy, Settings, METHODS_HELP};
 use beaver_mc::names::Named;
 use beaver_mc::sim::{
-    simulate, ControlInput, DiscreteGust, FilterVariant, NoiseMode, RunSpec, StartSetting,
-    TurbulenceSpec,
+    simulate, ControlInput, DiscreteGust, FilterVariant, NoiseMode, RunBuilder, RunSpec,
+    StartSetting, TurbulenceRequest,
 };
 use beaver_mc::turbulence::{Axis, LengthConvention, Preset};
 use clap::Args;
@@ -175,29 +175,20 @@ pub fn run_spec(a: &SimArgs) -> Result<RunSpec> {
         .transpose()?;
     let convention = LengthConvention::from_name("length-convention", &a.length_convention)?;
     let preset = Preset::from_name("turbulence", &a.turbulence)?;
-    let turbulence = preset
-        .resolve(
-            [a.sigma_u, a.sigma_v, a.sigma_w],
-            [a.length_u, a.length_v, a.length_w],
-            convention,
-            initial.map_or(a.op.altitude, |ic| ic.x[11]),
-            parse::<beaver_mc::sim::Spectrum>(&a.spectrum)?,
-        )?
-        .map(|(params, convention, source)| -> Result<TurbulenceSpec> {
-            Ok(TurbulenceSpec {
-                params,
-                source,
-                convention,
-                filter: parse::<FilterVariant>(&a.filter)?,
-                noise: parse::<NoiseMode>(&a.noise)?,
-                noise_dt_s: a.noise_dt,
-                start: parse::<StartSetting>(&a.start)?
-                    .resolve(parse::<NoiseMode>(&a.noise)?, a.step.is_some()),
-                spectrum: parse::<beaver_mc::sim::Spectrum>(&a.spectrum)?,
-                rotational: a.rotational,
-            })
-        })
-        .transpose()?;
+    let request = TurbulenceRequest {
+        preset,
+        sigma_mps: [a.sigma_u, a.sigma_v, a.sigma_w],
+        length_m: [a.length_u, a.length_v, a.length_w],
+        convention,
+        spectrum: parse::<beaver_mc::sim::Spectrum>(&a.spectrum)?,
+        filter: parse::<FilterVariant>(&a.filter)?,
+        noise: parse::<NoiseMode>(&a.noise)?,
+        noise_dt_s: a.noise_dt,
+        start: parse::<StartSetting>(&a.start)?,
+        rotational: a.rotational,
+    };
+    let altitude = initial.map_or(a.op.altitude, |ic| ic.x[11]);
+    let turbulence = request.resolve(altitude, a.step.is_some())?;
     let inputs = a
         .inputs
         .iter()
@@ -208,28 +199,26 @@ pub fn run_spec(a: &SimArgs) -> Result<RunSpec> {
         .iter()
         .map(|s| parse::<DiscreteGust>(s))
         .collect::<Result<Vec<_>>>()?;
-    let spec = RunSpec {
-        trim: initial.map_or_else(|| a.op.spec(), |ic| ic.trim_spec()),
-        duration_s: a.duration,
-        output_rate_hz: a.output_rate,
-        integrator,
-        turbulence,
-        inputs,
-        gusts,
-        seed: a.seed,
-        replicate: a.replicate,
-        fix_states: a
-            .fix
-            .as_deref()
-            .map(|s| beaver_mc::fixed::FixedStates::parse_list("fix", s))
-            .transpose()?
-            .unwrap_or_default(),
-        model: parse::<beaver_mc::sim::ModelKind>(&a.model)?,
-        initial,
-        ..RunSpec::default()
-    };
-    spec.validate()?;
-    Ok(spec)
+    let fixed = a
+        .fix
+        .as_deref()
+        .map(|s| beaver_mc::fixed::FixedStates::parse_list("fix", s))
+        .transpose()?
+        .unwrap_or_default();
+    Ok(RunBuilder::new()
+        .trim(initial.map_or_else(|| a.op.spec(), |ic| ic.trim_spec()))
+        .duration_s(a.duration)
+        .output_rate_hz(a.output_rate)
+        .integrator(integrator)
+        .turbulence(turbulence)
+        .inputs(inputs)
+        .gusts(gusts)
+        .seed(a.seed)
+        .replicate(a.replicate)
+        .fix_states(fixed)
+        .model(parse::<beaver_mc::sim::ModelKind>(&a.model)?)
+        .initial(initial)
+        .build()?)
 }
 
 /// Run `simulate`.

@@ -25,6 +25,7 @@
 //! and the linear model; [`initial`] saved initial conditions.
 
 mod aircraft;
+pub mod build;
 pub mod batch;
 pub mod channels;
 mod driver;
@@ -46,6 +47,7 @@ pub use channels::{
     ROT_CHANNELS, STARTUP_CHANNELS,
 };
 pub use initial::InitialCondition;
+pub use build::{RunBuilder, TurbulenceRequest};
 pub use run::{simulate, simulate_from};
 pub use signals::{Control, ControlInput, DiscreteGust, Shape};
 pub use spec::{
