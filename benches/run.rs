@@ -125,15 +125,7 @@ step = 0.01
                 let out = std::env::temp_dir()
                     .join(format!("beaver-bench-{}-{threads}", std::process::id()));
                 let _ = std::fs::remove_dir_all(&out);
-                let opts = ExecOptions {
-                    out: out.clone(),
-                    threads: Some(threads),
-                    shard: Shard::default(),
-                    stop: None,
-                    abort_after_blocks: None,
-                    observer: None,
-                    resume: false,
-                };
+                let opts = ExecOptions::new(&out).threads(Some(threads));
                 let s = execute(&camp, &opts).unwrap();
                 assert_eq!(s.runs_by_status.get("completed"), Some(&1000));
                 std::fs::remove_dir_all(out).unwrap();

@@ -29,10 +29,7 @@ fn main() -> Result<(), beaver_mc::Error> {
         campaign.n_runs()
     );
     let count = Count(AtomicU64::new(0));
-    let opts = ExecOptions {
-        observer: Some(&count),
-        ..ExecOptions::new(&out)
-    };
+    let opts = ExecOptions::new(&out).observer(Some(&count));
     let summary = execute(&campaign, &opts)?;
     println!(
         "{} runs here, {} blocks committed of {}",

@@ -88,6 +88,7 @@ pub mod campaign;
 pub mod check_series;
 pub mod dataset;
 pub mod error;
+mod facade;
 pub mod fixed;
 pub mod integrate;
 pub mod linearize;
@@ -102,3 +103,7 @@ pub mod turbulence;
 pub mod welch;
 
 pub use error::Error;
+pub use facade::{
+    analyze, bode, check_series, execute, linearize, open, simulate, trim, verify, Linearization,
+    Verification,
+};

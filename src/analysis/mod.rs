@@ -70,8 +70,10 @@ impl std::fmt::Display for VerdictKind {
     }
 }
 
-/// Options of `analyze`.
+/// Options of `analyze`: [`AnalyzeOptions::default`] and the setters (fields may be
+/// added).
 #[derive(Debug, Clone, Default)]
+#[non_exhaustive]
 pub struct AnalyzeOptions {
     /// Analyse a dataset whose blocks are not all committed.
     pub allow_partial: bool,
@@ -86,6 +88,34 @@ pub struct AnalyzeOptions {
     /// Skip the integrity check of the dataset's parts (default: every part's size and
     /// SHA-256 are checked against its block's marker, and a damaged dataset refused).
     pub no_verify: bool,
+}
+
+impl AnalyzeOptions {
+    /// Analyse a dataset whose blocks are not all committed.
+    pub fn allow_partial(mut self, v: bool) -> Self {
+        self.allow_partial = v;
+        self
+    }
+    /// Judge against these turbulence parameters instead of each cell's own.
+    pub fn theory_override(mut self, p: Option<DrydenParams>) -> Self {
+        self.theory_override = p;
+        self
+    }
+    /// Judge every cell against band-limited theory at its noise_dt.
+    pub fn force_held_theory(mut self, v: bool) -> Self {
+        self.force_held_theory = v;
+        self
+    }
+    /// Count the aircraft-response verdicts in the overall pass.
+    pub fn gate_response(mut self, v: bool) -> Self {
+        self.gate_response = v;
+        self
+    }
+    /// Skip the integrity check of the dataset's parts.
+    pub fn no_verify(mut self, v: bool) -> Self {
+        self.no_verify = v;
+        self
+    }
 }
 
 /// Verdict of one cell × gust channel.
@@ -140,7 +170,7 @@ pub struct Analysis {
     /// Committed / total blocks.
     pub blocks: [u64; 2],
     /// Runs by status over the dataset.
-    pub runs_by_status: BTreeMap<String, u64>,
+    pub runs_by_status: BTreeMap<crate::sim::Status, u64>,
     /// The campaign's cells (resolved settings).
     pub cells: Vec<crate::campaign::expand::Cell>,
     /// Per cell × gust channel.
@@ -240,7 +270,7 @@ pub fn analyze(dir: &Path, opts: &AnalyzeOptions) -> Result<Analysis> {
     let psd = ds.psds(&frame.theory)?;
     let mut by = BTreeMap::new();
     for r in runs.values() {
-        *by.entry(r.status.name().to_string()).or_insert(0u64) += 1;
+        *by.entry(r.status).or_insert(0u64) += 1;
     }
     let mut welch = Welch::new(frame.cfg)?;
     // Response theory needs the trims and the linear model; only when the dataset has a
@@ -351,7 +381,7 @@ pub fn analyze_and_report(
 /// cells whose gust theory applies but whose runs did not complete.
 fn lacking_evidence(
     results: &[ChannelResult],
-    runs_by_status: &BTreeMap<String, u64>,
+    runs_by_status: &BTreeMap<crate::sim::Status, u64>,
     frame: &Frame,
 ) -> Vec<String> {
     let mut why = vec![];

@@ -131,8 +131,9 @@ impl BodeInput {
     }
 }
 
-/// What to compute.
+/// What to compute ([`BodeRequest::new`] and its setters: fields may be added).
 #[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
 pub struct BodeRequest {
     /// The input's name (as in [`INPUTS`]).
     pub input: String,
@@ -150,6 +151,42 @@ pub struct BodeRequest {
     pub to_radps: f64,
     /// Number of frequencies, log-spaced.
     pub points: usize,
+}
+
+impl BodeRequest {
+    /// The response to `input` of every state of the longitudinal block, at 200
+    /// log-spaced frequencies from 0.01 to 100 rad/s (the `bode` command's defaults).
+    pub fn new(input: &str) -> Self {
+        BodeRequest {
+            input: input.to_string(),
+            model: BodeModel::Lon,
+            outputs: vec![],
+            fixed: FixedStates::NONE,
+            from_radps: 0.01,
+            to_radps: 100.0,
+            points: 200,
+        }
+    }
+    /// The block of A.
+    pub fn model(mut self, model: BodeModel) -> Self {
+        self.model = model;
+        self
+    }
+    /// The outputs (empty: every state of the block).
+    pub fn outputs(mut self, outputs: Vec<String>) -> Self {
+        self.outputs = outputs;
+        self
+    }
+    /// States removed from the model.
+    pub fn fixed(mut self, fixed: FixedStates) -> Self {
+        self.fixed = fixed;
+        self
+    }
+    /// The frequency range [rad/s] and the number of log-spaced points.
+    pub fn frequencies(mut self, from_radps: f64, to_radps: f64, points: usize) -> Self {
+        (self.from_radps, self.to_radps, self.points) = (from_radps, to_radps, points);
+        self
+    }
 }
 
 /// One output's response.

@@ -33,6 +33,7 @@ pub trait Observer: Sync {
 }
 
 /// How to execute.
+#[non_exhaustive]
 pub struct ExecOptions<'a> {
     /// Dataset folder.
     pub out: PathBuf,
@@ -42,8 +43,6 @@ pub struct ExecOptions<'a> {
     pub shard: Shard,
     /// Set to stop after the runs in progress (Ctrl-C); committed blocks stay.
     pub stop: Option<&'a AtomicBool>,
-    /// Test hook: abort the process after this many blocks committed here.
-    pub abort_after_blocks: Option<u64>,
     /// Progress.
     pub observer: Option<&'a dyn Observer>,
     /// Resuming (`--resume`): committed blocks are verified and damaged ones redone;
@@ -59,11 +58,49 @@ impl<'a> ExecOptions<'a> {
             threads: None,
             shard: Shard::default(),
             stop: None,
-            abort_after_blocks: None,
             observer: None,
             resume: false,
         }
     }
+}
+
+impl<'a> ExecOptions<'a> {
+    /// Worker threads (None: all cores).
+    pub fn threads(mut self, n: Option<usize>) -> Self {
+        self.threads = n;
+        self
+    }
+    /// This process's shard of the blocks.
+    pub fn shard(mut self, shard: Shard) -> Self {
+        self.shard = shard;
+        self
+    }
+    /// A flag that stops the campaign after the runs in progress when set.
+    pub fn stop(mut self, stop: Option<&'a AtomicBool>) -> Self {
+        self.stop = stop;
+        self
+    }
+    /// Progress reports.
+    pub fn observer(mut self, o: Option<&'a dyn Observer>) -> Self {
+        self.observer = o;
+        self
+    }
+    /// Resume a dataset (committed blocks verified, damaged ones redone).
+    pub fn resume(mut self, v: bool) -> Self {
+        self.resume = v;
+        self
+    }
+}
+
+/// Crash injection for the resume tests (`BEAVER_MC_TEST_ABORT_AFTER_BLOCKS=N`: abort
+/// the process after N blocks committed here); read once.
+fn abort_after_blocks() -> Option<u64> {
+    static N: std::sync::OnceLock<Option<u64>> = std::sync::OnceLock::new();
+    *N.get_or_init(|| {
+        std::env::var("BEAVER_MC_TEST_ABORT_AFTER_BLOCKS")
+            .ok()
+            .and_then(|s| s.parse().ok())
+    })
 }
 
 /// What an execution did.
@@ -74,9 +111,9 @@ pub struct Summary {
     /// Blocks of this shard found committed already.
     pub blocks_skipped: u64,
     /// Runs by status in the blocks run here.
-    pub runs_by_status: BTreeMap<String, u64>,
+    pub runs_by_status: BTreeMap<Status, u64>,
     /// Runs by status over every committed block of the dataset.
-    pub dataset_runs_by_status: BTreeMap<String, u64>,
+    pub dataset_runs_by_status: BTreeMap<Status, u64>,
     /// Committed blocks of the dataset / all blocks.
     pub dataset_blocks_committed: u64,
     /// All blocks of the campaign.
@@ -104,7 +141,7 @@ impl Summary {
     pub fn failed(&self) -> u64 {
         self.runs_by_status
             .iter()
-            .filter(|(k, _)| k.as_str() != "completed")
+            .filter(|(k, _)| **k != Status::Completed)
             .map(|(_, v)| v)
             .sum()
     }
@@ -312,8 +349,8 @@ impl Workers<'_> {
             o.block_committed(b);
         }
         let n = self.committed_here.fetch_add(1, Ordering::SeqCst) + 1;
-        if self.opts.abort_after_blocks == Some(n) {
-            std::process::abort(); // test hook: a crash between blocks
+        if abort_after_blocks() == Some(n) {
+            std::process::abort(); // crash injection for the resume tests
         }
         let mut last = self.manifest_written.lock().expect("lock");
         if last.elapsed() >= std::time::Duration::from_secs(2) {
@@ -403,6 +440,14 @@ pub fn execute(c: &Campaign, opts: &ExecOptions) -> Result<Summary> {
         path: out.display().to_string(),
         source: e,
     })?;
+    // A folder holding a dataset is only continued when asked to (`resume`), or by a shard
+    // of it (shards of one campaign start into one folder at once).
+    if out.join("manifest.json").exists() && !opts.resume && opts.shard.count == 1 {
+        return Err(Error::Spec(format!(
+            "{} already holds a dataset (set resume to run its uncommitted blocks; committed blocks are never re-run)",
+            out.display()
+        )));
+    }
     // Every operating point trims, or the campaign is refused before anything is written.
     let (trim_points, trims_computed) = trims_checked(c)?;
     let identity = c.identity();
@@ -465,13 +510,16 @@ pub fn execute(c: &Campaign, opts: &ExecOptions) -> Result<Summary> {
     };
     for m in &markers {
         for (k, v) in &m.runs_by_status {
-            *s.runs_by_status.entry(k.clone()).or_insert(0) += v;
+            *s.runs_by_status.entry(*k).or_insert(0) += v;
         }
     }
     if let Some(by) = manifest["runs_by_status"].as_object() {
         for (k, v) in by {
-            s.dataset_runs_by_status
-                .insert(k.clone(), v.as_u64().unwrap_or(0));
+            // The manifest was written from this dataset's markers, whose statuses parse.
+            if let Ok(status) = k.parse::<Status>() {
+                s.dataset_runs_by_status
+                    .insert(status, v.as_u64().unwrap_or(0));
+            }
         }
     }
     Ok(s)

@@ -73,8 +73,10 @@ impl SeriesSpec {
     }
 }
 
-/// Settings shared by every series of one check.
+/// Settings shared by every series of one check ([`CheckOptions::new`] and the setters:
+/// fields may be added).
 #[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
 pub struct CheckOptions {
     /// Sample rate of the records [Hz].
     pub fs_hz: f64,
@@ -167,6 +169,45 @@ pub const MAX_NPERSEG: usize = 32_768;
 pub const MAX_THEORY_LAGS: usize = 50_000_000;
 
 impl CheckOptions {
+    /// Records at `fs_hz` of a field flown at `speed_mps`, judged against the Dryden
+    /// process sampled exactly, lengths in MIL-F-8785C's convention, runs in the column
+    /// `run`, the default Welch segment (the `check-series` command's defaults).
+    pub fn new(fs_hz: f64, speed_mps: f64) -> Self {
+        CheckOptions {
+            fs_hz,
+            speed_mps,
+            spectrum: Spectrum::Dryden,
+            sampling: Sampling::Exact,
+            length_convention: LengthConvention::Mil8785c,
+            run_column: "run".into(),
+            nperseg: None,
+        }
+    }
+    /// The spectrum of the theory.
+    pub fn spectrum(mut self, s: Spectrum) -> Self {
+        self.spectrum = s;
+        self
+    }
+    /// The sampled process of the theory.
+    pub fn sampling(mut self, s: Sampling) -> Self {
+        self.sampling = s;
+        self
+    }
+    /// How the given scale lengths are to be read.
+    pub fn length_convention(mut self, c: LengthConvention) -> Self {
+        self.length_convention = c;
+        self
+    }
+    /// The run column's name.
+    pub fn run_column(mut self, name: &str) -> Self {
+        self.run_column = name.to_string();
+        self
+    }
+    /// The Welch segment length (None: the campaign default).
+    pub fn nperseg(mut self, n: Option<usize>) -> Self {
+        self.nperseg = n;
+        self
+    }
     /// Check the settings; returns the Welch settings and the theory's
     /// (sampled model, noise step [s], noise steps per output sample).
     fn validate(&self) -> Result<(WelchConfig, (SampledModel, f64, usize))> {

@@ -56,12 +56,10 @@ pub struct AnalyzeArgs {
 pub fn run_analyze(a: &AnalyzeArgs) -> Result<u8> {
     let an = analyze(
         &a.dir,
-        &AnalyzeOptions {
-            allow_partial: a.allow_partial,
-            gate_response: a.gate_response,
-            no_verify: a.stats.no_verify,
-            ..Default::default()
-        },
+        &AnalyzeOptions::default()
+            .allow_partial(a.allow_partial)
+            .gate_response(a.gate_response)
+            .no_verify(a.stats.no_verify),
     )?;
     let stats = a.stats.stats_dir(&a.dir);
     if let Some(s) = &stats {
@@ -78,8 +76,11 @@ pub fn run_analyze(a: &AnalyzeArgs) -> Result<u8> {
 /// The verdict table, the reasons a verdict lacks evidence, the overall line.
 fn print_table(an: &beaver_mc::analysis::Analysis, gate_response: bool, stats: Option<&Path>) {
     println!(
-        "campaign '{}': {}/{} blocks, runs {:?} (non-completed runs are excluded and counted)",
-        an.name, an.blocks[0], an.blocks[1], an.runs_by_status
+        "campaign '{}': {}/{} blocks, runs {} (non-completed runs are excluded and counted)",
+        an.name,
+        an.blocks[0],
+        an.blocks[1],
+        beaver_mc::sim::status_counts_text(&an.runs_by_status)
     );
     println!(
         "{:>4} {:<9} {:>4} {:>4} {:>8} {:>8} {:>8} {:>8} {:>8} {:>7} {:>8}  verdict",

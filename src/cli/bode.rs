@@ -63,15 +63,14 @@ pub fn run_bode(a: &BodeArgs) -> Result<()> {
         }
         Some(s) => s.split(',').map(|x| x.trim().to_string()).collect(),
     };
-    let req = BodeRequest {
-        input: a.input.clone(),
-        model: BodeModel::from_name(&a.model)?,
-        outputs,
-        fixed: FixedStates::parse_list("fix", a.fix.as_deref().unwrap_or(""))?,
-        from_radps: a.from,
-        to_radps: a.to,
-        points: a.points,
-    };
+    let req = BodeRequest::new(&a.input)
+        .model(BodeModel::from_name(&a.model)?)
+        .outputs(outputs)
+        .fixed(FixedStates::parse_list(
+            "fix",
+            a.fix.as_deref().unwrap_or(""),
+        )?)
+        .frequencies(a.from, a.to, a.points);
     if let Some(p) = &a.out {
         let ext = p.extension().and_then(|e| e.to_str()).unwrap_or("");
         if !ext.eq_ignore_ascii_case("svg") && !ext.eq_ignore_ascii_case("png") {

@@ -154,21 +154,18 @@ impl CheckSeriesArgs {
                 )
             }
         };
-        Ok(CheckOptions {
-            fs_hz: self.fs,
-            speed_mps: self.speed,
-            spectrum: match self.spectrum {
+        Ok(CheckOptions::new(self.fs, self.speed)
+            .spectrum(match self.spectrum {
                 SpectrumArg::Dryden => Spectrum::Dryden,
                 SpectrumArg::VonKarman => Spectrum::VonKarman,
-            },
-            sampling,
-            length_convention: LengthConvention::from_name(
+            })
+            .sampling(sampling)
+            .length_convention(LengthConvention::from_name(
                 "length-convention",
                 &self.length_convention,
-            )?,
-            run_column: self.run_column.clone(),
-            nperseg: self.nperseg,
-        })
+            )?)
+            .run_column(&self.run_column)
+            .nperseg(self.nperseg))
     }
 }
 

@@ -25,11 +25,9 @@ pub struct ReportArgs {
 /// and index.html. Exit code 0 (a report is written whatever the verdicts).
 pub fn run_report(a: &ReportArgs) -> Result<u8> {
     let out = a.out.clone().unwrap_or_else(|| a.dir.join("report"));
-    let opts = AnalyzeOptions {
-        allow_partial: a.allow_partial,
-        no_verify: a.stats.no_verify,
-        ..Default::default()
-    };
+    let opts = AnalyzeOptions::default()
+        .allow_partial(a.allow_partial)
+        .no_verify(a.stats.no_verify);
     let stats = a.stats.stats_dir(&a.dir);
     let (_, files) = analyze_and_report(&a.dir, &opts, stats.as_deref(), &out)?;
     println!(

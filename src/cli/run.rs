@@ -128,18 +128,12 @@ pub fn run_run(a: &RunArgs) -> Result<u8> {
         last_line: std::sync::Mutex::new(Instant::now()),
         quiet: a.quiet,
     };
-    let abort_after_blocks = std::env::var("BEAVER_MC_TEST_ABORT_AFTER_BLOCKS")
-        .ok()
-        .and_then(|s| s.parse().ok());
-    let opts = ExecOptions {
-        out: a.out.clone(),
-        threads,
-        shard,
-        stop: Some(&stop),
-        abort_after_blocks,
-        observer: Some(&progress),
-        resume: a.resume,
-    };
+    let opts = ExecOptions::new(&a.out)
+        .threads(threads)
+        .shard(shard)
+        .stop(Some(&stop))
+        .observer(Some(&progress))
+        .resume(a.resume);
     let s = execute(&c, &opts)?;
     if let Some(b) = &progress.bar {
         b.finish_and_clear();
@@ -313,8 +307,8 @@ fn print_summary(a: &RunArgs, c: &Campaign, s: &Summary, shard: Shard, elapsed: 
             shard.count
         );
         println!(
-            "  this process: {:?}; trims: {} for {} cells",
-            s.runs_by_status,
+            "  this process: {}; trims: {} for {} cells",
+            beaver_mc::sim::status_counts_text(&s.runs_by_status),
             s.trims_computed,
             c.n_cells()
         );
@@ -329,11 +323,11 @@ fn print_summary(a: &RunArgs, c: &Campaign, s: &Summary, shard: Shard, elapsed: 
             );
         }
         println!(
-            "  dataset {}: {}/{} blocks committed, runs {:?}",
+            "  dataset {}: {}/{} blocks committed, runs {}",
             a.out.display(),
             s.dataset_blocks_committed,
             s.dataset_blocks_total,
-            s.dataset_runs_by_status
+            beaver_mc::sim::status_counts_text(&s.dataset_runs_by_status)
         );
         if s.failed() > 0 {
             println!(

@@ -16,7 +16,7 @@ pub struct BlockMarker {
     /// One past the last run index.
     pub end_run: u64,
     /// Runs by status.
-    pub runs_by_status: BTreeMap<String, u64>,
+    pub runs_by_status: BTreeMap<crate::sim::Status, u64>,
     /// Files of the block, relative to the dataset folder.
     pub parts: Vec<String>,
     /// Size, rows and SHA-256 of every part (empty in markers of builds before

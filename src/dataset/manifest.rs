@@ -60,10 +60,10 @@ pub fn write_manifest(
     finished_at: Option<&str>,
 ) -> Result<serde_json::Value> {
     let markers = committed_blocks(out)?;
-    let mut by: BTreeMap<String, u64> = BTreeMap::new();
+    let mut by: BTreeMap<crate::sim::Status, u64> = BTreeMap::new();
     for m in markers.values() {
         for (k, v) in &m.runs_by_status {
-            *by.entry(k.clone()).or_insert(0) += v;
+            *by.entry(*k).or_insert(0) += v;
         }
     }
     let parts: Vec<&String> = markers.values().flat_map(|m| m.parts.iter()).collect();

@@ -350,7 +350,7 @@ pub fn write_block(
     }
     let mut by = BTreeMap::new();
     for r in rows {
-        *by.entry(r.status.name().to_string()).or_insert(0) += 1;
+        *by.entry(r.status).or_insert(0) += 1;
     }
     let range = c.block_runs(b);
     let marker = BlockMarker {

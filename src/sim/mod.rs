@@ -25,8 +25,8 @@
 //! and the linear model; [`initial`] saved initial conditions.
 
 mod aircraft;
-pub mod build;
 pub mod batch;
+pub mod build;
 pub mod channels;
 mod driver;
 pub mod initial;
@@ -42,17 +42,17 @@ pub mod variant;
 use crate::model::state::ix;
 use nalgebra::SVector;
 
+pub use build::{RunBuilder, TurbulenceRequest};
 pub use channels::{
     channel_index, written_channels, ChannelKind, CHANNELS, CHANNEL_TABLE, GUST_CHANNELS,
     ROT_CHANNELS, STARTUP_CHANNELS,
 };
 pub use initial::InitialCondition;
-pub use build::{RunBuilder, TurbulenceRequest};
 pub use run::{simulate, simulate_from};
 pub use signals::{Control, ControlInput, DiscreteGust, Shape};
 pub use spec::{
-    Envelope, FilterStart, FilterVariant, ModelKind, NoiseMode, RunOutput, RunSpec, Spectrum,
-    StartSetting, Status, TurbulenceSpec,
+    status_counts_text, Envelope, FilterStart, FilterVariant, ModelKind, NoiseMode, RunOutput,
+    RunSpec, Spectrum, StartSetting, Status, TurbulenceSpec,
 };
 
 /// Dimension of the simulated system: 12 aircraft states + 5 filter states

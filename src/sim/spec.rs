@@ -468,6 +468,28 @@ crate::names::named!(Status, "status" {
     NewtonFailure => "newton_failure", StepBudgetExceeded => "step_budget_exceeded",
 });
 
+/// Statuses order by name, as outputs list them (maps of runs by status).
+impl Ord for Status {
+    fn cmp(&self, other: &Self) -> std::cmp::Ordering {
+        self.name().cmp(other.name())
+    }
+}
+
+impl PartialOrd for Status {
+    fn partial_cmp(&self, other: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(other))
+    }
+}
+
+/// `{"completed": 48, …}`: a map of runs by status as the CLI prints it.
+pub fn status_counts_text(by: &std::collections::BTreeMap<Status, u64>) -> String {
+    let items: Vec<String> = by
+        .iter()
+        .map(|(k, v)| format!("{:?}: {v}", k.name()))
+        .collect();
+    format!("{{{}}}", items.join(", "))
+}
+
 /// Which aircraft model a run integrates.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
 pub enum ModelKind {

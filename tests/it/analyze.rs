@@ -100,10 +100,7 @@ fn theory_val_analyze_correct_generators_pass() {
 /// with the variance unchanged; noise not scaled by 1/Δt fails everything.
 #[test]
 fn theory_val_analyze_wrong_generators_fail() {
-    let nominal = AnalyzeOptions {
-        theory_override: Some(DrydenParams::OLOOP2),
-        ..Default::default()
-    };
+    let nominal = AnalyzeOptions::default().theory_override(Some(DrydenParams::OLOOP2));
     let rk4 = "method = \"rk4\"\nstep = 0.02";
     let out = dataset(
         "sigma11",
@@ -144,13 +141,7 @@ fn theory_val_analyze_wrong_generators_fail() {
         .filter(|r| r.kind == beaver_mc::analysis::VerdictKind::Gust)
         .all(|r| r.applicable && r.note.contains("per-step") && r.variance_ratio_predicted < 0.05));
     // … and judged as band-limited they fail every statistic.
-    let f = failing_checks(
-        &out,
-        &AnalyzeOptions {
-            force_held_theory: true,
-            ..Default::default()
-        },
-    );
+    let f = failing_checks(&out, &AnalyzeOptions::default().force_held_theory(true));
     assert!(f.len() >= 9, "{f:?}");
     std::fs::remove_dir_all(out).unwrap();
 }
@@ -310,10 +301,7 @@ step = 0.01
     let c = Campaign::parse(text, "an-response.toml").unwrap();
     let out = std::env::temp_dir().join(format!("beaver-it-an-resp-{}", std::process::id()));
     assert_eq!(run_fresh(&c, &out).failed(), 0);
-    let gated = AnalyzeOptions {
-        gate_response: true,
-        ..Default::default()
-    };
+    let gated = AnalyzeOptions::default().gate_response(true);
     let a = analyze(&out, &gated).unwrap();
     let response: Vec<_> = a
         .results
@@ -335,18 +323,16 @@ step = 0.01
         assert!(v.pass, "{}: {:?}", r.channel, v.checks);
     }
     assert!(a.pass && a.pass_response);
-    let wrong = AnalyzeOptions {
-        gate_response: true,
-        theory_override: Some(
+    let wrong = AnalyzeOptions::default()
+        .gate_response(true)
+        .theory_override(Some(
             DrydenParams::new(
                 [0.275; 3],
                 [150.0; 3],
                 beaver_mc::turbulence::LengthConvention::Mil8785c,
             )
             .unwrap(),
-        ),
-        ..Default::default()
-    };
+        ));
     let a = analyze(&out, &wrong).unwrap();
     for r in a
         .results

@@ -20,15 +20,10 @@ fn quick() -> Campaign {
 }
 
 fn opts(out: &Path, threads: usize, shard: Shard) -> ExecOptions<'static> {
-    ExecOptions {
-        out: out.to_path_buf(),
-        threads: Some(threads),
-        shard,
-        stop: None,
-        abort_after_blocks: None,
-        observer: None,
-        resume: true,
-    }
+    ExecOptions::new(out)
+        .threads(Some(threads))
+        .shard(shard)
+        .resume(true)
 }
 
 /// Every part file of a dataset, by relative path, with the wall-time column removed.

@@ -718,15 +718,12 @@ fn check_series_agrees_with_analyze_on_engine_records() {
             length_m: 150.0,
         })
         .collect();
-    let opts = CheckOptions {
-        fs_hz: 50.0,
-        speed_mps: an.results[0].v_theory_mps,
-        spectrum: Spectrum::Dryden,
-        sampling: Sampling::Zoh { noise_dt_s: 0.01 },
-        length_convention: LengthConvention::Mil8785c,
-        run_column: "run_index".into(),
-        nperseg: Some(256),
-    };
+    let opts = CheckOptions::new(50.0, an.results[0].v_theory_mps)
+        .spectrum(Spectrum::Dryden)
+        .sampling(Sampling::Zoh { noise_dt_s: 0.01 })
+        .length_convention(LengthConvention::Mil8785c)
+        .run_column("run_index")
+        .nperseg(Some(256));
     let ts = out.join("timeseries/part-000000.parquet");
     let check = check_series(&ts, &specs, &opts).unwrap();
     for (s, col) in check.results.iter().zip(["ug_mps", "wg_mps"]) {

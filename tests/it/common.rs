@@ -43,15 +43,7 @@ pub fn run_fresh(
     out: &std::path::Path,
 ) -> beaver_mc::campaign::Summary {
     let _ = std::fs::remove_dir_all(out);
-    let opts = beaver_mc::campaign::ExecOptions {
-        out: out.to_path_buf(),
-        threads: Some(2),
-        shard: Default::default(),
-        stop: None,
-        abort_after_blocks: None,
-        observer: None,
-        resume: false,
-    };
+    let opts = beaver_mc::campaign::ExecOptions::new(out).threads(Some(2));
     beaver_mc::campaign::execute(c, &opts).unwrap()
 }
 
@@ -81,13 +73,10 @@ pub fn assert_sigma_x_1_1_fails(out: &std::path::Path, cells: &[u64], per_cell: 
     use beaver_mc::analysis::{analyze, AnalyzeOptions, VerdictKind};
     let wrong = analyze(
         out,
-        &AnalyzeOptions {
-            theory_override: Some(
-                beaver_mc::turbulence::DrydenParams::new([1.1; 3], [150.0; 3], Default::default())
-                    .unwrap(),
-            ),
-            ..Default::default()
-        },
+        &AnalyzeOptions::default().theory_override(Some(
+            beaver_mc::turbulence::DrydenParams::new([1.1; 3], [150.0; 3], Default::default())
+                .unwrap(),
+        )),
     )
     .unwrap();
     let judged: Vec<_> = wrong

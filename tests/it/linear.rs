@@ -193,15 +193,9 @@ fn bode_dev(b: &beaver_mc::bode::Bode, g: &dyn Fn(usize, f64) -> Complex<f64>) -
 }
 
 fn request(input: &str, model: beaver_mc::bode::BodeModel) -> beaver_mc::bode::BodeRequest {
-    beaver_mc::bode::BodeRequest {
-        input: input.into(),
-        model,
-        outputs: vec![],
-        fixed: FixedStates::NONE,
-        from_radps: 0.01,
-        to_radps: 100.0,
-        points: 120,
-    }
+    beaver_mc::bode::BodeRequest::new(input)
+        .model(model)
+        .frequencies(0.01, 100.0, 120)
 }
 
 /// Bode of δe → V, α, q, θ (lon) and of the w gust (lon) and δr → β, p, r, φ (lat)

@@ -124,10 +124,7 @@ fn theory_val_per_step_wrong_intensity_fails() {
         beaver_mc::turbulence::LengthConvention::Mil8785c,
     )
     .unwrap();
-    let wrong = var(&AnalyzeOptions {
-        theory_override: Some(wrong),
-        ..Default::default()
-    });
+    let wrong = var(&AnalyzeOptions::default().theory_override(Some(wrong)));
     assert!(wrong.iter().all(|c| !c.pass), "{wrong:?}");
     std::fs::remove_dir_all(out).unwrap();
 }

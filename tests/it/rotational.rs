@@ -51,14 +51,7 @@ fn value(
 /// The rotational verdicts of `cell` judged with `wrong` parameters in the theory: each
 /// of p, q, r named in `must_fail` fails.
 fn assert_wrong_theory_fails(out: &Path, cell: u64, wrong: DrydenParams, must_fail: &[&str]) {
-    let a = analyze(
-        out,
-        &AnalyzeOptions {
-            theory_override: Some(wrong),
-            ..Default::default()
-        },
-    )
-    .unwrap();
+    let a = analyze(out, &AnalyzeOptions::default().theory_override(Some(wrong))).unwrap();
     for ch in must_fail {
         let r = a
             .results
