@@ -9,6 +9,7 @@
 //!
 //! | stage | module | what it does |
 //! |---|---|---|
+//! | numerics | [`numerics`] | the `Real` trait, SIMD lanes and the AVX dispatch, fdlibm ports |
 //! | model | [`model`] | dx/dt = f(x, u) in FDC order, generic over `f64` and SIMD lanes |
 //! | trim, linearise | [`trim`], [`linearize`] | exact equilibria (ACTRIM's job); A, B, C, D and the modes (ACLIN's job) |
 //! | Bode plots | [`bode`] | frequency responses of the linear model, their JSON and picture |
@@ -19,8 +20,20 @@
 //! | a campaign | [`campaign`] | a TOML grid × replicates, expanded into cells, run in blocks |
 //! | the dataset | [`dataset`] | the on-disk format: runs/, psd/, timeseries/, stats/, markers, manifest |
 //! | analysis | [`analysis`] | ensemble verdicts against theory, `stats/` tables, the report |
-//! | statistics | [`stats`] | Welch PSD, ensemble tests, linear response theory |
+//! | statistics | [`welch`], [`stats`] | Welch PSD; ensemble tests, linear response theory |
+//! | pictures | [`plot`] | the pieces every picture shares (font, PNG, PSD panels) |
 //! | foreign records | [`check_series`] | records made elsewhere judged by the same statistics |
+//!
+//! # The front door
+//!
+//! One function per job, as the CLI and the Python package call them: [`trim()`],
+//! [`linearize()`], [`bode()`], [`simulate()`], [`execute()`], [`open()`],
+//! [`analyze()`], [`verify()`], [`check_series()`]. Their options are
+//! `#[non_exhaustive]` structs with setters ([`analysis::AnalyzeOptions`],
+//! [`campaign::ExecOptions`], [`check_series::CheckOptions`], [`bode::BodeRequest`]); a
+//! run spec is made by [`sim::RunBuilder`]. Errors are [`Error`] values; nothing prints.
+//! The modules below are the layers of `docs/design/architecture.md` (imports run one
+//! way, checked by `tests/it/architecture.rs`).
 //!
 //! Design notes: `docs/design/` (model, turbulence, architecture, style); the dataset
 //! contract: `docs/dataset.md`; determinism and numerics: `docs/numerics.md`.
@@ -77,8 +90,9 @@
 //! The library never prints; progress reaches the caller through
 //! [`campaign::Observer`].
 #![deny(missing_docs)]
-// Units are written in brackets after a quantity ("Altitude [m]"), not intra-doc links.
-#![allow(rustdoc::broken_intra_doc_links)]
+// Units in brackets after a quantity are escaped ("Altitude \[m\]"), so every other
+// bracket is an intra-doc link that must resolve.
+#![deny(rustdoc::broken_intra_doc_links)]
 // Numerical kernels index several arrays in lockstep; index loops read as the formulas do.
 #![allow(clippy::needless_range_loop)]
 

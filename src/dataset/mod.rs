@@ -6,7 +6,7 @@
 //! docs/dataset.md is the contract in prose.
 
 pub mod blocks;
-pub mod claims;
+pub(crate) mod claims;
 pub mod digest;
 pub mod integrity;
 pub mod manifest;
@@ -14,7 +14,7 @@ pub mod parquet;
 pub mod reader;
 pub mod run_file;
 pub mod schema;
-pub mod staging;
+pub(crate) mod staging;
 
 pub mod table;
 

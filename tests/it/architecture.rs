@@ -61,6 +61,42 @@ fn strip_comments(text: &str) -> String {
         .join("\n")
 }
 
+/// `text` without its `#[cfg(test)]` items: a `mod name { … }` (to its matching
+/// brace) or a single item up to its `;`.
+fn without_test_modules(text: &str) -> String {
+    let mut out = String::new();
+    let mut rest = text;
+    while let Some(i) = rest.find("#[cfg(test)]") {
+        out.push_str(&rest[..i]);
+        rest = &rest[i..];
+        let (brace, semi) = (rest.find('{'), rest.find(';'));
+        match (brace, semi) {
+            (Some(b), s) if s.is_none_or(|s| b < s) => {
+                let mut depth = 0usize;
+                let mut end = rest.len();
+                for (k, c) in rest[b..].char_indices() {
+                    match c {
+                        '{' => depth += 1,
+                        '}' => {
+                            depth -= 1;
+                            if depth == 0 {
+                                end = b + k + 1;
+                                break;
+                            }
+                        }
+                        _ => {}
+                    }
+                }
+                rest = &rest[end..];
+            }
+            (_, Some(s)) => rest = &rest[s + 1..],
+            _ => rest = "",
+        }
+    }
+    out.push_str(rest);
+    out
+}
+
 fn sources() -> Vec<Source> {
     let src = root().join("src");
     let mut files = vec![];
@@ -114,11 +150,7 @@ fn sources() -> Vec<Source> {
                 && !rel.starts_with("cli/")
         })
         .map(|(rel, text)| {
-            let text = strip_comments(&text);
-            let text = match text.find("#[cfg(test)]") {
-                Some(i) => text[..i].to_string(),
-                None => text,
-            };
+            let text = without_test_modules(&strip_comments(&text));
             Source {
                 module: module_of(&rel),
                 rel,
@@ -425,4 +457,7 @@ fn import_graph_reader_sees_groups_and_cycles() {
     assert_eq!(find_cycle(&e), None);
     e.entry("c".into()).or_default().insert("a".into());
     assert_eq!(find_cycle(&e).map(|c| c.len()), Some(4));
+    // Test modules are left out, the code after them is not.
+    let t = "use crate::a::X;\n#[cfg(test)]\nmod tests { use crate::b::Y; fn f() { g(); } }\nuse crate::c::Z;";
+    assert_eq!(heads_after(&without_test_modules(t), "crate::"), ["a", "c"]);
 }

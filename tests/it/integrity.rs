@@ -235,7 +235,10 @@ fn campaign_stale_claims_are_recovered_on_resume() {
     let d = tmp("stale");
     let ds = d.join("ds");
     std::fs::create_dir_all(ds.join("_claims")).unwrap();
-    let host = beaver_mc::dataset::claims::host_name();
+    // The claim's host as the library names it (docs/dataset.md, "Claims").
+    let host = std::fs::read_to_string("/proc/sys/kernel/hostname")
+        .map(|h| h.trim().to_string())
+        .unwrap_or_default();
     let dead =
         serde_json::json!({"host": host, "pid": std::process::id(), "start_ticks": u64::MAX});
     std::fs::write(ds.join("_claims/block-000000.json"), dead.to_string()).unwrap();

@@ -68,27 +68,59 @@ pub fn per_step_rows(a: &Analysis) -> Vec<PerStepRow> {
     rows
 }
 
-/// Mean square / σ² against step (fixed) or minimum step (adaptive), log–log: the
-/// observed points per axis, the prediction as a curve per group, σ² as a line.
+/// Mean square / σ² against the step, log–log: fixed-step cells (x = the step) and
+/// adaptive cells (x = the minimum step) in panels of their own, so the two kinds of x
+/// are never on one axis; in each the observed points per axis (a circle for per-step
+/// noise, a triangle for per-step-scaled), the prediction as a curve, σ² as a line.
+/// Cells at the same x (common random numbers: the same turbulence, other settings) are
+/// drawn side by side, a few per cent apart, so none hides another.
 pub fn per_step_chart<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     name: &str,
     rows: &[PerStepRow],
 ) -> Result<()> {
     root.fill(&WHITE).map_err(plot_err)?;
-    let xs: Vec<f64> = rows.iter().map(|r| r.step_s).filter(|x| *x > 0.0).collect();
+    let (top, body) = root.split_vertically(34);
+    top.draw(&Text::new(
+        format!("{name}: per-step gust intensity (nominal σ² = 1)"),
+        (10, 8),
+        (FONT, 17).into_font(),
+    ))
+    .map_err(plot_err)?;
+    let groups: Vec<(bool, Vec<&PerStepRow>)> = [true, false]
+        .into_iter()
+        .map(|fixed| (fixed, rows.iter().filter(|r| r.fixed == fixed).collect::<Vec<_>>()))
+        .filter(|(_, g)| !g.is_empty())
+        .collect();
+    let areas = body.split_evenly((1, groups.len().max(1)));
     let ys: Vec<f64> = rows
         .iter()
         .flat_map(|r| r.observed.into_iter().chain(r.predicted))
         .filter(|y| y.is_finite() && *y > 0.0)
         .collect();
-    let (x0, x1) = bounds(&xs, 1.0);
     let (y0, _) = bounds(&ys, 1.0);
-    let mut chart = ChartBuilder::on(root)
-        .caption(
-            format!("{name}: per-step gust intensity vs step / min_step (nominal σ² = 1)"),
-            (FONT, 17),
-        )
+    for ((fixed, group), area) in groups.iter().zip(areas.iter()) {
+        per_step_panel(area, *fixed, group, y0)?;
+    }
+    Ok(())
+}
+
+/// One panel of [`per_step_chart`]: the fixed-step or the adaptive cells.
+fn per_step_panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    fixed: bool,
+    rows: &[&PerStepRow],
+    y0: f64,
+) -> Result<()> {
+    let xs: Vec<f64> = rows.iter().map(|r| r.step_s).filter(|x| *x > 0.0).collect();
+    let (x0, x1) = bounds(&xs, 1.0);
+    let (title, x_desc) = if fixed {
+        ("fixed step", "step [s]")
+    } else {
+        ("adaptive steps", "min_step [s]")
+    };
+    let mut chart = ChartBuilder::on(area)
+        .caption(title, (FONT, 15))
         .margin(12)
         .x_label_area_size(44)
         .y_label_area_size(64)
@@ -96,18 +128,17 @@ pub fn per_step_chart<DB: DrawingBackend>(
         .map_err(plot_err)?;
     chart
         .configure_mesh()
-        .x_desc("step (fixed) or min_step (adaptive) [s]")
+        .x_desc(x_desc)
         .y_desc("gust mean square / σ²")
-        .x_label_formatter(&|x| format!("{x:.3}"))
-        .y_label_formatter(&|y| format!("{y:.3}"))
+        .x_labels(8)
+        .y_labels(8)
+        .x_label_formatter(&|x| tick(*x))
+        .y_label_formatter(&|y| tick(*y))
         .label_style((FONT, 13))
         .draw()
         .map_err(plot_err)?;
     chart
-        .draw_series(LineSeries::new(
-            [(x0, 1.0), (x1, 1.0)],
-            BLACK.stroke_width(1),
-        ))
+        .draw_series(LineSeries::new([(x0, 1.0), (x1, 1.0)], BLACK.stroke_width(1)))
         .map_err(plot_err)?
         .label("nominal Dryden σ²")
         .legend(|(x, y)| PathElement::new([(x, y), (x + 18, y)], BLACK));
@@ -116,38 +147,72 @@ pub fn per_step_chart<DB: DrawingBackend>(
         RGBColor(255, 127, 14),
         RGBColor(44, 160, 44),
     ];
+    let shifted = side_by_side(rows);
     for (a, (c, g)) in colours.into_iter().zip(["ug", "vg", "wg"]).enumerate() {
-        for fixed in [true, false] {
-            let mut pts: Vec<(f64, f64)> = rows
-                .iter()
-                .filter(|r| r.fixed == fixed && r.predicted[a] > 0.0)
-                .map(|r| (r.step_s, r.predicted[a]))
-                .collect();
-            pts.sort_by(|p, q| p.0.total_cmp(&q.0));
-            let style = c.stroke_width(if fixed { 2 } else { 1 });
-            let s = chart
-                .draw_series(LineSeries::new(pts, style))
-                .map_err(plot_err)?;
-            if fixed {
-                s.label(format!("{g} predicted (thin: adaptive)"))
-                    .legend(move |(x, y)| PathElement::new([(x, y), (x + 18, y)], c));
+        let mut pts: Vec<(f64, f64)> = rows
+            .iter()
+            .filter(|r| r.predicted[a] > 0.0)
+            .map(|r| (r.step_s, r.predicted[a]))
+            .collect();
+        pts.sort_by(|p, q| p.0.total_cmp(&q.0));
+        chart
+            .draw_series(LineSeries::new(pts, c.stroke_width(2)))
+            .map_err(plot_err)?
+            .label(format!("{g} predicted; observed: ● per-step, ▲ per-step-scaled"))
+            .legend(move |(x, y)| PathElement::new([(x, y), (x + 18, y)], c.stroke_width(2)));
+        for (r, x) in rows.iter().zip(&shifted) {
+            if r.observed[a] > 0.0 {
+                let p = (*x, r.observed[a]);
+                if r.noise == NoiseMode::PerStepScaled.name() {
+                    chart
+                        .draw_series(std::iter::once(TriangleMarker::new(p, 6, c.filled())))
+                        .map_err(plot_err)?;
+                } else {
+                    chart
+                        .draw_series(std::iter::once(Circle::new(p, 4, c.filled())))
+                        .map_err(plot_err)?;
+                }
             }
         }
-        let obs = rows
-            .iter()
-            .filter(|r| r.observed[a] > 0.0)
-            .map(|r| Circle::new((r.step_s, r.observed[a]), 4, c.filled()));
-        chart.draw_series(obs).map_err(plot_err)?;
     }
     chart
         .configure_series_labels()
-        .position(SeriesLabelPosition::MiddleRight)
+        .position(SeriesLabelPosition::LowerLeft)
         .background_style(WHITE.mix(0.8))
         .border_style(BLACK)
-        .label_font((FONT, 13))
+        .label_font((FONT, 12))
         .draw()
         .map_err(plot_err)?;
     Ok(())
+}
+
+/// The x of each row's points: the step, spread by 4 % a neighbour where several cells
+/// share it (centred on the true x).
+fn side_by_side(rows: &[&PerStepRow]) -> Vec<f64> {
+    rows.iter()
+        .enumerate()
+        .map(|(i, r)| {
+            let same: Vec<usize> = (0..rows.len())
+                .filter(|&j| rows[j].step_s == r.step_s)
+                .collect();
+            let k = same.iter().position(|&j| j == i).unwrap_or(0) as f64;
+            r.step_s * 1.04f64.powf(k - (same.len() as f64 - 1.0) / 2.0)
+        })
+        .collect()
+}
+
+/// A log axis' tick label: three significant digits, no trailing zeros.
+fn tick(x: f64) -> String {
+    if !(x.is_finite() && x > 0.0) {
+        return String::new();
+    }
+    let digits = (2 - x.log10().floor() as i32).max(0) as usize;
+    let s = format!("{x:.digits$}");
+    if s.contains('.') {
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        s
+    }
 }
 
 /// A log axis's bounds around `v` (with `fallback` when empty): a factor 1.5 margin.
@@ -188,4 +253,18 @@ pub fn per_step_table(rows: &[PerStepRow]) -> String {
     }
     h.push_str("</table>\n");
     h
+}
+
+#[cfg(test)]
+mod tests {
+    /// Tick labels of a log axis: 3 significant digits, no trailing zeros.
+    #[test]
+    fn tick_labels() {
+        assert_eq!(super::tick(0.005), "0.005");
+        assert_eq!(super::tick(0.0125), "0.0125");
+        assert_eq!(super::tick(0.1), "0.1");
+        assert_eq!(super::tick(2.0), "2");
+        assert_eq!(super::tick(1.25), "1.25");
+        assert_eq!(super::tick(f64::NAN), "");
+    }
 }
