@@ -98,4 +98,4 @@ pub mod stats;
 pub mod trim;
 pub mod turbulence;
 
-pub use error::Error;
+pub use error::{Error, ErrorKind};

@@ -70,15 +70,15 @@ fn restore_default_sigpipe() {
 /// Exit status of a failure: 3 when reading or writing a file failed (disk full,
 /// permission denied: the input was fine, and `--resume` completes the campaign once the
 /// cause is gone), 2 for everything else — bad input: flags, specs, a damaged or foreign
-/// dataset.
+/// dataset. The library's error decides by its [`beaver_mc::Error::kind`]; an error of
+/// the CLI's own is an I/O failure when an [`std::io::Error`] is among its causes.
 fn exit_status(e: &anyhow::Error) -> u8 {
-    let io = e.chain().any(|c| {
-        c.downcast_ref::<std::io::Error>().is_some()
-            || matches!(
-                c.downcast_ref::<beaver_mc::Error>(),
-                Some(beaver_mc::Error::Io { .. })
-            )
-    });
+    let io = match e.chain().find_map(|c| c.downcast_ref::<beaver_mc::Error>()) {
+        Some(lib) => lib.kind() == beaver_mc::ErrorKind::Io,
+        None => e
+            .chain()
+            .any(|c| c.downcast_ref::<std::io::Error>().is_some()),
+    };
     if io {
         3
     } else {
@@ -87,12 +87,17 @@ fn exit_status(e: &anyhow::Error) -> u8 {
 }
 
 /// The error and its causes as one line: a cause already spelled by the message before
-/// it is not repeated, and the line is cut at 500 characters (a parser may quote a
-/// whole malformed input).
+/// it is not repeated, the library's errors carry the CLI's advice
+/// ([`cli::advice::message`]), and the line is cut at 500 characters (a parser may quote
+/// a whole malformed input).
 fn one_line(e: &anyhow::Error) -> String {
     let mut line = String::new();
     for cause in e.chain() {
-        let text = cause.to_string().replace(['\n', '\r'], " ");
+        let text = match cause.downcast_ref::<beaver_mc::Error>() {
+            Some(lib) => cli::advice::message(lib),
+            None => cause.to_string(),
+        };
+        let text = text.replace(['\n', '\r'], " ");
         if line.contains(text.trim()) {
             continue;
         }

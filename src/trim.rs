@@ -10,7 +10,7 @@
 //! the turn-coordination constraint gives φ from (α, β, γ, ψ̇) in a turn, and
 //! p, q, r follow from ψ̇ with θ̇ = φ̇ = 0.
 
-use crate::error::{require_finite, Error, Result};
+use crate::error::{require_finite, Error, Result, TrimLimit};
 use crate::model::params::envelope::*;
 use crate::model::state::{iu, ix};
 use crate::model::{atmosphere::gravity, Beaver, Input, State, Vec12};
@@ -347,30 +347,49 @@ fn check_physical(spec: &TrimSpec, x: &Vec12, u: &Vec12) -> Result<()> {
     let pz = u[iu::PZ];
     if let Vertical::Gamma(g) = spec.vertical {
         if pz > PZ_MAX_INHG {
-            return Err(Error::TrimImpossible(format!(
-                "flight-path angle {g} rad at V = {} m/s, H = {} m needs manifold pressure {pz:.2} inHg, above the engine's take-off rating {PZ_MAX_INHG} inHg at {} RPM (a climb the engine cannot give)",
-                spec.v_mps, spec.h_m, spec.n_rpm
-            )));
+            return Err(Error::TrimImpossible {
+                limit: TrimLimit::TakeOffRating {
+                    gamma_rad: g,
+                    v_mps: spec.v_mps,
+                    h_m: spec.h_m,
+                    rpm: spec.n_rpm,
+                    needed_inhg: pz,
+                    limit_inhg: PZ_MAX_INHG,
+                },
+            });
         }
         if pz < PZ_MIN_INHG {
-            return Err(Error::TrimImpossible(format!(
-                "flight-path angle {g} rad at V = {} m/s needs manifold pressure {pz:.2} inHg, below closed throttle ({PZ_MIN_INHG} inHg): descent too steep",
-                spec.v_mps
-            )));
+            return Err(Error::TrimImpossible {
+                limit: TrimLimit::ClosedThrottle {
+                    gamma_rad: g,
+                    v_mps: spec.v_mps,
+                    needed_inhg: pz,
+                    limit_inhg: PZ_MIN_INHG,
+                },
+            });
         }
     }
     let alpha = x[ix::ALPHA];
-    if !(-0.2..=0.35).contains(&alpha) {
-        return Err(Error::TrimImpossible(format!(
-            "the only equilibrium found has alpha = {alpha:.4} rad, outside the attached-flow range of the aerodynamic model (stall)"
-        )));
+    let (alpha_min, alpha_max) = (-0.2, 0.35);
+    if !(alpha_min..=alpha_max).contains(&alpha) {
+        return Err(Error::TrimImpossible {
+            limit: TrimLimit::AttachedFlow {
+                alpha_rad: alpha,
+                min_rad: alpha_min,
+                max_rad: alpha_max,
+            },
+        });
     }
-    if x[ix::BETA].abs() > 0.35 || x[ix::PHI].abs() > 1.2 {
-        return Err(Error::TrimImpossible(format!(
-            "equilibrium found at beta = {:.4} rad, phi = {:.4} rad is not a physical steady flight",
-            x[ix::BETA],
-            x[ix::PHI]
-        )));
+    let (beta_max, phi_max) = (0.35, 1.2);
+    if x[ix::BETA].abs() > beta_max || x[ix::PHI].abs() > phi_max {
+        return Err(Error::TrimImpossible {
+            limit: TrimLimit::Attitude {
+                beta_rad: x[ix::BETA],
+                phi_rad: x[ix::PHI],
+                beta_max_rad: beta_max,
+                phi_max_rad: phi_max,
+            },
+        });
     }
     Ok(())
 }

@@ -46,7 +46,7 @@ pub fn judge_cell(
     welch: &mut Welch,
     opts: &AnalyzeOptions,
     cell: &Cell,
-    trim_point: Option<&std::result::Result<TrimPoint, String>>,
+    trim_point: Option<&crate::error::Result<TrimPoint>>,
     data: &CellRuns,
 ) -> Result<Vec<ChannelResult>> {
     let applies = gust_applicability(cell, frame.fs_hz, data.done.len(), opts.force_held_theory);
@@ -202,12 +202,15 @@ impl CellJob<'_> {
             .filter_map(|k| data.psd.get(&(*k, ch.to_string())).cloned())
             .collect();
         if psds.len() != data.done.len() {
-            return Err(Error::Output(format!(
-                "cell {}: {} completed runs but {} PSDs of {ch}",
-                self.cell.cell_index,
-                data.done.len(),
-                psds.len()
-            )));
+            return Err(Error::Content {
+                path: None,
+                what: format!(
+                    "cell {}: {} completed runs but {} PSDs of {ch}",
+                    self.cell.cell_index,
+                    data.done.len(),
+                    psds.len()
+                ),
+            });
         }
         Ok(psds)
     }
@@ -627,7 +630,7 @@ fn response_for(
     welch: &mut Welch,
     opts: &AnalyzeOptions,
     cell: &Cell,
-    trim_point: Option<&std::result::Result<TrimPoint, String>>,
+    trim_point: Option<&crate::error::Result<TrimPoint>>,
     applies: &std::result::Result<GustTheory, NotApplicable>,
 ) -> Result<(Option<ResponseTheory>, String)> {
     let mut response: Option<ResponseTheory> = None;
@@ -645,7 +648,7 @@ fn response_for(
         let t = cell.run.turbulence.as_ref().expect("applies: turbulent");
         let why = response_applicability(cell).and_then(|()| {
             tp.as_ref()
-                .map_err(|e| NoResponseTheory::TrimFailed(e.clone()))
+                .map_err(|e| NoResponseTheory::TrimFailed(e.to_string()))
         });
         match why {
             Ok(tp) => {

@@ -221,12 +221,11 @@ pub fn analyze(dir: &Path, opts: &AnalyzeOptions) -> Result<Analysis> {
     }
     let c = &ds.campaign;
     if !ds.is_complete() && !opts.allow_partial {
-        return Err(Error::Spec(format!(
-            "{}: dataset incomplete: {}/{} blocks committed (run the campaign again with --resume, or analyze with --allow-partial)",
-            dir.display(),
-            ds.markers.len(),
-            c.n_blocks()
-        )));
+        return Err(Error::DatasetIncomplete {
+            dir: dir.display().to_string(),
+            committed: ds.markers.len() as u64,
+            total: c.n_blocks(),
+        });
     }
     let frame = Frame::new(c)?;
     let mut stat_channels: Vec<&str> = crate::sim::GUST_CHANNELS.to_vec();

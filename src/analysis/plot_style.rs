@@ -20,7 +20,9 @@ pub(crate) fn register_font() {
 
 /// A plotting error as the crate's error.
 pub(crate) fn plot_err<E: std::fmt::Debug>(e: E) -> Error {
-    Error::Output(format!("plot: {e:?}"))
+    Error::Plot {
+        message: format!("{e:?}"),
+    }
 }
 
 /// An 8-bit RGB image of `w` × `h` as PNG bytes.

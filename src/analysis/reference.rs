@@ -246,7 +246,10 @@ pub fn response_reference(
             t.start == FilterStart::Stationary,
             welch,
         )
-        .ok_or_else(|| Error::Output("response theory: no Welch segment".into()))?;
+        .ok_or_else(|| Error::Content {
+            path: None,
+            what: "response theory: no Welch segment".into(),
+        })?;
     let expected = chans.into_iter().map(String::from).zip(e).collect();
     Ok((rm, expected))
 }

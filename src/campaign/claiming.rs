@@ -54,10 +54,7 @@ pub(super) fn plan(c: &Campaign, out: &Path, shard: Shard, resume: bool) -> Resu
             continue; // a live process is at it
         }
         let marker = marker_path(out, b);
-        std::fs::remove_file(&marker).map_err(|e| Error::Io {
-            path: marker.display().to_string(),
-            source: e,
-        })?;
+        std::fs::remove_file(&marker).map_err(|e| Error::io(&marker, e))?;
         clean_block(out, b)?;
         release_block(out, b)?;
         plan.redone.push((b, damage.join("; ")));

@@ -112,7 +112,7 @@ impl Summary {
 
 fn run_one(
     c: &Campaign,
-    trims: &[std::result::Result<TrimPoint, String>],
+    trims: &[Result<TrimPoint>],
     welch: &mut Welch,
     run_index: u64,
 ) -> Result<RunRecord> {
@@ -120,9 +120,9 @@ fn run_one(
     let t0 = std::time::Instant::now();
     let out = match &trims[cell.cell_index as usize] {
         Ok(tp) => simulate_from(&spec, tp)?,
-        Err(msg) => RunOutput {
+        Err(e) => RunOutput {
             status: Status::TrimFailed,
-            message: msg.clone(),
+            message: e.to_string(),
             t_end_s: 0.0,
             stats: Default::default(),
             trim: None,
@@ -164,7 +164,7 @@ fn with_welch<R>(cfg: &WelchConfig, f: impl FnOnce(&mut Welch) -> Result<R>) -> 
 /// [`crate::sim::batch::batchable`], else one by one.
 fn run_chunk(
     c: &Campaign,
-    trims: &[std::result::Result<TrimPoint, String>],
+    trims: &[Result<TrimPoint>],
     welch: &mut Welch,
     run_indices: &[u64],
 ) -> Result<Vec<RunRecord>> {
@@ -201,7 +201,7 @@ fn run_chunk(
 struct Workers<'a> {
     c: &'a Campaign,
     opts: &'a ExecOptions<'a>,
-    trims: Vec<std::result::Result<TrimPoint, String>>,
+    trims: Vec<Result<TrimPoint>>,
     cfg: WelchConfig,
     committed_here: AtomicU64,
     busy_ns: AtomicU64,
@@ -362,7 +362,10 @@ fn in_pool(threads: Option<usize>, work: impl FnOnce() + Send) -> Result<usize> 
             let pool = rayon::ThreadPoolBuilder::new()
                 .num_threads(n)
                 .build()
-                .map_err(|e| Error::Numerical(e.to_string()))?;
+                .map_err(|e| Error::WorkerPool {
+                    threads: n,
+                    source: std::sync::Arc::new(e),
+                })?;
             pool.install(work);
             Ok(pool.current_num_threads())
         }
@@ -396,10 +399,7 @@ fn final_manifest(
 /// Run the campaign (this shard's uncommitted blocks) into `opts.out`.
 pub fn execute(c: &Campaign, opts: &ExecOptions) -> Result<Summary> {
     let out = &opts.out;
-    std::fs::create_dir_all(out).map_err(|e| Error::Io {
-        path: out.display().to_string(),
-        source: e,
-    })?;
+    std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
     // Every operating point trims, or the campaign is refused before anything is written.
     let (trim_points, trims_computed) = trims_checked(c)?;
     let started = prepare(c, out)?;

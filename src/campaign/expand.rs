@@ -102,7 +102,7 @@ pub struct Cell {
 }
 
 pub(super) fn spec_err(file: &str, path: &str, why: impl std::fmt::Display) -> Error {
-    Error::Spec(format!("{file}: {path}: {why}"))
+    Error::spec(file, Some(path), why.to_string())
 }
 
 fn merged<T: serde::de::DeserializeOwned + Serialize + Clone>(
@@ -508,7 +508,7 @@ fn validation_err(file: &str, at: &dyn Fn(&str) -> String, cell_index: u64, e: E
             };
             spec_err(file, &at(key), why)
         }
-        other => spec_err(file, &format!("cell {cell_index}"), other),
+        other => Error::spec(file, None, format!("cell {cell_index}: {other}")),
     }
 }
 

@@ -76,38 +76,44 @@ impl Campaign {
     pub fn load(path: &Path) -> Result<Self> {
         let raw = std::fs::read_to_string(path).map_err(|e| match e.kind() {
             // Bytes that are not text are bad input, not an I/O failure.
-            std::io::ErrorKind::InvalidData => Error::Spec(format!(
-                "{}: not UTF-8 text (a campaign file is TOML)",
-                path.display()
-            )),
-            _ => Error::Io {
-                path: path.display().to_string(),
-                source: e,
-            },
+            std::io::ErrorKind::InvalidData => Error::spec(
+                &path.display().to_string(),
+                None,
+                "not UTF-8 text (a campaign file is TOML)",
+            ),
+            _ => Error::io(path, e),
         })?;
         Self::parse(&raw, &path.display().to_string())
     }
 
     /// Parse and expand campaign text; `file` names it in messages.
     pub fn parse(raw: &str, file: &str) -> Result<Self> {
-        let spec: CampaignSpec = toml::from_str(raw)
-            .map_err(|e| Error::Spec(format!("{file}: {}", e.to_string().trim_end())))?;
+        let spec: CampaignSpec =
+            toml::from_str(raw).map_err(|e| Error::spec(file, None, e.to_string().trim_end()))?;
         let cells = expand::expand(&spec, file)?;
         let c = &spec.campaign;
         let n_runs = (cells.len() as u64).checked_mul(c.replicates);
         if n_runs.is_none_or(|n| n > MAX_RUNS) {
-            return Err(Error::Spec(format!(
-                "{file}: campaign.replicates: {} cells x {} replicates exceed the limit of {MAX_RUNS} runs",
-                cells.len(),
-                c.replicates
-            )));
+            return Err(Error::spec(
+                file,
+                Some("campaign.replicates"),
+                format!(
+                    "{} cells x {} replicates exceed the limit of {MAX_RUNS} runs",
+                    cells.len(),
+                    c.replicates
+                ),
+            ));
         }
         let n_rec = ((c.duration - c.warmup) * c.output_rate).floor() as usize + 1;
         if n_rec < c.psd.nperseg {
-            return Err(Error::Spec(format!(
-                "{file}: campaign.psd.nperseg: {} samples exceed the {n_rec} recorded after the warm-up (duration {} s, warmup {} s at {} Hz)",
-                c.psd.nperseg, c.duration, c.warmup, c.output_rate
-            )));
+            return Err(Error::spec(
+                file,
+                Some("campaign.psd.nperseg"),
+                format!(
+                    "{} samples exceed the {n_rec} recorded after the warm-up (duration {} s, warmup {} s at {} Hz)",
+                    c.psd.nperseg, c.duration, c.warmup, c.output_rate
+                ),
+            ));
         }
         if !cells.iter().any(|cell| cell.rotational) {
             let ts = match &c.timeseries {
@@ -118,9 +124,11 @@ impl Campaign {
             let named = named.chain(ts.iter().map(|n| ("campaign.timeseries.channels", n)));
             for (key, ch) in named {
                 if crate::sim::ROT_CHANNELS.contains(&ch.as_str()) {
-                    return Err(Error::Spec(format!(
-                        "{file}: {key}: channel \"{ch}\" is a rotational gust and no cell has them; set turbulence.rotational = true"
-                    )));
+                    return Err(Error::spec(
+                        file,
+                        Some(key),
+                        format!("channel \"{ch}\" is a rotational gust and no cell has them; set turbulence.rotational = true"),
+                    ));
                 }
             }
         }

@@ -4,16 +4,16 @@ use super::Campaign;
 use crate::trim::{trim, TrimPoint};
 use std::collections::BTreeMap;
 
-/// Trims, once per distinct operating point (a failed trim is kept as its message).
+/// Trims, once per distinct operating point (a failed trim is kept as its error).
 /// The cache key is the whole trim request and the model's β̇ mode (their `Debug` text,
 /// which spells every f64 exactly), not only the fields campaigns vary today.
-pub(crate) fn trims(c: &Campaign) -> Vec<std::result::Result<TrimPoint, String>> {
+pub(crate) fn trims(c: &Campaign) -> Vec<crate::error::Result<TrimPoint>> {
     trims_counted(c).0
 }
 
 /// [`trims`] and how many were computed (the distinct operating points).
-pub(super) fn trims_counted(c: &Campaign) -> (Vec<std::result::Result<TrimPoint, String>>, usize) {
-    let mut cache: BTreeMap<String, std::result::Result<TrimPoint, String>> = BTreeMap::new();
+pub(super) fn trims_counted(c: &Campaign) -> (Vec<crate::error::Result<TrimPoint>>, usize) {
+    let mut cache: BTreeMap<String, crate::error::Result<TrimPoint>> = BTreeMap::new();
     let trims = c
         .cells
         .iter()
@@ -37,7 +37,6 @@ pub(super) fn trims_counted(c: &Campaign) -> (Vec<std::result::Result<TrimPoint,
                         },
                         t,
                     )
-                    .map_err(|e| e.to_string())
                 })
                 .clone()
         })
@@ -55,16 +54,16 @@ pub(crate) fn trims_checked(c: &Campaign) -> crate::error::Result<(Vec<TrimPoint
         match t {
             Ok(tp) => out.push(tp),
             Err(why) => {
-                return Err(crate::error::Error::Spec(format!(
-                    "{}: cell {} (speed {} m/s, altitude {} m, flaps {} rad, rpm {}, gamma {} rad) cannot be trimmed: {why}",
-                    c.file,
-                    cell.cell_index,
-                    cell.speed_mps,
-                    cell.altitude_m,
-                    cell.flaps_rad,
-                    cell.rpm,
-                    cell.gamma_rad
-                )))
+                return Err(crate::error::Error::CellTrim {
+                    file: c.file.clone(),
+                    cell: cell.cell_index,
+                    speed_mps: cell.speed_mps,
+                    altitude_m: cell.altitude_m,
+                    flaps_rad: cell.flaps_rad,
+                    rpm: cell.rpm,
+                    gamma_rad: cell.gamma_rad,
+                    source: Box::new(why),
+                })
             }
         }
     }

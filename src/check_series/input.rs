@@ -96,7 +96,13 @@ type Columns = (Vec<String>, Vec<Vec<f64>>);
 fn read_parquet_columns(path: &Path, run_column: &str, columns: &[&str]) -> Result<Columns> {
     let (batches, _) = crate::dataset::parquet::read_parquet(path).map_err(|e| match e {
         Error::Io { source, .. } => bad(path, source),
-        Error::Output(m) => Error::invalid("FILE", format!("not a readable Parquet file: {m}")),
+        e @ (Error::Format { .. } | Error::Content { .. }) => Error::invalid(
+            "FILE",
+            format!(
+                "not a readable Parquet file: {}",
+                e.output_detail().unwrap_or_default()
+            ),
+        ),
         other => other,
     })?;
     let names: Vec<String> = batches.first().map_or(vec![], |b| {

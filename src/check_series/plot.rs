@@ -34,7 +34,7 @@ pub fn write_report(check: &SeriesCheck, title: &str, dir: &Path) -> Result<Vec<
         cols,
     )?;
     let json = serde_json::to_string_pretty(check)
-        .map_err(|e| Error::Output(format!("check.json: {e}")))?;
+        .map_err(|e| Error::format(Some(std::path::Path::new("check.json")), e))?;
     let path = dir.join("check.json");
     write_atomic(&path, json.as_bytes())?;
     files.push(path);

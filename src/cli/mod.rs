@@ -1,5 +1,6 @@
 //! Command-line layer: parse, call the library, print. No physics here.
 
+pub mod advice;
 pub mod analyze;
 pub mod bode;
 pub mod check_series;

@@ -35,7 +35,7 @@ pub fn run_verify(a: &VerifyArgs) -> Result<u8> {
                 ds.iter().map(move |d| {
                     serde_json::json!({
                         "block": (*b != u64::MAX).then_some(*b),
-                        "problem": d.to_string(),
+                        "problem": super::advice::damage(d),
                         "fatal": d.is_fatal(),
                     })
                 })
@@ -52,7 +52,7 @@ pub fn run_verify(a: &VerifyArgs) -> Result<u8> {
     } else {
         for d in problems.iter().flat_map(|(_, d)| d.iter()) {
             let tag = if d.is_fatal() { "damaged" } else { "note" };
-            println!("{tag}: {d}");
+            println!("{tag}: {}", super::advice::damage(d));
         }
         println!(
             "{}: {} of {} blocks committed, {parts} parts: {}",

@@ -67,12 +67,9 @@ pub fn committed_blocks(out: &Path) -> Result<BTreeMap<u64, BlockMarker>> {
         if !(name.starts_with("block-") && name.ends_with(".json")) {
             continue;
         }
-        let text = std::fs::read_to_string(e.path()).map_err(|er| Error::Io {
-            path: e.path().display().to_string(),
-            source: er,
-        })?;
-        let mk: BlockMarker = serde_json::from_str(&text)
-            .map_err(|er| Error::Output(format!("{}: {er}", e.path().display())))?;
+        let text = std::fs::read_to_string(e.path()).map_err(|er| Error::io(&e.path(), er))?;
+        let mk: BlockMarker =
+            serde_json::from_str(&text).map_err(|er| Error::format(Some(&e.path()), er))?;
         m.insert(mk.block, mk);
     }
     Ok(m)

@@ -11,7 +11,7 @@
 //! refresh for [`STALE_AFTER`]. A stale claim is taken over by a process run with
 //! `--resume` (docs/dataset.md "Claims").
 
-use crate::error::{Error, Result};
+use crate::error::{Error, HeldCampaign, Result};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, SystemTime};
@@ -69,10 +69,7 @@ fn start_ticks(pid: u32) -> Option<u64> {
 }
 
 fn io(path: &Path, e: std::io::Error) -> Error {
-    Error::Io {
-        path: path.display().to_string(),
-        source: e,
-    }
+    Error::io(path, e)
 }
 
 /// Create `path` with `bytes` only if it does not exist: `Ok(true)` when this call
@@ -129,13 +126,14 @@ pub fn claim_campaign(out: &Path, claim: &CampaignClaim) -> Result<()> {
     }
     let held = read_campaign_claim(out)?.expect("the claim exists");
     if held.spec_sha256 != claim.spec_sha256 {
-        return Err(Error::Spec(format!(
-            "{}: holds campaign '{}' with a different spec (sha256 {}, this one {}); choose another --out",
-            out.display(),
-            held.name,
-            held.spec_sha256,
-            claim.spec_sha256
-        )));
+        return Err(Error::OtherCampaign {
+            dir: out.display().to_string(),
+            held: Some(HeldCampaign {
+                name: held.name,
+                spec_sha256: held.spec_sha256,
+            }),
+            this_sha256: claim.spec_sha256.clone(),
+        });
     }
     Ok(())
 }
@@ -146,7 +144,7 @@ pub fn read_campaign_claim(out: &Path) -> Result<Option<CampaignClaim>> {
     match std::fs::read_to_string(&path) {
         Ok(t) => serde_json::from_str(&t)
             .map(Some)
-            .map_err(|e| Error::Output(format!("{}: {e}", path.display()))),
+            .map_err(|e| Error::format(Some(&path), e)),
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
         Err(e) => Err(io(&path, e)),
     }

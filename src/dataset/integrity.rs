@@ -79,64 +79,8 @@ pub fn file_digest(path: &Path) -> std::io::Result<(u64, String)> {
     Ok((n_total, hex(&h.finalize())))
 }
 
-/// Why a committed block is damaged.
-#[derive(Debug, Clone, PartialEq)]
-pub enum Damage {
-    /// The part is not there.
-    Missing(String),
-    /// The part is still in `_staging/` (its commit was interrupted; `--resume` finishes it).
-    Staged(String),
-    /// The part has another size than recorded (truncated or replaced).
-    Size {
-        /// The part.
-        part: String,
-        /// Recorded size [bytes].
-        recorded: u64,
-        /// Size found [bytes].
-        found: u64,
-    },
-    /// The part's content is not the one recorded (altered, or another block's part).
-    Checksum(String),
-    /// The block was made by a build of another numerics version.
-    Numerics {
-        /// Block.
-        block: u64,
-        /// Its numerics version.
-        version: u32,
-    },
-    /// The marker records no checksums (written before they existed): only the parts'
-    /// presence is checked.
-    Unrecorded(u64),
-    /// A part in a table folder that no marker names: not committed, yet counted by
-    /// readers of the folder (`--resume` removes it when it redoes its block).
-    Uncommitted(String),
-}
-
-impl std::fmt::Display for Damage {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            Damage::Missing(p) => write!(f, "{p}: missing"),
-            Damage::Staged(p) => write!(f, "{p}: still in _staging/ (an interrupted commit; run the campaign again with --resume)"),
-            Damage::Size { part, recorded, found } => {
-                write!(f, "{part}: {found} bytes, the block's marker records {recorded} (truncated or replaced)")
-            }
-            Damage::Checksum(p) => write!(f, "{p}: content differs from the SHA-256 its block's marker records (altered, or another block's part)"),
-            Damage::Numerics { block, version } => write!(
-                f,
-                "block {block}: made by a build of numerics version {version}, this build makes {NUMERICS_VERSION} (its runs' numbers differ)"
-            ),
-            Damage::Unrecorded(b) => write!(f, "block {b}: its marker records no checksums (an older build); only presence checked"),
-            Damage::Uncommitted(p) => write!(f, "{p}: a part no block's marker names (an interrupted write; run the campaign again with --resume)"),
-        }
-    }
-}
-
-impl Damage {
-    /// Does this make the block unusable (everything but [`Damage::Unrecorded`])?
-    pub fn is_fatal(&self) -> bool {
-        !matches!(self, Damage::Unrecorded(_))
-    }
-}
+/// Why a committed block is damaged (defined with the error type, which carries it).
+pub use crate::error::Damage;
 
 /// What is wrong with committed block `m` of the dataset at `dir` (empty: intact).
 pub fn check_block(dir: &Path, m: &BlockMarker) -> Vec<Damage> {
@@ -145,6 +89,7 @@ pub fn check_block(dir: &Path, m: &BlockMarker) -> Vec<Damage> {
         out.push(Damage::Numerics {
             block: m.block,
             version: m.numerics,
+            this: NUMERICS_VERSION,
         });
     }
     if m.files.is_empty() {
@@ -209,31 +154,20 @@ pub fn check_dataset(dir: &Path) -> Result<Vec<(u64, Vec<Damage>)>> {
     Ok(out)
 }
 
-/// Refuse a damaged dataset: an error naming the first damaged part and what is
-/// wrong, and how many blocks are damaged.
+/// Refuse a damaged dataset: [`Error::Damaged`] with every problem that makes it
+/// unusable (its message names the first) and how many blocks are damaged.
 pub fn refuse_damaged(dir: &Path) -> Result<()> {
-    let damaged: Vec<(u64, Vec<Damage>)> = check_dataset(dir)?
+    let damaged: Vec<Vec<Damage>> = check_dataset(dir)?
         .into_iter()
-        .map(|(b, d)| {
-            (
-                b,
-                d.into_iter().filter(Damage::is_fatal).collect::<Vec<_>>(),
-            )
-        })
-        .filter(|(_, d)| !d.is_empty())
+        .map(|(_, d)| d.into_iter().filter(Damage::is_fatal).collect::<Vec<_>>())
+        .filter(|d| !d.is_empty())
         .collect();
-    let Some((_, first)) = damaged.first() else {
+    if damaged.is_empty() {
         return Ok(());
-    };
-    Err(Error::Damaged(format!(
-        "{}: damaged dataset: {}{} (beaver-mc verify {} lists every problem)",
-        dir.display(),
-        first[0],
-        if damaged.len() > 1 {
-            format!("; {} damaged blocks in all", damaged.len())
-        } else {
-            String::new()
-        },
-        dir.display()
-    )))
+    }
+    Err(Error::Damaged {
+        dir: dir.display().to_string(),
+        blocks: damaged.len(),
+        problems: damaged.into_iter().flatten().collect(),
+    })
 }

@@ -4,7 +4,7 @@
 use super::blocks::{committed_blocks, NUMERICS_VERSION};
 use super::claims::{claim_campaign, read_campaign_claim, CampaignClaim};
 use crate::campaign::Campaign;
-use crate::error::{Error, Result};
+use crate::error::{Error, HeldCampaign, Result};
 use std::collections::BTreeMap;
 use std::path::Path;
 
@@ -91,13 +91,12 @@ pub(crate) fn prepare(c: &Campaign, out: &Path) -> Result<String> {
     claim_campaign(out, &claim)?;
     if let Some(held) = read_campaign_claim(out)? {
         if held.numerics != NUMERICS_VERSION {
-            return Err(Error::Spec(format!(
-                "{}: was started by a build of numerics version {} and this build makes \
-                 version {NUMERICS_VERSION} (its runs' numbers differ); finish the campaign \
-                 with the build that started it, or choose another --out",
-                out.display(),
-                held.numerics
-            )));
+            return Err(Error::NumericsMismatch {
+                dir: out.display().to_string(),
+                block: None,
+                found: held.numerics,
+                this: NUMERICS_VERSION,
+            });
         }
     }
     Ok(started)
@@ -110,27 +109,27 @@ fn held_campaign(c: &Campaign, out: &Path) -> Result<String> {
     let markers = committed_blocks(out)?;
     for m in markers.values() {
         if m.spec_sha256 == c.sha256 && m.numerics != NUMERICS_VERSION {
-            return Err(Error::Spec(format!(
-                "{}: block {} was made by a build of numerics version {} and this build makes \
-                 version {NUMERICS_VERSION} (its runs' numbers differ); finish the campaign \
-                 with the build that started it, or choose another --out",
-                out.display(),
-                m.block,
-                m.numerics
-            )));
+            return Err(Error::NumericsMismatch {
+                dir: out.display().to_string(),
+                block: Some(m.block),
+                found: m.numerics,
+                this: NUMERICS_VERSION,
+            });
         }
     }
     if let Ok(text) = std::fs::read_to_string(&mpath) {
-        let m: serde_json::Value = serde_json::from_str(&text)
-            .map_err(|e| Error::Output(format!("{}: {e}", mpath.display())))?;
+        let m: serde_json::Value =
+            serde_json::from_str(&text).map_err(|e| Error::format(Some(&mpath), e))?;
         let hash = m["spec_sha256"].as_str().unwrap_or_default();
         if hash != c.sha256 {
-            return Err(Error::Spec(format!(
-                "{}: holds campaign '{}' with a different spec (sha256 {hash}, this one {}); choose another --out",
-                out.display(),
-                m["name"].as_str().unwrap_or("?"),
-                c.sha256
-            )));
+            return Err(Error::OtherCampaign {
+                dir: out.display().to_string(),
+                held: Some(HeldCampaign {
+                    name: m["name"].as_str().unwrap_or("?").to_string(),
+                    spec_sha256: hash.to_string(),
+                }),
+                this_sha256: c.sha256.clone(),
+            });
         }
         return Ok(m["started_at"]
             .as_str()
@@ -139,10 +138,11 @@ fn held_campaign(c: &Campaign, out: &Path) -> Result<String> {
     }
     for m in markers.values() {
         if m.spec_sha256 != c.sha256 {
-            return Err(Error::Spec(format!(
-                "{}: holds blocks of another campaign; choose another --out",
-                out.display()
-            )));
+            return Err(Error::OtherCampaign {
+                dir: out.display().to_string(),
+                held: None,
+                this_sha256: c.sha256.clone(),
+            });
         }
     }
     Ok(utc_now())

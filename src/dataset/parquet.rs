@@ -18,8 +18,8 @@ use std::sync::Arc;
 /// Version of the column layout written by this crate.
 pub const SCHEMA_VERSION: &str = "1";
 
-fn out_err(path: &Path, e: impl std::fmt::Display) -> Error {
-    Error::Output(format!("{}: {e}", path.display()))
+fn out_err(path: &Path, e: impl std::error::Error + Send + Sync + 'static) -> Error {
+    Error::format(Some(path), e)
 }
 
 /// Writer properties for `schema`: floats BYTE_STREAM_SPLIT without dictionary, strings
@@ -84,7 +84,7 @@ fn create_parent(path: &Path) -> Result<()> {
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).map_err(|e| Error::Io {
             path: dir.display().to_string(),
-            source: e,
+            source: e.into(),
         })?;
     }
     Ok(())
@@ -95,16 +95,13 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     use std::io::Write;
     create_parent(path)?;
     let tmp = temp_path(path);
-    let io = |e| Error::Io {
-        path: tmp.display().to_string(),
-        source: e,
-    };
+    let io = |e| Error::io(&tmp, e);
     let mut f = std::fs::File::create(&tmp).map_err(io)?;
     f.write_all(bytes).map_err(io)?;
     f.sync_all().map_err(io)?;
     std::fs::rename(&tmp, path).map_err(|e| Error::Io {
         path: path.display().to_string(),
-        source: e,
+        source: e.into(),
     })
 }
 
@@ -121,7 +118,7 @@ pub fn write_batches(
     let result = (|| -> Result<(u64, String)> {
         let file = std::fs::File::create(&tmp).map_err(|e| Error::Io {
             path: tmp.display().to_string(),
-            source: e,
+            source: e.into(),
         })?;
         let props = writer_properties(&schema, metadata);
         let mut w = ArrowWriter::try_new(super::integrity::Hashing::new(file), schema, Some(props))
@@ -132,11 +129,11 @@ pub fn write_batches(
         let (f, bytes, sha) = w.into_inner().map_err(|e| out_err(path, e))?.finish();
         f.sync_all().map_err(|e| Error::Io {
             path: tmp.display().to_string(),
-            source: e,
+            source: e.into(),
         })?;
         std::fs::rename(&tmp, path).map_err(|e| Error::Io {
             path: path.display().to_string(),
-            source: e,
+            source: e.into(),
         })?;
         Ok((bytes, sha))
     })();
@@ -154,10 +151,10 @@ pub fn write_f64_table(
     metadata: &[(String, String)],
 ) -> Result<()> {
     if names.len() != columns.len() || columns.windows(2).any(|w| w[0].len() != w[1].len()) {
-        return Err(Error::Output(format!(
-            "{}: columns of unequal length",
-            path.display()
-        )));
+        return Err(Error::Content {
+            path: Some(path.display().to_string()),
+            what: "columns of unequal length".into(),
+        });
     }
     let schema = Arc::new(Schema::new(
         names
@@ -180,7 +177,7 @@ pub type KeyValues = Vec<(String, String)>;
 pub fn read_parquet(path: &Path) -> Result<(Vec<RecordBatch>, KeyValues)> {
     let file = std::fs::File::open(path).map_err(|e| Error::Io {
         path: path.display().to_string(),
-        source: e,
+        source: e.into(),
     })?;
     let builder = ParquetRecordBatchReaderBuilder::try_new(file).map_err(|e| out_err(path, e))?;
     let kv = builder

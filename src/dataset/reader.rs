@@ -52,7 +52,10 @@ impl RunSummary {
 fn col<'a, T: 'static>(b: &'a RecordBatch, name: &str) -> Result<&'a T> {
     b.column_by_name(name)
         .and_then(|c| c.as_any().downcast_ref::<T>())
-        .ok_or_else(|| Error::Output(format!("column {name} missing or of the wrong type")))
+        .ok_or_else(|| Error::Content {
+            path: None,
+            what: format!("column {name} missing or of the wrong type"),
+        })
 }
 
 /// Value `i` of a float column, null read as NaN.
@@ -68,15 +71,15 @@ impl Dataset {
     /// Open the dataset at `dir`: its manifest, campaign and committed markers.
     pub fn open(dir: &Path) -> Result<Self> {
         let mpath = dir.join("manifest.json");
-        let text = std::fs::read_to_string(&mpath).map_err(|e| Error::Io {
-            path: mpath.display().to_string(),
-            source: e,
-        })?;
-        let manifest: serde_json::Value = serde_json::from_str(&text)
-            .map_err(|e| Error::Output(format!("{}: {e}", mpath.display())))?;
+        let text = std::fs::read_to_string(&mpath).map_err(|e| Error::io(&mpath, e))?;
+        let manifest: serde_json::Value =
+            serde_json::from_str(&text).map_err(|e| Error::format(Some(&mpath), e))?;
         let raw = manifest["spec_as_given"]
             .as_str()
-            .ok_or_else(|| Error::Output(format!("{}: no spec_as_given", mpath.display())))?;
+            .ok_or_else(|| Error::Content {
+                path: Some(mpath.display().to_string()),
+                what: "no spec_as_given".into(),
+            })?;
         let campaign = Campaign::parse(raw, manifest["spec_file"].as_str().unwrap_or("spec"))?;
         let markers = committed_blocks(dir)?;
         Ok(Dataset {

@@ -20,10 +20,7 @@ pub fn staged_path(dir: &Path, rel: &str) -> PathBuf {
 }
 
 fn io(path: &Path, e: std::io::Error) -> Error {
-    Error::Io {
-        path: path.display().to_string(),
-        source: e,
-    }
+    Error::io(path, e)
 }
 
 /// Move the committed block `m`'s staged parts into place (after its marker is

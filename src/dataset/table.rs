@@ -60,8 +60,8 @@ impl Table {
                 Col::Str(v) => Arc::new(StringArray::from(v)) as ArrayRef,
             })
             .collect();
-        let batch = RecordBatch::try_new(schema.clone(), arrays)
-            .map_err(|e| Error::Output(e.to_string()))?;
+        let batch =
+            RecordBatch::try_new(schema.clone(), arrays).map_err(|e| Error::format(None, e))?;
         Ok((schema, batch))
     }
 }

@@ -53,15 +53,17 @@ pub fn simulate(spec: &RunSpec) -> Result<RunOutput> {
     }
     match trim(&model, &spec.trim) {
         Ok(t) => simulate_from(spec, &t),
-        Err(e @ (Error::TrimImpossible(_) | Error::TrimNoConvergence { .. })) => Ok(RunOutput {
-            status: Status::TrimFailed,
-            message: e.to_string(),
-            t_end_s: 0.0,
-            stats: Stats::default(),
-            trim: None,
-            channels: vec![Vec::new(); CHANNELS.len()],
-            predicted_ms: vec![],
-        }),
+        Err(e @ (Error::TrimImpossible { .. } | Error::TrimNoConvergence { .. })) => {
+            Ok(RunOutput {
+                status: Status::TrimFailed,
+                message: e.to_string(),
+                t_end_s: 0.0,
+                stats: Stats::default(),
+                trim: None,
+                channels: vec![Vec::new(); CHANNELS.len()],
+                predicted_ms: vec![],
+            })
+        }
         Err(e) => Err(e),
     }
 }

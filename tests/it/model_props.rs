@@ -29,8 +29,8 @@ fn prop_trim_is_an_equilibrium_over_a_grid() {
                     let t = match trim(&model, &spec) {
                         Ok(t) => t,
                         // A climb the engine cannot give at altitude is a legitimate outcome.
-                        Err(Error::TrimImpossible(m)) => {
-                            assert!(gamma > 0.0, "{spec:?}: {m}");
+                        Err(Error::TrimImpossible { limit }) => {
+                            assert!(gamma > 0.0, "{spec:?}: {limit}");
                             continue;
                         }
                         Err(e) => panic!("{spec:?}: {e}"),
@@ -248,7 +248,12 @@ fn prop_bad_inputs_give_errors_not_panics() {
     )
     .unwrap_err();
     assert!(
-        matches!(e, Error::TrimImpossible(_)) && e.to_string().contains("engine"),
+        matches!(
+            e,
+            Error::TrimImpossible {
+                limit: beaver_mc::error::TrimLimit::TakeOffRating { .. }
+            }
+        ) && e.to_string().contains("engine"),
         "{e}"
     );
 }
