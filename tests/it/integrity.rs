@@ -369,3 +369,111 @@ fn analyze_read_only_and_io_failures() {
     assert!(err.contains("campaign.name") && err.len() < 600, "{err}");
     std::fs::remove_dir_all(d).unwrap();
 }
+
+/// The library's refusals carry their facts as fields and no advice about flags (the
+/// CLI adds that): a block's marker removed leaves its parts uncommitted (`Damaged`,
+/// every problem listed) and the dataset incomplete (`DatasetIncomplete`, committed and
+/// total); another campaign run into the folder is told what it holds
+/// (`OtherCampaign`); a block of another numerics version stops a resume
+/// (`NumericsMismatch`).
+#[test]
+fn dataset_refusals_carry_fields() {
+    use beaver_mc::analysis::{analyze, AnalyzeOptions};
+    use beaver_mc::campaign::{execute, Campaign, ExecOptions};
+    use beaver_mc::error::{Damage, Error, ErrorKind, HeldCampaign};
+    let d = tmp("fields");
+    let ds = d.join("ds");
+    let text = std::fs::read_to_string(QUICK).unwrap();
+    let c = Campaign::parse(&text, "quick.toml").unwrap();
+    super::common::run_fresh(&c, &ds);
+    std::fs::remove_file(ds.join("_blocks/block-000005.json")).unwrap();
+    let e = analyze(&ds, &AnalyzeOptions::default()).unwrap_err();
+    assert_eq!(e.kind(), ErrorKind::Damaged);
+    match &e {
+        Error::Damaged {
+            dir,
+            problems,
+            blocks,
+        } => {
+            assert_eq!((dir.as_str(), *blocks), (ds.to_str().unwrap(), 1));
+            let parts: Vec<&str> = problems
+                .iter()
+                .map(|p| match p {
+                    Damage::Uncommitted(part) => part.as_str(),
+                    other => panic!("{other:?}"),
+                })
+                .collect();
+            assert_eq!(
+                parts,
+                [
+                    "psd/part-000005.parquet",
+                    "runs/part-000005.parquet",
+                    "timeseries/part-000005.parquet"
+                ]
+            );
+        }
+        other => panic!("{other:?}"),
+    }
+    assert!(!e.to_string().contains("--"), "{e}");
+    let no_verify = AnalyzeOptions {
+        no_verify: true,
+        ..Default::default()
+    };
+    let e = analyze(&ds, &no_verify).unwrap_err();
+    assert!(
+        matches!(
+            e,
+            Error::DatasetIncomplete {
+                committed: 23,
+                total: 24,
+                ..
+            }
+        ),
+        "{e:?}"
+    );
+    assert!(!e.to_string().contains("--"), "{e}");
+    let other = Campaign::parse(
+        &text.replace("name = \"quick\"", "name = \"other\""),
+        "o.toml",
+    )
+    .unwrap();
+    let mut opts = ExecOptions::new(&ds);
+    opts.resume = true;
+    match execute(&other, &opts).unwrap_err() {
+        Error::OtherCampaign {
+            held, this_sha256, ..
+        } => {
+            assert_eq!(
+                held,
+                Some(HeldCampaign {
+                    name: "quick".into(),
+                    spec_sha256: c.sha256.clone()
+                })
+            );
+            assert_eq!(this_sha256, other.sha256);
+        }
+        e => panic!("{e:?}"),
+    }
+    let m = ds.join("_blocks/block-000004.json");
+    let v = beaver_mc::dataset::NUMERICS_VERSION;
+    let marker = std::fs::read_to_string(&m).unwrap();
+    std::fs::write(
+        &m,
+        marker.replace(&format!("\"numerics\": {v}"), "\"numerics\": 1"),
+    )
+    .unwrap();
+    let e = execute(&c, &opts).unwrap_err();
+    assert!(
+        matches!(
+            e,
+            Error::NumericsMismatch {
+                block: Some(4),
+                found: 1,
+                this,
+                ..
+            } if this == v
+        ),
+        "{e:?}"
+    );
+    std::fs::remove_dir_all(d).unwrap();
+}
