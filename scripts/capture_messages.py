@@ -292,6 +292,15 @@ def check_series_corpus(c):
     short = os.path.join(d, "short.csv")
     with open(short, "w") as f:
         f.write("run_index,ug\n" + "".join(f"0,{(i % 7) * 0.1}\n" for i in range(100)))
+    two = os.path.join(d, "two-short.csv")
+    with open(two, "w") as f:
+        f.write("run_index,ug\n" + "".join(f"{r},{((i * 7 + r) % 11) * 0.1}\n" for r in range(2) for i in range(100)))
+    long = os.path.join(d, "two-long.csv")
+    with open(long, "w") as f:
+        f.write("run_index,ug\n" + "".join(f"{r},{((i * 7 + r) % 11) * 0.1}\n" for r in range(2) for i in range(2048)))
+    unequal = os.path.join(d, "unequal.csv")
+    with open(unequal, "w") as f:
+        f.write("run_index,ug\n" + "".join(f"{r},{(i % 5) * 0.1}\n" for r in range(2) for i in range(600 - 10 * r)))
     base = ["--column", "ug", "--component", "u", "--fs", "50", "--speed", "45", "--length", "150", "--sigma", "1"]
     for name, f, extra in [
         ("not parquet", notpq, []),
@@ -302,6 +311,10 @@ def check_series_corpus(c):
         ("noise-dt without zoh", short, ["--noise-dt", "0.01"]),
         ("zoh without noise-dt", short, ["--sampling", "zoh"]),
         ("bad fs", short, ["--fs", "-1"]),
+        ("records shorter than a segment", two, []),
+        ("records shorter than --nperseg", two, ["--nperseg", "128"]),
+        ("records of unequal length", unequal, []),
+        ("too many theory lags", long, ["--sampling", "zoh", "--noise-dt", "1e-7"]),
     ]:
         args = ["check-series", f] + (base if "--fs" not in extra else [x for x in base if x not in ("--fs", "50")])
         c.case(f"check-series {name}", args + extra)

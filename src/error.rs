@@ -54,6 +54,27 @@ pub enum Error {
         /// Why it is rejected, with the value.
         why: String,
     },
+    /// Records to be judged (`check_series`) are shorter than one Welch segment.
+    #[error("invalid records: column '{column}': records of {samples} samples are shorter than one Welch segment (nperseg {nperseg})")]
+    RecordsTooShort {
+        /// The column.
+        column: String,
+        /// Samples per record.
+        samples: usize,
+        /// The Welch segment's length [samples].
+        nperseg: usize,
+    },
+    /// The theory of records whose noise is held for a fraction of a sample
+    /// (`check_series`, zero-order hold) needs more autocovariance lags than computed.
+    #[error("invalid noise-dt: {lags} samples × {holds} noise holds per sample need more than {max} theory lags; cut the records")]
+    TheoryTooLong {
+        /// Samples the theory spans (the longer of the record and the Welch segment).
+        lags: usize,
+        /// Noise holds per sample.
+        holds: usize,
+        /// The most lags computed.
+        max: usize,
+    },
     /// The requested steady flight condition does not exist for this aircraft.
     #[error("trim impossible: {limit}")]
     TrimImpossible {
@@ -204,7 +225,8 @@ pub enum Error {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 #[non_exhaustive]
 pub enum ErrorKind {
-    /// [`Error::InvalidInput`].
+    /// [`Error::InvalidInput`], [`Error::RecordsTooShort`], [`Error::TheoryTooLong`]: a
+    /// value out of its domain.
     InvalidInput,
     /// [`Error::TrimImpossible`].
     TrimImpossible,
@@ -471,7 +493,9 @@ impl Error {
     /// The kind of this error (of its cause, for [`Error::CellTrim`]).
     pub fn kind(&self) -> ErrorKind {
         match self {
-            Error::InvalidInput { .. } => ErrorKind::InvalidInput,
+            Error::InvalidInput { .. }
+            | Error::RecordsTooShort { .. }
+            | Error::TheoryTooLong { .. } => ErrorKind::InvalidInput,
             Error::TrimImpossible { .. } => ErrorKind::TrimImpossible,
             Error::TrimNoConvergence { .. } => ErrorKind::TrimNoConvergence,
             Error::CellTrim { source, .. } => source.kind(),
@@ -628,6 +652,22 @@ mod tests {
                 ErrorKind::WorkerPool,
             ),
             (Error::io(std::path::Path::new("/x"), io()), ErrorKind::Io),
+            (
+                Error::RecordsTooShort {
+                    column: "ug".into(),
+                    samples: 100,
+                    nperseg: 512,
+                },
+                ErrorKind::InvalidInput,
+            ),
+            (
+                Error::TheoryTooLong {
+                    lags: 2048,
+                    holds: 200_000,
+                    max: 50_000_000,
+                },
+                ErrorKind::InvalidInput,
+            ),
         ]
     }
 
@@ -649,6 +689,8 @@ mod tests {
             Error::OtherCampaign { .. } => 11,
             Error::WorkerPool { .. } => 12,
             Error::Io { .. } => 13,
+            Error::RecordsTooShort { .. } => 14,
+            Error::TheoryTooLong { .. } => 15,
         }
     }
 
@@ -662,7 +704,7 @@ mod tests {
         let samples = samples();
         let seen: std::collections::BTreeSet<usize> =
             samples.iter().map(|(e, _)| variant(e)).collect();
-        assert_eq!(seen, (0..14).collect(), "one sample per variant");
+        assert_eq!(seen, (0..16).collect(), "one sample per variant");
         for (e, kind) in &samples {
             assert_eq!(e.kind(), *kind, "{e:?}");
             let c = e.clone();

@@ -334,13 +334,11 @@ fn validate_records(
         ));
     }
     if n < cfg.nperseg {
-        return Err(Error::invalid(
-            "records",
-            format!(
-                "column '{col}': records of {n} samples are shorter than one Welch segment (nperseg {}); pass a smaller --nperseg",
-                cfg.nperseg
-            ),
-        ));
+        return Err(Error::RecordsTooShort {
+            column: col.to_string(),
+            samples: n,
+            nperseg: cfg.nperseg,
+        });
     }
     for (i, s) in series.iter().enumerate() {
         if let Some(k) = s.iter().position(|x| !x.is_finite()) {
@@ -372,13 +370,11 @@ fn judge_series(
     let v = opts.speed_mps;
     let lags = cfg.nperseg.max(n);
     if lags.saturating_mul(model.2) > MAX_THEORY_LAGS {
-        return Err(Error::invalid(
-            "noise-dt",
-            format!(
-                "{lags} samples × {} noise holds per sample need more than {MAX_THEORY_LAGS} theory lags; cut the records or check --noise-dt",
-                model.2
-            ),
-        ));
+        return Err(Error::TheoryTooLong {
+            lags,
+            holds: model.2,
+            max: MAX_THEORY_LAGS,
+        });
     }
     let freqs = cfg.frequencies(opts.fs_hz);
     let (r, continuous) =
