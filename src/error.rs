@@ -462,7 +462,7 @@ impl Error {
     }
 
     /// Shorthand for [`Error::Io`]: `source` met at `path`.
-    pub fn io(path: &std::path::Path, source: std::io::Error) -> Self {
+    pub(crate) fn io(path: &std::path::Path, source: std::io::Error) -> Self {
         Error::Io {
             path: path.display().to_string(),
             source: Arc::new(source),
@@ -470,7 +470,7 @@ impl Error {
     }
 
     /// Shorthand for [`Error::Format`]: the codec error `source` of the file at `path`.
-    pub fn format(
+    pub(crate) fn format(
         path: Option<&std::path::Path>,
         source: impl std::error::Error + Send + Sync + 'static,
     ) -> Self {
@@ -482,7 +482,7 @@ impl Error {
 
     /// Shorthand for [`Error::Spec`]: `message` about `key` (none: the whole file) of
     /// the campaign file `file`.
-    pub fn spec(file: &str, key: Option<&str>, message: impl Into<String>) -> Self {
+    pub(crate) fn spec(file: &str, key: Option<&str>, message: impl Into<String>) -> Self {
         Error::Spec {
             file: file.to_string(),
             key: key.map(str::to_string),
