@@ -116,7 +116,7 @@ pub mod trim;
 pub mod turbulence;
 pub mod welch;
 
-pub use error::Error;
+pub use error::{Error, ErrorKind};
 pub use facade::{
     analyze, bode, check_series, execute, linearize, open, simulate, trim, verify, Linearization,
     Verification,

@@ -149,7 +149,7 @@ impl Summary {
 
 fn run_one(
     c: &Campaign,
-    trims: &[std::result::Result<TrimPoint, String>],
+    trims: &[Result<TrimPoint>],
     welch: &mut Welch,
     run_index: u64,
 ) -> Result<RunRecord> {
@@ -157,9 +157,9 @@ fn run_one(
     let t0 = std::time::Instant::now();
     let out = match &trims[cell.cell_index as usize] {
         Ok(tp) => simulate_from(&spec, tp)?,
-        Err(msg) => RunOutput {
+        Err(e) => RunOutput {
             status: Status::TrimFailed,
-            message: msg.clone(),
+            message: e.to_string(),
             t_end_s: 0.0,
             stats: Default::default(),
             trim: None,
@@ -201,7 +201,7 @@ fn with_welch<R>(cfg: &WelchConfig, f: impl FnOnce(&mut Welch) -> Result<R>) -> 
 /// [`crate::sim::batch::batchable`], else one by one.
 fn run_chunk(
     c: &Campaign,
-    trims: &[std::result::Result<TrimPoint, String>],
+    trims: &[Result<TrimPoint>],
     welch: &mut Welch,
     run_indices: &[u64],
 ) -> Result<Vec<RunRecord>> {
@@ -241,7 +241,7 @@ struct Workers<'a> {
     block: BlockContext,
     identity: CampaignIdentity,
     opts: &'a ExecOptions<'a>,
-    trims: Vec<std::result::Result<TrimPoint, String>>,
+    trims: Vec<Result<TrimPoint>>,
     cfg: WelchConfig,
     committed_here: AtomicU64,
     busy_ns: AtomicU64,
@@ -402,7 +402,10 @@ fn in_pool(threads: Option<usize>, work: impl FnOnce() + Send) -> Result<usize> 
             let pool = rayon::ThreadPoolBuilder::new()
                 .num_threads(n)
                 .build()
-                .map_err(|e| Error::Numerical(e.to_string()))?;
+                .map_err(|e| Error::WorkerPool {
+                    threads: n,
+                    source: std::sync::Arc::new(e),
+                })?;
             pool.install(work);
             Ok(pool.current_num_threads())
         }
@@ -436,17 +439,17 @@ fn final_manifest(
 /// Run the campaign (this shard's uncommitted blocks) into `opts.out`.
 pub fn execute(c: &Campaign, opts: &ExecOptions) -> Result<Summary> {
     let out = &opts.out;
-    std::fs::create_dir_all(out).map_err(|e| Error::Io {
-        path: out.display().to_string(),
-        source: e,
-    })?;
+    std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
     // A folder holding a dataset is only continued when asked to (`resume`), or by a shard
     // of it (shards of one campaign start into one folder at once).
     if out.join("manifest.json").exists() && !opts.resume && opts.shard.count == 1 {
-        return Err(Error::Spec(format!(
-            "{} already holds a dataset (set resume to run its uncommitted blocks; committed blocks are never re-run)",
-            out.display()
-        )));
+        return Err(Error::invalid(
+            "out",
+            format!(
+                "{} already holds a dataset (set resume to run its uncommitted blocks; committed blocks are never re-run)",
+                out.display()
+            ),
+        ));
     }
     // Every operating point trims, or the campaign is refused before anything is written.
     let (trim_points, trims_computed) = trims_checked(c)?;

@@ -519,7 +519,7 @@ fn validation_err(file: &str, at: &dyn Fn(&str) -> String, cell_index: u64, e: E
             };
             spec_err(file, &at(key), why)
         }
-        other => spec_err(file, &format!("cell {cell_index}"), other),
+        other => Error::spec(file, None, format!("cell {cell_index}: {other}")),
     }
 }
 

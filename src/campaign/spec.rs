@@ -455,5 +455,5 @@ pub struct CellOverride {
 
 /// The campaign file's error at key `path` of `file`.
 pub(super) fn spec_err(file: &str, path: &str, why: impl std::fmt::Display) -> Error {
-    Error::Spec(format!("{file}: {path}: {why}"))
+    Error::spec(file, Some(path), why.to_string())
 }

@@ -124,7 +124,10 @@ impl Campaign {
     /// `cell_runs`: datasets of builds before issue 29) has no other record of them, so
     /// its spec is expanded again, as those builds did.
     pub fn from_manifest(manifest: &serde_json::Value, path: &Path) -> Result<Campaign> {
-        let bad = |what: &str| Error::Output(format!("{}: {what}", path.display()));
+        let bad = |what: &str| Error::Content {
+            path: Some(path.display().to_string()),
+            what: what.to_string(),
+        };
         let raw = manifest["spec_as_given"]
             .as_str()
             .ok_or_else(|| bad("no spec_as_given"))?;
@@ -133,8 +136,8 @@ impl Campaign {
         let Some(runs) = resolved.get("cell_runs") else {
             return Campaign::parse(raw, file);
         };
-        let mut spec: super::spec::CampaignSpec = toml::from_str(raw)
-            .map_err(|e| Error::Spec(format!("{file}: {}", e.to_string().trim_end())))?;
+        let mut spec: super::spec::CampaignSpec =
+            toml::from_str(raw).map_err(|e| Error::spec(file, None, e.to_string().trim_end()))?;
         spec.campaign = serde_json::from_value(resolved["campaign"].clone())
             .map_err(|e| bad(&format!("spec_resolved.campaign: {e}")))?;
         let mut cells: Vec<Cell> = serde_json::from_value(resolved["cells"].clone())

@@ -51,7 +51,10 @@ impl RunSummary {
 fn col<'a, T: 'static>(b: &'a RecordBatch, name: &str) -> Result<&'a T> {
     b.column_by_name(name)
         .and_then(|c| c.as_any().downcast_ref::<T>())
-        .ok_or_else(|| Error::Output(format!("column {name} missing or of the wrong type")))
+        .ok_or_else(|| Error::Content {
+            path: None,
+            what: format!("column {name} missing or of the wrong type"),
+        })
 }
 
 /// Value `i` of a float column, null read as NaN.
@@ -67,16 +70,14 @@ impl Dataset {
     /// Open the dataset at `dir`: its manifest, campaign and committed markers.
     pub fn open(dir: &Path) -> Result<Self> {
         let mpath = dir.join("manifest.json");
-        let text = std::fs::read_to_string(&mpath).map_err(|e| Error::Io {
-            path: mpath.display().to_string(),
-            source: e,
-        })?;
-        let manifest: serde_json::Value = serde_json::from_str(&text)
-            .map_err(|e| Error::Output(format!("{}: {e}", mpath.display())))?;
+        let text = std::fs::read_to_string(&mpath).map_err(|e| Error::io(&mpath, e))?;
+        let manifest: serde_json::Value =
+            serde_json::from_str(&text).map_err(|e| Error::format(Some(&mpath), e))?;
         let n_blocks = manifest["spec_resolved"]["n_blocks"]
             .as_u64()
-            .ok_or_else(|| {
-                Error::Output(format!("{}: no spec_resolved.n_blocks", mpath.display()))
+            .ok_or_else(|| Error::Content {
+                path: Some(mpath.display().to_string()),
+                what: "no spec_resolved.n_blocks".into(),
             })?;
         let markers = committed_blocks(dir)?;
         Ok(Dataset {
@@ -148,9 +149,11 @@ impl Dataset {
                     };
                     let predicted = std::array::from_fn(|a| at(&predicted_cols, a));
                     let startup = std::array::from_fn(|a| at(&startup_cols, a));
-                    let status = Status::from_name("status", st.value(i)).map_err(|e| {
-                        Error::Output(format!("{}: run {}: {e}", path.display(), ri.value(i)))
-                    })?;
+                    let status =
+                        Status::from_name("status", st.value(i)).map_err(|e| Error::Content {
+                            path: Some(path.display().to_string()),
+                            what: format!("run {}: {e}", ri.value(i)),
+                        })?;
                     let summary = RunSummary {
                         cell: ci.value(i),
                         status,

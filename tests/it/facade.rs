@@ -28,7 +28,10 @@ fn facade_trim_and_linearize_are_the_library_calls() {
     let b = beaver_mc::trim::trim(&beaver_mc::model::Beaver::fdc(), &spec).unwrap();
     assert_eq!(format!("{a:?}"), format!("{b:?}"));
     let lin = beaver_mc::linearize(&spec, beaver_mc::fixed::FixedStates::NONE).unwrap();
-    assert_eq!(format!("{:?}", lin.modes), format!("{:?}", lin.model.modes()));
+    assert_eq!(
+        format!("{:?}", lin.modes),
+        format!("{:?}", lin.model.modes())
+    );
     assert_eq!(lin.modes.len(), 5, "{:?}", lin.modes);
 }
 

@@ -35,7 +35,10 @@ fn old_dataset_of_release_0_1_0_analyses_to_its_verdicts() {
         .count();
     assert!(judged >= 6, "{judged} judged results in the golden");
     assert_eq!(now["pass"], then["pass"]);
-    assert_eq!(now, then, "today's analysis of the 0.1.0 dataset differs from 0.1.0's own");
+    assert_eq!(
+        now, then,
+        "today's analysis of the 0.1.0 dataset differs from 0.1.0's own"
+    );
 }
 
 /// The campaign a new manifest records (cells and run specs as resolved) is the campaign
@@ -64,7 +67,10 @@ fn manifest_campaign_equals_the_expanded_campaign() {
         assert_eq!(r.cells.len(), c.cells.len());
         for (a, b) in r.cells.iter().zip(&c.cells) {
             // Bit for bit: the JSON of each (NaN as null) and the run specs' numbers.
-            assert_eq!(serde_json::to_string(a).unwrap(), serde_json::to_string(b).unwrap());
+            assert_eq!(
+                serde_json::to_string(a).unwrap(),
+                serde_json::to_string(b).unwrap()
+            );
             assert_eq!(
                 serde_json::to_string(&a.run).unwrap(),
                 serde_json::to_string(&b.run).unwrap(),

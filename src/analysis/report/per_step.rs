@@ -89,7 +89,12 @@ pub fn per_step_chart<DB: DrawingBackend>(
     .map_err(plot_err)?;
     let groups: Vec<(bool, Vec<&PerStepRow>)> = [true, false]
         .into_iter()
-        .map(|fixed| (fixed, rows.iter().filter(|r| r.fixed == fixed).collect::<Vec<_>>()))
+        .map(|fixed| {
+            (
+                fixed,
+                rows.iter().filter(|r| r.fixed == fixed).collect::<Vec<_>>(),
+            )
+        })
         .filter(|(_, g)| !g.is_empty())
         .collect();
     let areas = body.split_evenly((1, groups.len().max(1)));
@@ -138,7 +143,10 @@ fn per_step_panel<DB: DrawingBackend>(
         .draw()
         .map_err(plot_err)?;
     chart
-        .draw_series(LineSeries::new([(x0, 1.0), (x1, 1.0)], BLACK.stroke_width(1)))
+        .draw_series(LineSeries::new(
+            [(x0, 1.0), (x1, 1.0)],
+            BLACK.stroke_width(1),
+        ))
         .map_err(plot_err)?
         .label("nominal Dryden σ²")
         .legend(|(x, y)| PathElement::new([(x, y), (x + 18, y)], BLACK));
@@ -158,7 +166,9 @@ fn per_step_panel<DB: DrawingBackend>(
         chart
             .draw_series(LineSeries::new(pts, c.stroke_width(2)))
             .map_err(plot_err)?
-            .label(format!("{g} predicted; observed: ● per-step, ▲ per-step-scaled"))
+            .label(format!(
+                "{g} predicted; observed: ● per-step, ▲ per-step-scaled"
+            ))
             .legend(move |(x, y)| PathElement::new([(x, y), (x + 18, y)], c.stroke_width(2)));
         for (r, x) in rows.iter().zip(&shifted) {
             if r.observed[a] > 0.0 {
