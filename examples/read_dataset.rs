@@ -12,7 +12,10 @@ fn main() -> Result<(), beaver_mc::Error> {
         .nth(1)
         .unwrap_or_else(|| "out/quick".into());
     let ds = Dataset::open(dir.as_ref())?;
-    let c = &ds.campaign;
+    let c = beaver_mc::campaign::Campaign::from_manifest(
+        &ds.manifest,
+        &std::path::Path::new(&dir).join("manifest.json"),
+    )?;
     println!(
         "{}: {}/{} blocks committed, {} cells",
         c.spec.campaign.name,
@@ -23,7 +26,7 @@ fn main() -> Result<(), beaver_mc::Error> {
     let runs = ds.runs(&GUST_CHANNELS)?;
     let mut by_status: BTreeMap<&str, usize> = BTreeMap::new();
     for r in runs.values() {
-        *by_status.entry(r.status.as_str()).or_default() += 1;
+        *by_status.entry(r.status.name()).or_default() += 1;
     }
     println!("runs by status: {by_status:?}");
     for cell in &c.cells {

@@ -187,6 +187,12 @@ pub enum Error {
         /// This build's numerics version.
         this: u32,
     },
+    /// A campaign is run, without resuming, into a folder that holds a dataset already.
+    #[error("{dir} already holds a dataset")]
+    DatasetExists {
+        /// The folder.
+        dir: String,
+    },
     /// A folder holds another campaign (another spec) than the one to be run into it.
     #[error("{dir}: {}", held_text(held, this_sha256))]
     OtherCampaign {
@@ -246,6 +252,8 @@ pub enum ErrorKind {
     NumericsMismatch,
     /// [`Error::OtherCampaign`].
     OtherCampaign,
+    /// [`Error::DatasetExists`].
+    DatasetExists,
     /// [`Error::WorkerPool`].
     WorkerPool,
     /// [`Error::Io`]: reading or writing failed; the input was fine.
@@ -506,6 +514,7 @@ impl Error {
             Error::DatasetIncomplete { .. } => ErrorKind::DatasetIncomplete,
             Error::NumericsMismatch { .. } => ErrorKind::NumericsMismatch,
             Error::OtherCampaign { .. } => ErrorKind::OtherCampaign,
+            Error::DatasetExists { .. } => ErrorKind::DatasetExists,
             Error::WorkerPool { .. } => ErrorKind::WorkerPool,
             Error::Io { .. } => ErrorKind::Io,
         }
@@ -668,6 +677,10 @@ mod tests {
                 },
                 ErrorKind::InvalidInput,
             ),
+            (
+                Error::DatasetExists { dir: "/x".into() },
+                ErrorKind::DatasetExists,
+            ),
         ]
     }
 
@@ -691,6 +704,7 @@ mod tests {
             Error::Io { .. } => 13,
             Error::RecordsTooShort { .. } => 14,
             Error::TheoryTooLong { .. } => 15,
+            Error::DatasetExists { .. } => 16,
         }
     }
 
@@ -704,7 +718,7 @@ mod tests {
         let samples = samples();
         let seen: std::collections::BTreeSet<usize> =
             samples.iter().map(|(e, _)| variant(e)).collect();
-        assert_eq!(seen, (0..16).collect(), "one sample per variant");
+        assert_eq!(seen, (0..17).collect(), "one sample per variant");
         for (e, kind) in &samples {
             assert_eq!(e.kind(), *kind, "{e:?}");
             let c = e.clone();

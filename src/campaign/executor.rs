@@ -443,13 +443,9 @@ pub fn execute(c: &Campaign, opts: &ExecOptions) -> Result<Summary> {
     // A folder holding a dataset is only continued when asked to (`resume`), or by a shard
     // of it (shards of one campaign start into one folder at once).
     if out.join("manifest.json").exists() && !opts.resume && opts.shard.count == 1 {
-        return Err(Error::invalid(
-            "out",
-            format!(
-                "{} already holds a dataset (set resume to run its uncommitted blocks; committed blocks are never re-run)",
-                out.display()
-            ),
-        ));
+        return Err(Error::DatasetExists {
+            dir: out.display().to_string(),
+        });
     }
     // Every operating point trims, or the campaign is refused before anything is written.
     let (trim_points, trims_computed) = trims_checked(c)?;

@@ -32,6 +32,9 @@ pub fn message(e: &Error) -> String {
             "{e}; finish the campaign with the build that started it, or choose another --out"
         ),
         Error::OtherCampaign { .. } => format!("{e}; choose another --out"),
+        Error::DatasetExists { .. } => format!(
+            "{e}; pass --resume to run its uncommitted blocks (committed blocks are never re-run), or choose another --out"
+        ),
         Error::RecordsTooShort { .. } => format!("{e}; pass a smaller --nperseg"),
         Error::TheoryTooLong { .. } => format!("{e} or check --noise-dt"),
         _ => e.to_string(),

@@ -100,12 +100,6 @@ pub fn run_run(a: &RunArgs) -> Result<u8> {
             .ok()
             .and_then(|s| s.parse().ok())
     });
-    if a.out.join("manifest.json").exists() && !a.resume && shard.count == 1 {
-        anyhow::bail!(
-            "{} already holds a dataset; pass --resume to run its uncommitted blocks (committed blocks are never re-run), or choose another --out",
-            a.out.display()
-        );
-    }
     let stop = interrupt_flag();
     let mine = (0..c.n_blocks())
         .filter(|b| b % shard.count == shard.index)

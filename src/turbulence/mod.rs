@@ -8,12 +8,14 @@ pub mod dryden;
 pub mod generators;
 pub mod noise;
 pub mod per_step;
+pub mod preset;
 pub mod rotational;
 pub mod spectra;
 pub mod von_karman;
 
-pub use dryden::{DrydenParams, LengthConvention, Preset, Severity};
+pub use dryden::{DrydenParams, LengthConvention, Severity};
 pub use noise::{NoiseStream, Stream};
+pub use preset::Preset;
 pub use spectra::Axis;
 
 /// The turbulence spectrum the filters realise.

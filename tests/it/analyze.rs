@@ -4,6 +4,7 @@ use crate::cli::beaver;
 use crate::common::run_fresh;
 use beaver_mc::analysis::{analyze, AnalyzeOptions};
 use beaver_mc::campaign::Campaign;
+use beaver_mc::sim::Status;
 use beaver_mc::turbulence::DrydenParams;
 use std::path::PathBuf;
 
@@ -203,7 +204,7 @@ integrator = { method = "rk45", rtol = 1e-13, atol = 1e-15, min_step = 0.005, mi
     ]);
     assert_eq!(code, 1, "the failing cell's runs fail");
     let a = analyze(&out, &AnalyzeOptions::default()).unwrap();
-    assert_eq!(a.runs_by_status.get("step_size_too_small"), Some(&3));
+    assert_eq!(a.runs_by_status.get(&Status::StepSizeTooSmall), Some(&3));
     // A cell whose theory applies but whose runs all failed is no evidence: not a pass.
     assert!(!a.pass);
     assert!(

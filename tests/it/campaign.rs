@@ -3,6 +3,7 @@
 use crate::cli::beaver;
 use arrow_array::{Array, RecordBatch};
 use beaver_mc::campaign::{execute, Campaign, ExecOptions, Shard};
+use beaver_mc::sim::Status;
 use std::path::{Path, PathBuf};
 
 fn tmp(name: &str) -> PathBuf {
@@ -291,14 +292,14 @@ operating_point = { speed = 50.0 }           # a second operating point
     assert_eq!(c.n_cells(), 4);
     let out = tmp("fail");
     let s = execute(&c, &opts(&out, 2, Shard::default())).unwrap();
-    assert_eq!(s.runs_by_status.get("completed"), Some(&4));
-    assert_eq!(s.runs_by_status.get("step_size_too_small"), Some(&2));
+    assert_eq!(s.runs_by_status.get(&Status::Completed), Some(&4));
+    assert_eq!(s.runs_by_status.get(&Status::StepSizeTooSmall), Some(&2));
     // Trims once per operating point: cells 0, 1 and 2 share theirs, cell 3 has its own.
     assert_eq!(s.trims_computed, 2);
     let bad: u64 = s
         .runs_by_status
         .iter()
-        .filter(|(k, _)| k.as_str() == "envelope_exceeded" || k.as_str() == "diverged")
+        .filter(|(k, _)| matches!(k, Status::EnvelopeExceeded | Status::Diverged))
         .map(|(_, v)| v)
         .sum();
     assert_eq!(bad, 2, "{:?}", s.runs_by_status);

@@ -418,10 +418,7 @@ fn dataset_refusals_carry_fields() {
         other => panic!("{other:?}"),
     }
     assert!(!e.to_string().contains("--"), "{e}");
-    let no_verify = AnalyzeOptions {
-        no_verify: true,
-        ..Default::default()
-    };
+    let no_verify = AnalyzeOptions::default().no_verify(true);
     let e = analyze(&ds, &no_verify).unwrap_err();
     assert!(
         matches!(
