@@ -1,7 +1,7 @@
 //! The reference OLOOP2 run and a small campaign, end to end. Each bench checks its
 //! result (status, gust variance in a wide plausibility band), so fast-but-wrong fails.
 
-use beaver_mc::campaign::{execute, Campaign, ExecOptions, Shard};
+use beaver_mc::campaign::{execute, Campaign, ExecOptions};
 use beaver_mc::integrate::{Method, Settings};
 use beaver_mc::sim::{simulate_from, RunOutput, RunSpec, Status, CHANNELS};
 use beaver_mc::trim::trim;
@@ -127,7 +127,10 @@ step = 0.01
                 let _ = std::fs::remove_dir_all(&out);
                 let opts = ExecOptions::new(&out).threads(Some(threads));
                 let s = execute(&camp, &opts).unwrap();
-                assert_eq!(s.runs_by_status.get("completed"), Some(&1000));
+                assert_eq!(
+                    s.runs_by_status.get(&beaver_mc::sim::Status::Completed),
+                    Some(&1000)
+                );
                 std::fs::remove_dir_all(out).unwrap();
             })
         });

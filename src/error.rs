@@ -61,7 +61,7 @@ pub enum Error {
         column: String,
         /// Samples per record.
         samples: usize,
-        /// The Welch segment's length [samples].
+        /// The Welch segment's length \[samples\].
         nperseg: usize,
     },
     /// The theory of records whose noise is held for a fraction of a sample
@@ -104,13 +104,13 @@ pub enum Error {
         cell: u64,
         /// Its airspeed [m/s].
         speed_mps: f64,
-        /// Its altitude [m].
+        /// Its altitude \[m\].
         altitude_m: f64,
-        /// Its flap deflection [rad].
+        /// Its flap deflection \[rad\].
         flaps_rad: f64,
-        /// Its engine speed [RPM].
+        /// Its engine speed \[RPM\].
         rpm: f64,
-        /// Its flight-path angle [rad].
+        /// Its flight-path angle \[rad\].
         gamma_rad: f64,
         /// Why the trim failed ([`Error::TrimImpossible`] or
         /// [`Error::TrimNoConvergence`]).
@@ -276,49 +276,49 @@ pub struct HeldCampaign {
 pub enum TrimLimit {
     /// The climb needs more manifold pressure than the engine's take-off rating.
     TakeOffRating {
-        /// Flight-path angle [rad].
+        /// Flight-path angle \[rad\].
         gamma_rad: f64,
         /// Airspeed [m/s].
         v_mps: f64,
-        /// Altitude [m].
+        /// Altitude \[m\].
         h_m: f64,
-        /// Engine speed [RPM].
+        /// Engine speed \[RPM\].
         rpm: f64,
-        /// Manifold pressure needed [inHg].
+        /// Manifold pressure needed \[inHg\].
         needed_inhg: f64,
-        /// The take-off rating [inHg].
+        /// The take-off rating \[inHg\].
         limit_inhg: f64,
     },
     /// The descent needs less manifold pressure than closed throttle gives.
     ClosedThrottle {
-        /// Flight-path angle [rad].
+        /// Flight-path angle \[rad\].
         gamma_rad: f64,
         /// Airspeed [m/s].
         v_mps: f64,
-        /// Manifold pressure needed [inHg].
+        /// Manifold pressure needed \[inHg\].
         needed_inhg: f64,
-        /// Closed throttle [inHg].
+        /// Closed throttle \[inHg\].
         limit_inhg: f64,
     },
     /// The angle of attack is outside the attached-flow range of the aerodynamic model
     /// (stall).
     AttachedFlow {
-        /// Angle of attack found [rad].
+        /// Angle of attack found \[rad\].
         alpha_rad: f64,
-        /// The range's lower end [rad].
+        /// The range's lower end \[rad\].
         min_rad: f64,
-        /// The range's upper end [rad].
+        /// The range's upper end \[rad\].
         max_rad: f64,
     },
     /// Sideslip or bank beyond a physical steady flight.
     Attitude {
-        /// Sideslip found [rad].
+        /// Sideslip found \[rad\].
         beta_rad: f64,
-        /// Bank found [rad].
+        /// Bank found \[rad\].
         phi_rad: f64,
-        /// Largest |sideslip| accepted [rad].
+        /// Largest |sideslip| accepted \[rad\].
         beta_max_rad: f64,
-        /// Largest |bank| accepted [rad].
+        /// Largest |bank| accepted \[rad\].
         phi_max_rad: f64,
     },
 }
@@ -373,9 +373,9 @@ pub enum Damage {
     Size {
         /// The part.
         part: String,
-        /// Recorded size [bytes].
+        /// Recorded size \[bytes\].
         recorded: u64,
-        /// Size found [bytes].
+        /// Size found \[bytes\].
         found: u64,
     },
     /// The part's content is not the one recorded (altered, or another block's part).

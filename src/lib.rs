@@ -11,8 +11,8 @@
 //! |---|---|---|
 //! | numerics | [`numerics`] | the `Real` trait, SIMD lanes and the AVX dispatch, fdlibm ports |
 //! | model | [`model`] | dx/dt = f(x, u) in FDC order, generic over `f64` and SIMD lanes |
-//! | trim, linearise | [`trim`], [`linearize`] | exact equilibria (ACTRIM's job); A, B, C, D and the modes (ACLIN's job) |
-//! | Bode plots | [`bode`] | frequency responses of the linear model, their JSON and picture |
+//! | trim, linearise | [`mod@trim`], [`mod@linearize`] | exact equilibria (ACTRIM's job); A, B, C, D and the modes (ACLIN's job) |
+//! | Bode plots | [`mod@bode`] | frequency responses of the linear model, their JSON and picture |
 //! | fixed states | [`fixed`] | states held at their initial values; the linear model without them |
 //! | turbulence | [`turbulence`] | noise streams, Dryden filters, spectra and their sampled forms |
 //! | integrate | [`integrate`] | euler, rk4, rk23, rk45, rk45-fehlberg, adams, gear |
@@ -22,7 +22,7 @@
 //! | analysis | [`analysis`] | ensemble verdicts against theory, `stats/` tables, the report |
 //! | statistics | [`welch`], [`stats`] | Welch PSD; ensemble tests, linear response theory |
 //! | pictures | [`plot`] | the pieces every picture shares (font, PNG, PSD panels) |
-//! | foreign records | [`check_series`] | records made elsewhere judged by the same statistics |
+//! | foreign records | [`mod@check_series`] | records made elsewhere judged by the same statistics |
 //!
 //! # The front door
 //!

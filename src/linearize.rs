@@ -199,13 +199,13 @@ pub struct Mode {
     pub wn: Option<f64>,
     /// Damping ratio ζ (oscillatory modes).
     pub zeta: Option<f64>,
-    /// Damped period 2π/ωd [s] (oscillatory modes).
+    /// Damped period 2π/ωd \[s\] (oscillatory modes).
     pub period: Option<f64>,
-    /// Time constant 1/|λ| [s] (aperiodic modes).
+    /// Time constant 1/|λ| \[s\] (aperiodic modes).
     pub time_constant: Option<f64>,
-    /// Time to half amplitude ln2/(−Re λ) [s] (stable modes).
+    /// Time to half amplitude ln2/(−Re λ) \[s\] (stable modes).
     pub t_half: Option<f64>,
-    /// Time to double amplitude ln2/Re λ [s] (unstable modes).
+    /// Time to double amplitude ln2/Re λ \[s\] (unstable modes).
     pub t_double: Option<f64>,
 }
 

@@ -24,9 +24,9 @@ const MAX_ITER: usize = 60;
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Vertical {
-    /// Flight-path angle γ given [rad]; manifold pressure pz is solved.
+    /// Flight-path angle γ given \[rad\]; manifold pressure pz is solved.
     Gamma(f64),
-    /// Manifold pressure pz given [inHg]; flight-path angle γ is solved.
+    /// Manifold pressure pz given \[inHg\]; flight-path angle γ is solved.
     Pz(f64),
 }
 
@@ -35,13 +35,13 @@ pub enum Vertical {
 pub struct TrimSpec {
     /// True airspeed V [m/s].
     pub v_mps: f64,
-    /// Altitude H [m].
+    /// Altitude H \[m\].
     pub h_m: f64,
-    /// Heading ψ [rad].
+    /// Heading ψ \[rad\].
     pub psi_rad: f64,
-    /// Flap deflection δf [rad].
+    /// Flap deflection δf \[rad\].
     pub df_rad: f64,
-    /// Engine speed n [RPM].
+    /// Engine speed n \[RPM\].
     pub n_rpm: f64,
     /// γ given (pz solved) or pz given (γ solved).
     pub vertical: Vertical,
@@ -76,7 +76,7 @@ pub struct TrimPoint {
     pub x: State,
     /// Trimmed input (wind inputs zero).
     pub u: Input,
-    /// Flight-path angle γ [rad].
+    /// Flight-path angle γ \[rad\].
     pub gamma_rad: f64,
     /// Max-norm of [V̇ α̇ β̇ ṗ q̇ ṙ] at the solution.
     pub residual: f64,

@@ -40,7 +40,7 @@ impl WelchConfig {
             (n - self.noverlap) / (self.nperseg - self.noverlap)
         }
     }
-    /// Frequencies of the one-sided bins [Hz].
+    /// Frequencies of the one-sided bins \[Hz\].
     pub fn frequencies(&self, fs: f64) -> Vec<f64> {
         (0..=self.nperseg / 2)
             .map(|j| j as f64 * fs / self.nperseg as f64)
@@ -144,7 +144,7 @@ impl Welch {
 
     /// Expected value of one run's Welch estimate for a stationary zero-mean process
     /// with autocovariance `r[k]` (k = 0..nperseg−1) at the sample rate `fs`:
-    /// E[P(f_j)] = a·Σ_k c_w[k] R[k] e^(−i2πjk/L), c_w = w ⋆ w (docs/design/turbulence.md §3).
+    /// E[P(f_j)] = a·Σ_k c_w\[k\] R\[k\] e^(−i2πjk/L), c_w = w ⋆ w (docs/design/turbulence.md §3).
     /// Includes window leakage and all aliasing present in `r`.
     pub fn expected(&mut self, r: &[f64], fs: f64) -> Result<Vec<f64>> {
         let l = self.cfg.nperseg;
@@ -162,9 +162,9 @@ impl Welch {
     }
 
     /// Expected value of one segment's estimate from its window-weighted lag sums
-    /// c[d] = Σ_n w[n]·w[n+d]·R(n, n+d), d = 0..nperseg−1, of a zero-mean process that
+    /// c\[d\] = Σ_n w\[n\]·w[n+d]·R(n, n+d), d = 0..nperseg−1, of a zero-mean process that
     /// need not be stationary (R(n, n+d) = E[x_n x_{n+d}] within the segment):
-    /// E[P(f_j)] = a·(c[0] + 2Σ_d c[d] cos(2πjd/L)).
+    /// E[P(f_j)] = a·(c\[0\] + 2Σ_d c\[d\] cos(2πjd/L)).
     pub fn expected_from_lag_sums(&mut self, c: &[f64], fs: f64) -> Vec<f64> {
         let l = self.cfg.nperseg;
         assert_eq!(c.len(), l, "one lag sum per lag 0..nperseg-1");
@@ -201,7 +201,7 @@ impl Welch {
     }
 
     /// Equivalent degrees of freedom of one run's estimate with `k` segments:
-    /// ν = 2K/(1 + 2Σ_{m=1}^{K−1}(1 − m/K)ρ_w(mS)²), ρ_w(d) = Σw[n]w[n+d]/Σw²
+    /// ν = 2K/(1 + 2Σ_{m=1}^{K−1}(1 − m/K)ρ_w(mS)²), ρ_w(d) = Σw\[n\]w[n+d]/Σw²
     /// (Welch 1967; Percival & Walden 1993 eq. 292b). 15.26 for Hann, 50 %, K = 8.
     pub fn edof(&self, k: usize) -> f64 {
         let l = self.cfg.nperseg;

@@ -14,9 +14,9 @@ pub enum NotApplicable {
     NoBandLimitedTheory(NoiseMode),
     /// The output interval is not a whole multiple of noise_dt.
     OutputNotMultiple {
-        /// Output interval [s].
+        /// Output interval \[s\].
         output_dt_s: f64,
-        /// Noise sample time [s].
+        /// Noise sample time \[s\].
         noise_dt_s: f64,
     },
     /// Fewer than 2 completed runs.
@@ -76,7 +76,7 @@ pub enum GustTheory {
     /// (`mstep` steps each): the per-step process sampled at the output times, from the
     /// filters' start — every statistic ([`crate::turbulence::per_step::PerStepProcess`]).
     PerStepFixed {
-        /// Step [s].
+        /// Step \[s\].
         h_s: f64,
         /// Steps per output interval.
         mstep: usize,

@@ -59,7 +59,7 @@ pub struct Departure {
     pub psd_log_bias: f64,
     /// Largest |ln(P̄_nl / P̄_lin)| over the drawn bins.
     pub psd_max_abs_log_ratio: f64,
-    /// Frequency of that largest ratio [Hz].
+    /// Frequency of that largest ratio \[Hz\].
     pub psd_max_at_hz: f64,
     /// |log_variance_ratio| or |mean_difference| above t₉₉(n − 1) of its standard errors.
     pub significant: bool,
@@ -101,7 +101,7 @@ pub struct DepartureData<'a> {
     pub psd: &'a BTreeMap<(u64, String), Vec<f64>>,
     /// Channels with PSDs.
     pub channels: &'a [&'a str],
-    /// Bin frequencies [Hz].
+    /// Bin frequencies \[Hz\].
     pub freqs: &'a [f64],
     /// Cells of the campaign (run_index = replicate × n_cells + cell_index).
     pub n_cells: u64,

@@ -1,8 +1,8 @@
 //! Analysis of a campaign dataset: ensemble statistics and verdicts against theory
 //! (the cell's spectrum for the gusts, the linear model for the aircraft's response), in named
-//! stages — load ([`crate::dataset::reader`]), [`applicability`], [`reference`],
+//! stages — load ([`crate::dataset::reader`]), [`applicability`], [`mod@reference`],
 //! [`judge`], aggregate (here) — the `stats/*.parquet` tables
-//! ([`crate::dataset::stats_table`]) and the [`report`].
+//! ([`stats_table`]) and the [`report`].
 //!
 //!
 //! Failed-run policy (explicit and reported): runs whose status is not `completed` are
@@ -175,7 +175,7 @@ pub struct Analysis {
     pub cells: Vec<crate::campaign::expand::Cell>,
     /// Per cell × gust channel.
     pub results: Vec<ChannelResult>,
-    /// Frequencies of the PSD bins [Hz].
+    /// Frequencies of the PSD bins \[Hz\].
     pub frequencies_hz: Vec<f64>,
     /// Every applicable gust verdict passed (and every response verdict, when gated).
     pub pass: bool,
@@ -196,9 +196,9 @@ pub struct Analysis {
 pub struct Frame {
     /// Welch configuration of the dataset's PSDs.
     pub cfg: WelchConfig,
-    /// Bin frequencies [Hz].
+    /// Bin frequencies \[Hz\].
     pub freqs: Vec<f64>,
-    /// Output rate [Hz].
+    /// Output rate \[Hz\].
     pub fs_hz: f64,
     /// Warm-up samples skipped.
     pub skip: usize,

@@ -176,12 +176,12 @@ pub enum RotTheory {
     Held {
         /// How the band-limited theory applies.
         applies: Applies,
-        /// Noise sample time [s].
+        /// Noise sample time \[s\].
         noise_dt_s: f64,
     },
     /// Per-step noise at a fixed step ([`PerStepProcess`]).
     PerStepFixed {
-        /// Step [s].
+        /// Step \[s\].
         h_s: f64,
         /// Steps per output interval.
         mstep: usize,

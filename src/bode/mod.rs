@@ -194,7 +194,7 @@ impl BodeRequest {
 pub struct OutputResponse {
     /// 20·log10|G| [dB of (output unit)/(input unit)].
     pub magnitude_db: Vec<f64>,
-    /// arg G [deg], unwrapped.
+    /// arg G \[deg\], unwrapped.
     pub phase_deg: Vec<f64>,
 }
 

@@ -122,10 +122,10 @@ pub struct Summary {
     pub interrupted: bool,
     /// Worker threads used.
     pub threads: usize,
-    /// Wall time of the parallel part (runs and block writes) [s].
+    /// Wall time of the parallel part (runs and block writes) \[s\].
     pub parallel_wall_s: f64,
     /// Time the workers spent running chunks and writing blocks, summed over threads
-    /// [s]; `busy_s / (threads·parallel_wall_s)` is how busy the cores were (below 1:
+    /// \[s\]; `busy_s / (threads·parallel_wall_s)` is how busy the cores were (below 1:
     /// idle workers — a tail, or a writer holding them up).
     pub busy_s: f64,
     /// Trims computed: one per distinct operating point of the campaign's cells.

@@ -31,16 +31,16 @@ pub struct Cell {
     /// True airspeed [m/s].
     #[serde(deserialize_with = "f64_or_nan")]
     pub speed_mps: f64,
-    /// Altitude [m].
+    /// Altitude \[m\].
     #[serde(deserialize_with = "f64_or_nan")]
     pub altitude_m: f64,
-    /// Flaps [rad].
+    /// Flaps \[rad\].
     #[serde(deserialize_with = "f64_or_nan")]
     pub flaps_rad: f64,
-    /// Engine speed [RPM].
+    /// Engine speed \[RPM\].
     #[serde(deserialize_with = "f64_or_nan")]
     pub rpm: f64,
-    /// Flight-path angle [rad].
+    /// Flight-path angle \[rad\].
     #[serde(deserialize_with = "f64_or_nan")]
     pub gamma_rad: f64,
     /// Turbulence preset (`none`, `oloop2`, `custom`, `light`, `moderate`, `severe`).
@@ -54,13 +54,13 @@ pub struct Cell {
     /// Resolved σw [m/s].
     #[serde(deserialize_with = "f64_or_nan")]
     pub sigma_w_mps: f64,
-    /// Resolved Lu [m] (MIL-F-8785C).
+    /// Resolved Lu \[m\] (MIL-F-8785C).
     #[serde(deserialize_with = "f64_or_nan")]
     pub length_u_m: f64,
-    /// Resolved Lv [m] (MIL-F-8785C).
+    /// Resolved Lv \[m\] (MIL-F-8785C).
     #[serde(deserialize_with = "f64_or_nan")]
     pub length_v_m: f64,
-    /// Resolved Lw [m] (MIL-F-8785C).
+    /// Resolved Lw \[m\] (MIL-F-8785C).
     #[serde(deserialize_with = "f64_or_nan")]
     pub length_w_m: f64,
     /// Convention the lengths were given in.
@@ -69,7 +69,7 @@ pub struct Cell {
     pub filter: FilterVariant,
     /// Noise mode.
     pub noise: NoiseMode,
-    /// Noise sample time [s].
+    /// Noise sample time \[s\].
     #[serde(deserialize_with = "f64_or_nan")]
     pub noise_dt_s: f64,
     /// Filter start.
@@ -89,13 +89,13 @@ pub struct Cell {
     /// Absolute tolerance.
     #[serde(deserialize_with = "f64_or_nan")]
     pub atol: f64,
-    /// Minimum step [s].
+    /// Minimum step \[s\].
     #[serde(deserialize_with = "f64_or_nan")]
     pub min_step_s: f64,
-    /// Maximum step [s].
+    /// Maximum step \[s\].
     #[serde(deserialize_with = "f64_or_nan")]
     pub max_step_s: f64,
-    /// Fixed step [s] (fixed-step methods; NaN otherwise).
+    /// Fixed step \[s\] (fixed-step methods; NaN otherwise).
     #[serde(deserialize_with = "f64_or_nan")]
     pub step_s: f64,
     /// Policy at min_step.

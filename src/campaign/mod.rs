@@ -53,7 +53,7 @@ pub const MAX_CELLS: usize = 100_000;
 pub const MAX_RUNS: u64 = 100_000_000;
 /// Most runs a block may hold.
 pub const MAX_BLOCK_SIZE: u64 = 100_000;
-/// Longest campaign name [characters].
+/// Longest campaign name \[characters\].
 pub const MAX_NAME_CHARS: usize = 256;
 
 /// A parsed, validated and expanded campaign.

@@ -92,12 +92,12 @@ pub struct CampaignSection {
     pub seed: u64,
     /// Replicates per cell.
     pub replicates: u64,
-    /// Simulated time per run [s].
+    /// Simulated time per run \[s\].
     pub duration: f64,
-    /// Output (recording) rate [Hz].
+    /// Output (recording) rate \[Hz\].
     #[serde(default = "d_rate")]
     pub output_rate: f64,
-    /// Initial time discarded from the statistics [s].
+    /// Initial time discarded from the statistics \[s\].
     #[serde(default)]
     pub warmup: f64,
     /// Same turbulence for every cell's replicate r (true) or independent cells.
@@ -282,16 +282,16 @@ pub struct OperatingPoint {
     /// True airspeed [m/s].
     #[serde(default = "d0")]
     pub speed: OneOrMany<f64>,
-    /// Altitude [m].
+    /// Altitude \[m\].
     #[serde(default = "d1")]
     pub altitude: OneOrMany<f64>,
-    /// Flaps [rad].
+    /// Flaps \[rad\].
     #[serde(default = "d2")]
     pub flaps: OneOrMany<f64>,
-    /// Engine speed [RPM].
+    /// Engine speed \[RPM\].
     #[serde(default = "d3")]
     pub rpm: OneOrMany<f64>,
-    /// Flight-path angle [rad] (pz solved).
+    /// Flight-path angle \[rad\] (pz solved).
     #[serde(default = "d2")]
     pub gamma: OneOrMany<f64>,
     /// Fixed states (docs/linear.md): one comma-separated string (`"beta,p,r,phi,psi,ye"`;
@@ -353,13 +353,13 @@ pub struct TurbulenceSection {
     /// σw [m/s] (custom).
     #[serde(default = "d5")]
     pub sigma_w: OneOrMany<f64>,
-    /// Lu [m] (custom).
+    /// Lu \[m\] (custom).
     #[serde(default = "d6")]
     pub length_u: OneOrMany<f64>,
-    /// Lv [m] (custom).
+    /// Lv \[m\] (custom).
     #[serde(default = "d6")]
     pub length_v: OneOrMany<f64>,
-    /// Lw [m] (custom).
+    /// Lw \[m\] (custom).
     #[serde(default = "d6")]
     pub length_w: OneOrMany<f64>,
     /// Convention of the custom lengths: `mil-f-8785c` or `mil-hdbk-1797`.
@@ -371,7 +371,7 @@ pub struct TurbulenceSection {
     /// `held`, `per-step`, `per-step-scaled`.
     #[serde(default = "d9")]
     pub noise: OneOrMany<String>,
-    /// Noise sample time [s].
+    /// Noise sample time \[s\].
     #[serde(default = "d10")]
     pub noise_dt: OneOrMany<f64>,
     /// `stationary` or `zero`.
@@ -418,13 +418,13 @@ pub struct IntegratorSection {
     /// Absolute tolerance.
     #[serde(default = "d13")]
     pub atol: OneOrMany<f64>,
-    /// Minimum step [s].
+    /// Minimum step \[s\].
     #[serde(default = "d2")]
     pub min_step: OneOrMany<f64>,
-    /// Maximum step [s].
+    /// Maximum step \[s\].
     #[serde(default = "d5")]
     pub max_step: OneOrMany<f64>,
-    /// Step of the fixed-step methods (euler, rk4) [s]; ignored by adaptive methods.
+    /// Step of the fixed-step methods (euler, rk4) \[s\]; ignored by adaptive methods.
     #[serde(default = "d10")]
     pub step: OneOrMany<f64>,
     /// `accept` or `fail`.

@@ -41,7 +41,7 @@ pub enum Sampling {
     /// The continuous filter driven by unit-intensity white noise held for `noise_dt_s`
     /// (variance 1/noise_dt), sampled every 1/fs.
     Zoh {
-        /// Hold time of the noise [s]; 1/fs must be a whole multiple of it.
+        /// Hold time of the noise \[s\]; 1/fs must be a whole multiple of it.
         noise_dt_s: f64,
     },
 }
@@ -55,7 +55,7 @@ pub struct SeriesSpec {
     pub axis: Axis,
     /// Intensity σ of that component [m/s].
     pub sigma_mps: f64,
-    /// Scale length of that component [m], in `CheckOptions::length_convention`.
+    /// Scale length of that component \[m\], in `CheckOptions::length_convention`.
     pub length_m: f64,
 }
 
@@ -78,7 +78,7 @@ impl SeriesSpec {
 #[derive(Debug, Clone, PartialEq)]
 #[non_exhaustive]
 pub struct CheckOptions {
-    /// Sample rate of the records [Hz].
+    /// Sample rate of the records \[Hz\].
     pub fs_hz: f64,
     /// Airspeed the frozen field is flown at [m/s].
     pub speed_mps: f64,
@@ -103,9 +103,9 @@ pub struct SeriesResult {
     pub component: Axis,
     /// σ [m/s].
     pub sigma_mps: f64,
-    /// Scale length as given [m] (in the check's length convention).
+    /// Scale length as given \[m\] (in the check's length convention).
     pub length_m: f64,
-    /// Scale length in MIL-F-8785C form, the one the spectra use [m].
+    /// Scale length in MIL-F-8785C form, the one the spectra use \[m\].
     pub length_8785c_m: f64,
     /// Records (runs) judged.
     pub n_records: usize,
@@ -113,7 +113,7 @@ pub struct SeriesResult {
     pub n_samples: usize,
     /// Welch segments per record.
     pub segments: usize,
-    /// Expected mean square of the sampled process (r[0]) [(m/s)²].
+    /// Expected mean square of the sampled process (r\[0\]) [(m/s)²].
     pub theory_mean_square: f64,
     /// Ensemble mean of the records' mean squares / σ².
     pub variance_ratio_observed: f64,
@@ -134,13 +134,13 @@ pub struct SeriesCheck {
     pub sampling: Sampling,
     /// Convention of the given lengths.
     pub length_convention: LengthConvention,
-    /// Sample rate [Hz].
+    /// Sample rate \[Hz\].
     pub fs_hz: f64,
     /// Airspeed [m/s].
     pub speed_mps: f64,
     /// Welch settings used.
     pub welch: WelchConfig,
-    /// Bin frequencies [Hz].
+    /// Bin frequencies \[Hz\].
     pub frequencies_hz: Vec<f64>,
     /// One result per series, in the order asked.
     pub results: Vec<SeriesResult>,
@@ -246,7 +246,7 @@ impl CheckOptions {
     }
 }
 
-/// The theory of one series: the autocovariance R[k], k = 0..n, of the sampled process
+/// The theory of one series: the autocovariance R\[k\], k = 0..n, of the sampled process
 /// at the output rate, and the continuous one-sided PSD at `freqs_hz` (drawn, never
 /// judged). The one place a spectrum enters the check: von Kármán hooks in here.
 pub fn spectrum_theory(

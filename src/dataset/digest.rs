@@ -10,7 +10,7 @@ use std::path::Path;
 pub struct PartRecord {
     /// Path relative to the dataset folder (`runs/part-000003.parquet`).
     pub path: String,
-    /// Size [bytes].
+    /// Size \[bytes\].
     pub bytes: u64,
     /// Rows.
     pub rows: u64,

@@ -106,7 +106,7 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
 }
 
 /// Write `batches` (all of `schema`) to `path` atomically; returns the file's size
-/// [bytes] and SHA-256 (hex), hashed as it is written.
+/// \[bytes\] and SHA-256 (hex), hashed as it is written.
 pub fn write_batches(
     path: &Path,
     schema: Arc<Schema>,

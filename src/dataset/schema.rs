@@ -26,7 +26,7 @@ pub struct BlockContext {
     pub block_size: u64,
     /// Runs of the campaign.
     pub n_runs: u64,
-    /// The output rate of the recorded channels [Hz].
+    /// The output rate of the recorded channels \[Hz\].
     pub output_rate_hz: f64,
     /// The Welch set-up of the PSDs.
     pub welch: WelchConfig,
@@ -126,7 +126,7 @@ pub struct RunRecord {
     pub status: Status,
     /// Why, when not completed.
     pub message: String,
-    /// Time reached [s].
+    /// Time reached \[s\].
     pub t_end_s: f64,
     /// Solver work.
     pub stats: crate::integrate::Stats,
@@ -144,7 +144,7 @@ pub struct RunRecord {
     pub psd: Vec<Vec<f64>>,
     /// Decimated time series: time, then the selected channels.
     pub ts: Option<Vec<Vec<f64>>>,
-    /// Wall time of the run [s] (of the batch / lanes when run in lanes).
+    /// Wall time of the run \[s\] (of the batch / lanes when run in lanes).
     pub wall_s: f64,
 }
 
@@ -317,7 +317,7 @@ fn timeseries_table(c: &BlockContext, rows: &[RunRecord]) -> Option<Table> {
 /// Write block `b` of `rows` (in run order) and commit it: its parts under `_staging/`
 /// (each hashed as written), then its marker with every part's size, rows and SHA-256 —
 /// the block is committed exactly when the marker exists — then the parts moved into
-/// place ([`super::staging`]).
+/// place (`staging.rs`).
 pub fn write_block(
     c: &BlockContext,
     out: &Path,

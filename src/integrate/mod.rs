@@ -106,9 +106,9 @@ pub struct Stats {
     pub clamped_min_step: u64,
     /// Restarts after discontinuities.
     pub restarts: u64,
-    /// Smallest accepted step [s] (∞ before the first).
+    /// Smallest accepted step \[s\] (∞ before the first).
     pub h_min: f64,
-    /// Largest accepted step [s].
+    /// Largest accepted step \[s\].
     pub h_max: f64,
 }
 
@@ -217,7 +217,7 @@ where
         &self.settings
     }
 
-    /// The step the solver will try next [s]: `step` for fixed-step methods, the
+    /// The step the solver will try next \[s\]: `step` for fixed-step methods, the
     /// controller's proposal otherwise (the initial step, or `None`, before the first).
     pub fn proposed_step(&self) -> Option<f64> {
         match self.settings.step {

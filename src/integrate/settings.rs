@@ -69,7 +69,7 @@ pub enum MinStepPolicy {
     /// Take the step at `min_step` regardless of the error, and count it (Simulink).
     #[default]
     Accept,
-    /// Stop with [`StepError::StepSizeTooSmall`].
+    /// Stop with [`super::StepError::StepSizeTooSmall`].
     Fail,
 }
 
@@ -80,18 +80,18 @@ crate::names::named!(MinStepPolicy, "min_step_policy" { Accept => "accept", Fail
 pub struct Settings {
     /// Method.
     pub method: Method,
-    /// Step [s] for fixed-step methods; for rk23/rk45/rk45-fehlberg a `Some` runs them at
+    /// Step \[s\] for fixed-step methods; for rk23/rk45/rk45-fehlberg a `Some` runs them at
     /// this fixed step without error control.
     pub step: Option<f64>,
     /// Relative tolerance (adaptive methods).
     pub rtol: f64,
     /// Absolute tolerance (adaptive methods).
     pub atol: f64,
-    /// Smallest step the controller may choose [s] (0 = none).
+    /// Smallest step the controller may choose \[s\] (0 = none).
     pub min_step: f64,
-    /// Largest step [s].
+    /// Largest step \[s\].
     pub max_step: f64,
-    /// First step [s]; `None` = Hairer's starting-step estimate.
+    /// First step \[s\]; `None` = Hairer's starting-step estimate.
     pub initial_step: Option<f64>,
     /// Policy at `min_step`.
     pub min_step_policy: MinStepPolicy,

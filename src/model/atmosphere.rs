@@ -4,13 +4,13 @@
 pub const R_AIR: f64 = 287.053;
 /// Sea-level standard gravity [m/s²].
 pub const G0_MPS2: f64 = 9.80665;
-/// Earth radius used by FDC's gravity model [m].
+/// Earth radius used by FDC's gravity model \[m\].
 pub const R_EARTH_M: f64 = 6_371_020.0;
 /// Temperature lapse rate [K/m].
 pub const LAPSE_K_PER_M: f64 = 0.0065;
-/// Sea-level temperature [K].
+/// Sea-level temperature \[K\].
 pub const T0_K: f64 = 288.15;
-/// Sea-level pressure [Pa].
+/// Sea-level pressure \[Pa\].
 pub const P0_PA: f64 = 101_325.0;
 /// λ·R as FDC writes it in the pressure exponent (0.0065 · 287.053).
 pub const LAMBDA_R: f64 = 1.86584;
@@ -18,9 +18,9 @@ pub const LAMBDA_R: f64 = 1.86584;
 /// Air data at one altitude.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Atmosphere {
-    /// Temperature T [K].
+    /// Temperature T \[K\].
     pub t_k: f64,
-    /// Static pressure ps [Pa].
+    /// Static pressure ps \[Pa\].
     pub ps_pa: f64,
     /// Density ρ [kg/m³].
     pub rho_kgm3: f64,
@@ -58,7 +58,7 @@ pub fn density_gravity_t<T: crate::numerics::Real>(h_m: T) -> (T, T) {
 
 /// ρ(H) by FDC's formula, ρ = ps/(R t) = ρ_ref·x^(e−1), x = t/T0, e = g(H)/(λR), with
 /// the local g(H) in the exponent (docs/design/model.md §3; the FDC data discriminate this),
-/// evaluated as exp((e−1)·ln x) with the fdlibm functions of [`super::trig`]: within a
+/// evaluated as exp((e−1)·ln x) with the fdlibm functions of [`crate::numerics::trig`]: within a
 /// few ulp of the `powf` form (|(e−1)·ln x| < 1.3 in the troposphere).
 pub fn density_exact(h_m: f64) -> f64 {
     let t = T0_K - h_m * LAPSE_K_PER_M;
@@ -194,9 +194,9 @@ pub static DENSITY_TABLE: std::sync::LazyLock<DensityTable> =
     std::sync::LazyLock::new(DensityTable::new);
 
 impl DensityTable {
-    /// Distance between nodes [m].
+    /// Distance between nodes \[m\].
     pub const SPACING_M: f64 = 128.0;
-    /// Lowest node [m].
+    /// Lowest node \[m\].
     pub const H_MIN_M: f64 = -2048.0;
     /// Number of nodes (up to 12 160 m).
     pub const NODES: usize = 112;

@@ -63,7 +63,7 @@ pub struct Evaluation {
     pub wg_body_mps: f64,
     /// Ground speed magnitude [m/s].
     pub ground_speed_mps: f64,
-    /// Flight-path angle γ = asin(Ḣ/V) [rad] (FDC `FlpathVar`).
+    /// Flight-path angle γ = asin(Ḣ/V) \[rad\] (FDC `FlpathVar`).
     pub gamma_rad: f64,
     /// Specific aerodynamic+propulsive force along body X in units of g0 (accelerometer).
     pub nx_g: f64,
@@ -71,9 +71,9 @@ pub struct Evaluation {
     pub ny_g: f64,
     /// Load factor, positive up: −Z-force/(m g0); 1 in level flight.
     pub nz_g: f64,
-    /// Dynamic pressure [Pa].
+    /// Dynamic pressure \[Pa\].
     pub qdyn_pa: f64,
-    /// Engine shaft power [kW].
+    /// Engine shaft power \[kW\].
     pub power_kw: f64,
     /// Non-dimensional total pressure increase across the propeller.
     pub dpt: f64,
@@ -152,7 +152,7 @@ impl Beaver {
         }
     }
 
-    /// Shaft power P [kW] of the engine (FDC `Power` block, docs/design/model.md §5).
+    /// Shaft power P \[kW\] of the engine (FDC `Power` block, docs/design/model.md §5).
     #[inline(always)]
     pub fn power_kw(n_rpm: f64, pz_inhg: f64, rho_kgm3: f64) -> f64 {
         Self::power_kw_t(n_rpm, pz_inhg, rho_kgm3)

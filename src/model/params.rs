@@ -3,13 +3,13 @@
 //! Sources (docs/design/model.md §2, §4, §5): FDC 1.3.3 `modbuild.m` / `aircraft.dat` (Rauw),
 //! cross-checked against the `moby-dock` port that cites LR-556 Table 3 (Tjee & Mulder).
 
-/// Mean aerodynamic chord c̄ [m] (docs/design/model.md §2).
+/// Mean aerodynamic chord c̄ \[m\] (docs/design/model.md §2).
 pub const CBAR_M: f64 = 1.5875;
-/// Wing span b [m].
+/// Wing span b \[m\].
 pub const B_M: f64 = 14.63;
-/// Wing area S [m²].
+/// Wing area S \[m²\].
 pub const S_M2: f64 = 23.23;
-/// Mass m [kg].
+/// Mass m \[kg\].
 pub const MASS_KG: f64 = 2288.231;
 /// Roll inertia Ix [kg m²].
 pub const IX_KGM2: f64 = 5368.39;
@@ -17,7 +17,7 @@ pub const IX_KGM2: f64 = 5368.39;
 pub const IY_KGM2: f64 = 6928.93;
 /// Yaw inertia Iz [kg m²].
 pub const IZ_KGM2: f64 = 11158.75;
-/// Product of inertia Jxz [kg m²] (tensor [[Ix,0,−Jxz],[0,Iy,0],[−Jxz,0,Iz]]).
+/// Product of inertia Jxz [kg m²] (tensor [[Ix,0,−Jxz],\[0,Iy,0\],[−Jxz,0,Iz]]).
 pub const JXZ_KGM2: f64 = 117.64;
 
 /// Aerodynamic polynomial coefficients (body axes), FDC / LR-556 set (docs/design/model.md §4).
@@ -101,13 +101,13 @@ pub mod prop {
 /// 36.5 inHg); manifold pressures above that cannot be delivered. Below ≈14 inHg the
 /// polynomial gives negative (windmilling) power; 10 inHg is taken as closed throttle.
 pub mod envelope {
-    /// Lowest manifold pressure accepted in a trim [inHg].
+    /// Lowest manifold pressure accepted in a trim \[inHg\].
     pub const PZ_MIN_INHG: f64 = 10.0;
-    /// Highest manifold pressure (take-off rating) [inHg].
+    /// Highest manifold pressure (take-off rating) \[inHg\].
     pub const PZ_MAX_INHG: f64 = 36.5;
-    /// Lowest engine speed accepted [RPM].
+    /// Lowest engine speed accepted \[RPM\].
     pub const N_MIN_RPM: f64 = 1000.0;
-    /// Highest engine speed (take-off rating) [RPM].
+    /// Highest engine speed (take-off rating) \[RPM\].
     pub const N_MAX_RPM: f64 = 2300.0;
     /// Lower end of the aerodynamic model's validity range [m/s TAS] (modbuild.m).
     pub const V_VALID_MIN_MPS: f64 = 35.0;

@@ -76,9 +76,9 @@ pub const INPUT_NAMES: [&str; 12] = [
 pub struct State {
     /// True airspeed V [m/s].
     pub v_mps: f64,
-    /// Angle of attack α (air-relative) [rad].
+    /// Angle of attack α (air-relative) \[rad\].
     pub alpha_rad: f64,
-    /// Sideslip angle β (air-relative) [rad].
+    /// Sideslip angle β (air-relative) \[rad\].
     pub beta_rad: f64,
     /// Roll rate p [rad/s].
     pub p_radps: f64,
@@ -86,17 +86,17 @@ pub struct State {
     pub q_radps: f64,
     /// Yaw rate r [rad/s].
     pub r_radps: f64,
-    /// Heading ψ [rad].
+    /// Heading ψ \[rad\].
     pub psi_rad: f64,
-    /// Pitch attitude θ [rad].
+    /// Pitch attitude θ \[rad\].
     pub theta_rad: f64,
-    /// Bank angle φ [rad].
+    /// Bank angle φ \[rad\].
     pub phi_rad: f64,
-    /// North position xe [m].
+    /// North position xe \[m\].
     pub xe_m: f64,
-    /// East position ye [m].
+    /// East position ye \[m\].
     pub ye_m: f64,
-    /// Altitude H [m].
+    /// Altitude H \[m\].
     pub h_m: f64,
 }
 
@@ -140,15 +140,15 @@ impl State {
 /// Model input (FDC order and units).
 #[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct Input {
-    /// Elevator deflection δe [rad].
+    /// Elevator deflection δe \[rad\].
     pub de_rad: f64,
-    /// Aileron deflection δa [rad].
+    /// Aileron deflection δa \[rad\].
     pub da_rad: f64,
-    /// Rudder deflection δr [rad].
+    /// Rudder deflection δr \[rad\].
     pub dr_rad: f64,
-    /// Flap deflection δf [rad].
+    /// Flap deflection δf \[rad\].
     pub df_rad: f64,
-    /// Engine speed n [RPM].
+    /// Engine speed n \[RPM\].
     pub n_rpm: f64,
     /// Manifold pressure pz [inch Hg].
     pub pz_inhg: f64,

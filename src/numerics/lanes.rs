@@ -1,6 +1,6 @@
 //! The lane types: [`F64x4`] (four `f64` runs in lockstep) and, inside code compiled
-//! with AVX, [`F64x4Avx`]; their lane-wise IEEE operations and the crate's one CPU
-//! dispatch ([`avx_or_portable`]). [`super::real::Real`] for them is in [`super::impls`].
+//! with AVX, `F64x4Avx`; their lane-wise IEEE operations and the crate's one CPU
+//! dispatch (`avx_or_portable`). [`super::real::Real`] for them is in `impls.rs`.
 
 use std::ops::{Add, Div, Mul, Neg, Sub};
 

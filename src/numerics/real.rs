@@ -2,7 +2,7 @@
 //! runs evaluated together in SIMD lanes. The trait alone: the lane types are in
 //! [`super::lanes`], the implementations in `impls.rs`.
 //!
-//! Every operation of [`F64x4`] is the IEEE operation of `f64` applied lane by lane (no
+//! Every operation of [`super::F64x4`] is the IEEE operation of `f64` applied lane by lane (no
 //! fused multiply-add, no reassociation), and what is done per lane (angle reductions,
 //! table lookups) is the very same scalar code, so lane i of a batched evaluation equals
 //! the scalar evaluation of run i bit for bit.
@@ -47,7 +47,7 @@ pub trait Real:
     /// `f` of each lane's value.
     fn map_lanes(self, f: impl Fn(f64) -> f64) -> Self;
     /// A table lookup per lane: the row `f(v)` for each lane's value v, gathered column
-    /// by column (element j holds each lane's row[j]).
+    /// by column (element j holds each lane's row\[j\]).
     fn gather<'a, const N: usize>(self, f: impl Fn(f64) -> &'a [f64; N]) -> [Self; N];
 }
 

@@ -1,7 +1,7 @@
 //! The pictures' shared pieces, used by every picture of the crate (`report`, its
 //! per-step, departure, variance and conformance pictures, `bode`, `check-series`): the
 //! embedded font, the error conversion, PNG encoding, rendering to SVG and PNG at once
-//! ([`render!`]), the PSD units, mesh and legend, and the PSD panels ([`psd`]).
+//! (`render!`), the PSD units, mesh and legend, and the PSD panels ([`psd`]).
 
 use crate::error::{Error, Result};
 use plotters::prelude::*;

@@ -21,7 +21,7 @@ pub struct TurbulenceRequest {
     pub preset: Preset,
     /// σu, σv, σw [m/s] of `custom`.
     pub sigma_mps: [f64; 3],
-    /// Lu, Lv, Lw [m] of `custom`, in `convention`.
+    /// Lu, Lv, Lw \[m\] of `custom`, in `convention`.
     pub length_m: [f64; 3],
     /// The convention the lengths are given in.
     pub convention: LengthConvention,
@@ -31,7 +31,7 @@ pub struct TurbulenceRequest {
     pub filter: FilterVariant,
     /// Noise mode.
     pub noise: NoiseMode,
-    /// Noise sample time [s] (held noise, sampled filters).
+    /// Noise sample time \[s\] (held noise, sampled filters).
     pub noise_dt_s: f64,
     /// The filters' start (`auto`: decided by the noise and the integrator).
     pub start: StartSetting,
@@ -120,12 +120,12 @@ impl RunBuilder {
         self.spec.initial = initial;
         self
     }
-    /// Simulated time [s].
+    /// Simulated time \[s\].
     pub fn duration_s(mut self, t: f64) -> Self {
         self.spec.duration_s = t;
         self
     }
-    /// Output rate of the recorded channels [Hz].
+    /// Output rate of the recorded channels \[Hz\].
     pub fn output_rate_hz(mut self, f: f64) -> Self {
         self.spec.output_rate_hz = f;
         self

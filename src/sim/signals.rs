@@ -8,17 +8,17 @@ use crate::turbulence::Axis;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Control {
-    /// δe [rad].
+    /// δe \[rad\].
     Elevator,
-    /// δa [rad].
+    /// δa \[rad\].
     Aileron,
-    /// δr [rad].
+    /// δr \[rad\].
     Rudder,
-    /// δf [rad].
+    /// δf \[rad\].
     Flaps,
-    /// n [RPM].
+    /// n \[RPM\].
     Rpm,
-    /// pz [inHg].
+    /// pz \[inHg\].
     Pz,
 }
 
@@ -55,9 +55,9 @@ pub struct ControlInput {
     pub shape: Shape,
     /// Amplitude (units of the control).
     pub amplitude: f64,
-    /// Start time [s].
+    /// Start time \[s\].
     pub start_s: f64,
-    /// Duration [s].
+    /// Duration \[s\].
     pub duration_s: f64,
 }
 
@@ -90,9 +90,9 @@ pub struct DiscreteGust {
     pub axis: Axis,
     /// Peak velocity A [m/s].
     pub amplitude_mps: f64,
-    /// Start t0 [s].
+    /// Start t0 \[s\].
     pub start_s: f64,
-    /// Duration T [s].
+    /// Duration T \[s\].
     pub duration_s: f64,
 }
 

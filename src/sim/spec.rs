@@ -138,7 +138,7 @@ pub struct TurbulenceSpec {
     pub filter: FilterVariant,
     /// Noise mode.
     pub noise: NoiseMode,
-    /// Noise sample time [s] (held and discrete).
+    /// Noise sample time \[s\] (held and discrete).
     pub noise_dt_s: f64,
     /// Filter initial state.
     pub start: FilterStart,
@@ -176,9 +176,9 @@ pub struct Envelope {
     pub v_min_mps: f64,
     /// Highest airspeed [m/s].
     pub v_max_mps: f64,
-    /// Largest |α| [rad].
+    /// Largest |α| \[rad\].
     pub alpha_max_rad: f64,
-    /// Largest |β| [rad].
+    /// Largest |β| \[rad\].
     pub beta_max_rad: f64,
 }
 
@@ -198,9 +198,9 @@ impl Default for Envelope {
 pub struct RunSpec {
     /// Operating point.
     pub trim: TrimSpec,
-    /// Simulated time [s].
+    /// Simulated time \[s\].
     pub duration_s: f64,
-    /// Output rate [Hz].
+    /// Output rate \[Hz\].
     pub output_rate_hz: f64,
     /// Integrator.
     pub integrator: Settings,
@@ -516,13 +516,13 @@ pub struct RunOutput {
     pub status: Status,
     /// Why, when not completed.
     pub message: String,
-    /// Time reached [s].
+    /// Time reached \[s\].
     pub t_end_s: f64,
     /// Solver statistics.
     pub stats: Stats,
     /// The trim it started from.
     pub trim: Option<TrimPoint>,
-    /// One vector per entry of [`CHANNELS`], one value per output time.
+    /// One vector per entry of [`super::CHANNELS`], one value per output time.
     pub channels: Vec<Vec<f64>>,
     /// Per-step noise through constant filters: the exact expected mean square of the
     /// gusts u, v, w at every output time, from the filter covariance propagated over

@@ -1,12 +1,12 @@
 //! Runs that are not the plain nonlinear OLOOP run: fixed states ([`crate::fixed`]) and
 //! the linear model OLOOP1-L ([`ModelKind::Linear`]).
 //!
-//! Both drive the same integration loop ([`super::driver`]), with the same integrators,
+//! Both drive the same integration loop (`driver.rs`), with the same integrators,
 //! control inputs, 1 − cos gusts, turbulence filters and noise modes; only the aircraft's
 //! state derivative differs:
 //! - fixed states: ẋ = f(x, u) with the fixed entries set to zero, so a fixed state keeps
 //!   its initial value exactly;
-//! - linear: the small-perturbation model of [`crate::linearize`] at the run's own trim
+//! - linear: the small-perturbation model of [`mod@crate::linearize`] at the run's own trim
 //!   (x0, u0) over all 12 states and all 12 inputs (controls, engine, the six wind
 //!   inputs), integrated in totals: the state is x = x0 + Δx and ẋ = A (x − x0) +
 //!   B (u − u0), which is Δẋ = A Δx + B Δu. The columns are therefore totals (trim + Δ),

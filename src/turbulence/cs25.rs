@@ -15,10 +15,10 @@ use crate::error::{Error, Result};
 
 const FT: f64 = 0.3048;
 
-/// The rule's scale length, 2 500 ft [m].
+/// The rule's scale length, 2 500 ft \[m\].
 pub const L_M: f64 = 2500.0 * FT;
 
-/// Top of the rule's table, 60 000 ft [m].
+/// Top of the rule's table, 60 000 ft \[m\].
 pub const H_MAX_M: f64 = 60_000.0 * FT;
 
 /// U_σref [m/s TAS] at altitude `h_m` for speeds between V_B and V_C: 90 ft/s at sea

@@ -83,11 +83,11 @@ pub struct DrydenParams {
     pub sigma_v_mps: f64,
     /// σ_w [m/s].
     pub sigma_w_mps: f64,
-    /// L_u [m] (8785C).
+    /// L_u \[m\] (8785C).
     pub l_u_m: f64,
-    /// L_v [m] (8785C).
+    /// L_v \[m\] (8785C).
     pub l_v_m: f64,
-    /// L_w [m] (8785C).
+    /// L_w \[m\] (8785C).
     pub l_w_m: f64,
 }
 

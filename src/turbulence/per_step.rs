@@ -318,7 +318,7 @@ impl<const D: usize> PerStepProcess<D> {
 
     /// The expected Welch estimate of records `skip .. skip + n` at `fs_hz`, averaged over
     /// the records' segments, exact for this start: per segment the window-weighted lag
-    /// sums c[d] = Σ_i w_i w_{i+d} cᵀ F^d P_i c ([`Welch::expected_from_lag_sums`]).
+    /// sums c\[d\] = Σ_i w_i w_{i+d} cᵀ F^d P_i c ([`Welch::expected_from_lag_sums`]).
     pub fn expected_welch(&self, welch: &mut Welch, fs_hz: f64, skip: usize, n: usize) -> Vec<f64> {
         let cfg = *welch.config();
         let l = cfg.nperseg;

@@ -281,7 +281,7 @@ impl StateSpace {
         p
     }
 
-    /// Autocovariance R[k] = C Φ^k P Cᵀ, k = 0..count, of the output sampled every
+    /// Autocovariance R\[k\] = C Φ^k P Cᵀ, k = 0..count, of the output sampled every
     /// `ts_s`: samples of the continuous stationary process (`Exact`) or of the system
     /// driven by noise held over `ts_s` (`Zoh`).
     pub fn sampled_autocovariance(&self, ts_s: f64, model: SampledModel, count: usize) -> Vec<f64> {
@@ -328,7 +328,7 @@ impl StateSpace {
     }
 }
 
-/// The start-up window T/N_eff = 2∫₀^∞ ρ²(τ) dτ [s] of the output of `ss` (stationary,
+/// The start-up window T/N_eff = 2∫₀^∞ ρ²(τ) dτ \[s\] of the output of `ss` (stationary,
 /// ρ = R/R(0)), in closed form: R(τ) = cᵀ e^(Aτ) P c, so ∫R² = cᵀ X c with
 /// A X + X Aᵀ + (P c)(P c)ᵀ = 0 (the integral of e^(Aτ) Q e^(Aᵀτ) is the solution of
 /// that Lyapunov equation).

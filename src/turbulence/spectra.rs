@@ -59,7 +59,7 @@ pub fn variance(p: &DrydenParams, axis: Axis) -> f64 {
     s * s
 }
 
-/// Start-up window of docs/design/turbulence.md §3.1 test 7, T/N_eff = 2∫₀^∞ρ²(τ)dτ [s]: L/V for u,
+/// Start-up window of docs/design/turbulence.md §3.1 test 7, T/N_eff = 2∫₀^∞ρ²(τ)dτ \[s\]: L/V for u,
 /// 5L/(8V) for v and w (one "independent sample" of the mean square).
 pub fn startup_window_s(p: &DrydenParams, axis: Axis, v_mps: f64) -> f64 {
     let (_, l) = axis.sl(p);
@@ -90,7 +90,7 @@ pub enum SampledModel {
     Zoh,
 }
 
-/// Autocovariance R[k], k = 0..n, of the gust sampled every `ts` seconds.
+/// Autocovariance R\[k\], k = 0..n, of the gust sampled every `ts` seconds.
 pub fn sampled_autocovariance(
     p: &DrydenParams,
     axis: Axis,

@@ -212,7 +212,7 @@ impl ModalFilter {
         self.quadratic(&p, 0.0)
     }
 
-    /// Start-up window T/N_eff = 2∫₀^∞ ρ²(τ) dτ [s] of the output (docs/design/turbulence.md
+    /// Start-up window T/N_eff = 2∫₀^∞ ρ²(τ) dτ \[s\] of the output (docs/design/turbulence.md
     /// §3.1 test 7), in closed form: R(τ) = Σ α_i e^(−ω_i τ) with α_i = c_i Σ_j c_j P_ij,
     /// so ∫R² = Σ α_i α_k/(ω_i + ω_k).
     pub fn startup_window_s(&self) -> f64 {
@@ -243,7 +243,7 @@ impl ModalFilter {
         r
     }
 
-    /// Autocovariance R[k], k = 0..count, of the output sampled every `ts_s`: samples of
+    /// Autocovariance R\[k\], k = 0..count, of the output sampled every `ts_s`: samples of
     /// the continuous process (`Exact`) or of the filter driven by noise held over `ts_s`
     /// (`Zoh`), stationary.
     pub fn sampled_autocovariance(&self, ts_s: f64, model: SampledModel, count: usize) -> Vec<f64> {

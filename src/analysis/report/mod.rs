@@ -8,7 +8,7 @@
 //!   between cells (min_step, noise_dt, integrator, noise, filter …), one line per
 //!   combination of the other varying factors, with ±3.26·SE bars where theory applies;
 //! - `departure_cell{N}_vs_cell{M}`: a nonlinear cell's response PSDs drawn with its
-//!   linear twin's over the linear theory ([`departure`]);
+//!   linear twin's over the linear theory (`departure.rs`);
 //! - `index.html`: the cells, the verdict table, the departures and the pictures.
 //!
 //! Every file is written atomically; the plots use an embedded DejaVu Sans, so they do

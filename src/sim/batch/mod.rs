@@ -53,7 +53,7 @@ type ZB = SVector<f64, NB>;
 
 /// Can runs of `spec` be made in lanes? Fixed-step euler or rk4 with no turbulence or
 /// held noise through constant-coefficient Dryden or von Kármán filters (the von
-/// Kármán modal filters in closed form, [`super::turb`], their exponentials shared by
+/// Kármán modal filters in closed form, `sim/turb/`, their exponentials shared by
 /// the lanes); adaptive rk23, rk45 or rk45-fehlberg with no turbulence or held or
 /// per-step noise through the constant Dryden or von Kármán filters.
 pub fn batchable(spec: &RunSpec) -> bool {

@@ -1,7 +1,7 @@
 //! Linear prediction of the aircraft's response to turbulence (Dryden or von Kármán).
 //!
 //! The aircraft part is the 8-state reduction [V α β p q r θ φ] of the linear model of
-//! [`crate::linearize`] (ψ, xe, ye do not feed back; H is dropped with the slow
+//! [`mod@crate::linearize`] (ψ, xe, ye do not feed back; H is dropped with the slow
 //! density mode, +2.4e-4 1/s at CR4520, which makes the full 12-state A unstable). It is
 //! driven by the gust velocities and their rates through the model's wind input columns
 //! (B's u_w … ẇ_w columns; in the FDC equations V, α, β are air-relative, so only the
