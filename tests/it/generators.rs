@@ -13,7 +13,10 @@ use beaver_mc::analysis::{analyze, AnalyzeOptions, VerdictKind};
 use beaver_mc::campaign::Campaign;
 use beaver_mc::integrate::{Method, Settings};
 use beaver_mc::sim::{simulate, FilterVariant, RunOutput, RunSpec, TurbulenceSpec};
-use beaver_mc::turbulence::{NoiseStream, Stream};
+use beaver_mc::stats::{Welch, WelchConfig};
+use beaver_mc::turbulence::generators::{Form, Recursion};
+use beaver_mc::turbulence::spectra::{self, SampledModel};
+use beaver_mc::turbulence::{Axis, DrydenParams, NoiseStream, Stream};
 
 const GUSTS: [&str; 3] = ["ug_mps", "vg_mps", "wg_mps"];
 const STREAMS: [Stream; 3] = [Stream::TurbU, Stream::TurbV, Stream::TurbW];
@@ -141,13 +144,13 @@ fn theory_val_forward_euler_recursion_on_the_engine_draws() {
     }
 }
 
-fn campaign(cells: &str) -> String {
+fn campaign(cells: &str, replicates: usize) -> String {
     format!(
         r#"
 [campaign]
 name = "gen-it"
 seed = 2102
-replicates = 16
+replicates = {replicates}
 duration = 120.0
 output_rate = 10.0
 block_size = 16
@@ -167,8 +170,16 @@ step = 0.005
     )
 }
 
-/// Per cell, per gust axis: pass and the log-bias.
-fn verdicts(text: &str, tag: &str) -> Vec<[(bool, f64); 3]> {
+/// One gust verdict: pass, and the whole-band log-bias with its standard error.
+#[derive(Debug, Clone, Copy)]
+struct Judged {
+    pass: bool,
+    lb: f64,
+    se: f64,
+}
+
+/// Per cell, per gust axis: the verdict.
+fn verdicts(text: &str, tag: &str) -> Vec<[Judged; 3]> {
     let c = Campaign::parse(text, "gen.toml").unwrap();
     let out = std::env::temp_dir().join(format!("beaver-it-gen-{tag}-{}", std::process::id()));
     assert_eq!(run_fresh(&c, &out).failed(), 0);
@@ -185,47 +196,123 @@ fn verdicts(text: &str, tag: &str) -> Vec<[(bool, f64); 3]> {
                     })
                     .unwrap();
                 let v = r.verdict.as_ref().unwrap_or_else(|| panic!("{}", r.note));
-                let lb = v
-                    .checks
-                    .iter()
-                    .find(|c| c.name == "log_bias")
-                    .map_or(f64::NAN, |c| c.value);
+                let c = v.checks.iter().find(|c| c.name == "log_bias").unwrap();
                 eprintln!(
-                    "{tag} cell {ci} {}: {} log-bias {lb:+.3}",
+                    "{tag} cell {ci} {}: {} log-bias {:+.3} (SE {:.4})",
                     GUSTS[i],
-                    if v.pass { "PASS" } else { "FAIL" }
+                    if v.pass { "PASS" } else { "FAIL" },
+                    c.value,
+                    c.se
                 );
-                (v.pass, lb)
+                Judged {
+                    pass: v.pass,
+                    lb: c.value,
+                    se: c.se,
+                }
             })
         })
         .collect()
 }
 
+/// The expectation of the whole-band log-bias statistic of `form` (`None`: the exact
+/// discrete filter) on `axis` at airspeed `v`, sample time `t` = the output interval,
+/// Welch segments of `nperseg`: ln of the band mean of E_form[j] / E_exact[j], where
+/// E is the exact expected Welch estimate ([`Welch::expected`]: window leakage and
+/// aliasing included) of the recursion's stationary ARMA autocovariance
+/// r_0 = cᵀPc + d², r_k = cᵀΦᵏPc + cᵀΦᵏ⁻¹γ d, and of the sampled Dryden process
+/// (`spectra::sampled_autocovariance`, exact). The analysis band is bins 3 … nperseg/4
+/// (docs/design/turbulence.md §3.1). An independent theory of what each form must
+/// show: the ensemble statistic estimates it with a bias of order SE² (ln of a mean).
+fn predicted_log_bias(form: Option<Form>, axis: usize, v: f64, t: f64, nperseg: usize) -> f64 {
+    let p = DrydenParams::OLOOP2;
+    let exact =
+        spectra::sampled_autocovariance(&p, Axis::ALL[axis], v, t, SampledModel::Exact, nperseg);
+    let r = match form {
+        None => exact.clone(),
+        Some(f) => {
+            let rec = Recursion::new(f, &p, axis, v, t);
+            let pm = rec.stationary().unwrap();
+            let (mut phik, mut phik1) = (nalgebra::Matrix2::identity(), nalgebra::Matrix2::zeros());
+            (0..nperseg)
+                .map(|k| {
+                    let rk = if k == 0 {
+                        (rec.c.transpose() * pm * rec.c)[(0, 0)] + rec.d * rec.d
+                    } else {
+                        (rec.c.transpose() * phik * pm * rec.c)[(0, 0)]
+                            + (rec.c.transpose() * phik1 * rec.gamma)[(0, 0)] * rec.d
+                    };
+                    phik1 = phik;
+                    phik = rec.phi * phik;
+                    rk
+                })
+                .collect()
+        }
+    };
+    let mut w = Welch::new(WelchConfig::half_overlap(nperseg)).unwrap();
+    let fs = 1.0 / t;
+    let (ef, ee) = (w.expected(&r, fs).unwrap(), w.expected(&exact, fs).unwrap());
+    let band = 3..=nperseg / 4;
+    let n = band.clone().count() as f64;
+    (band.map(|j| ef[j] / ee[j]).sum::<f64>() / n).ln()
+}
+
 /// Conformance at L = 150 m, V = 60 m/s, T = 0.1 s (V T/L = 0.04; OLOOP2 intensity),
-/// 16 × 120 s at 10 Hz, judged as exact samples of the Dryden process. Measured (seed
-/// 2102): the exact discrete filter passes on every axis; the 1797 form passes u and
-/// fails v and w (log-bias +0.36, +0.34: first order, 4/3 of Dryden's spectrum at high
-/// frequency); forward Euler passes u (it is the 1797 u equation) and fails v, w
-/// (+0.07, +0.06); the Tustin form fails every axis (log-bias −0.21, −0.19, −0.21: the
-/// bilinear map puts a zero at the Nyquist frequency, where the sampled process has its
-/// aliased power). Defect tried: the 1797 v, w on the 8785C length (L' = L) — v, w
-/// still fail (log-bias −0.34, −0.35: too little high-frequency power instead of too
-/// much), so this test does not tell the lengths apart; the pathwise test does.
+/// 32 × 120 s at 10 Hz, judged as exact samples of the Dryden process. The oracle is
+/// each form's own spectrum ([`predicted_log_bias`]): on every form and axis the
+/// measured log-bias must lie within 5 SE of its prediction (a t statistic with 31
+/// degrees of freedom: P(|t| > 5) = 2e-5 per check, 2.4e-4 for the 12). A verdict is
+/// asserted only where the prediction decides it with high power: FAIL where |μ| exceeds
+/// the log-bias limit max(3.26 SE, 0.03) by more than 5 SE (the 1797 v, w: +0.3, 4/3 of
+/// Dryden's power at high frequency from a first-order spectrum; Tustin: −0.2, the
+/// bilinear map's zero at the Nyquist frequency where the sampled process has its aliased
+/// power), PASS for the exact discrete filter (μ = 0; the verdict's own false-fail rate,
+/// docs/design/test-statistics.md). The 1797 u (= forward Euler u) and forward Euler
+/// v, w predict +0.040 and +0.057, within 2 SE of the limit (0.036): their verdicts depend on the seed
+/// (docs/results.md shows both outcomes), so they are not asserted. Measured (seed 2102,
+/// 32 runs, SE 0.011): every z within ±2.3 (predictions: +0.040 for the 1797 u =
+/// forward Euler u, +0.057 forward Euler v, w, +0.340 1797 v, w, −0.212 Tustin). The
+/// prediction uses the engine's [`Recursion`] (checked against the published equations
+/// by the pathwise tests above); what this test checks is the simulation and the
+/// analysis around it. Defects tried: the Tustin feedthrough d·η_k dropped from the
+/// engine's sample (src/sim/turb) — Tustin u z = 16.3: FAIL; the 1797 prediction taken
+/// from the forward-Euler recursion (v, w: the wrong theory) — z = 27: FAIL.
 #[test]
 fn theory_val_generators_conformance_at_oloop2_length() {
     let cells = r#"
 [[cells]]
 turbulence = { sigma_u = 1.0, sigma_v = 1.0, sigma_w = 1.0, length_u = 150.0, length_v = 150.0, length_w = 150.0, filter = ["discrete", "hdbk-1797-discrete", "forward-euler", "jsbsim-tustin"], noise_dt = 0.1 }
 "#;
-    let v = verdicts(&campaign(cells), "oloop2");
-    assert!(v[0].iter().all(|x| x.0), "discrete {:?}", v[0]);
-    assert!(v[1][0].0 && !v[1][1].0 && !v[1][2].0, "1797 {:?}", v[1]);
-    assert!(
-        v[2][0].0 && !v[2][1].0 && !v[2][2].0,
-        "forward Euler {:?}",
-        v[2]
-    );
-    assert!(v[3].iter().all(|x| !x.0 && x.1 < -0.1), "Tustin {:?}", v[3]);
+    let v = verdicts(&campaign(cells, 32), "oloop2");
+    let forms = [
+        None,
+        Some(Form::Hdbk1797),
+        Some(Form::ForwardEuler),
+        Some(Form::JsbsimTustin),
+    ];
+    let mut decided = 0;
+    for (ci, form) in forms.iter().enumerate() {
+        for a in 0..3 {
+            let j = v[ci][a];
+            let mu = predicted_log_bias(*form, a, 60.0, 0.1, 256);
+            let z = (j.lb - mu) / j.se;
+            eprintln!(
+                "{form:?} {}: log-bias {:+.4} predicted {mu:+.4}, z {z:+.2}",
+                GUSTS[a], j.lb
+            );
+            assert!(z.abs() < 5.0, "{form:?} {}: z = {z:.2}", GUSTS[a]);
+            let limit = (3.26 * j.se).max(0.03);
+            if form.is_none() {
+                assert!(mu.abs() < 1e-12, "exact prediction {mu:e}");
+                assert!(j.pass, "discrete {}: {j:?}", GUSTS[a]);
+                decided += 1;
+            } else if mu.abs() > limit + 5.0 * j.se {
+                assert!(!j.pass, "{form:?} {}: predicted FAIL, {j:?}", GUSTS[a]);
+                decided += 1;
+            }
+        }
+    }
+    // discrete 3, 1797 v, w, Tustin 3.
+    assert_eq!(decided, 8, "verdicts decided by the theory");
 }
 
 /// Forward Euler breaks at large V T/L and approaches the exact form as T → 0: at a
@@ -238,21 +325,21 @@ fn theory_val_forward_euler_breaks_at_large_vt_over_l() {
 [[cells]]
 turbulence = { sigma_u = 1.0, sigma_v = 1.0, sigma_w = 1.0, length_u = 15.0, length_v = 15.0, length_w = 15.0, filter = ["forward-euler", "discrete"], noise_dt = [0.1, 0.005] }
 "#;
-    let v = verdicts(&campaign(cells), "fe");
+    let v = verdicts(&campaign(cells, 16), "fe");
     eprintln!("{v:?}");
     // Cell order: filter outer, noise_dt inner.
     assert!(
-        v[0].iter().all(|x| !x.0),
+        v[0].iter().all(|x| !x.pass),
         "forward Euler at 0.1 s {:?}",
         v[0]
     );
     assert!(
-        v[1].iter().all(|x| x.0),
+        v[1].iter().all(|x| x.pass),
         "forward Euler at 0.005 s {:?}",
         v[1]
     );
     assert!(
-        v[2].iter().all(|x| x.0) && v[3].iter().all(|x| x.0),
+        v[2].iter().all(|x| x.pass) && v[3].iter().all(|x| x.pass),
         "discrete {:?}",
         &v[2..]
     );
