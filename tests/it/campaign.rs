@@ -142,6 +142,25 @@ fn campaign_common_random_numbers() {
     let (_, _, t0) = indep.run(n);
     let (_, _, t1) = indep.run(n + 1);
     assert_ne!(t0.replicate, t1.replicate);
+    // Without common random numbers the two cells' noise differs: no sample of one equals
+    // the other's (independent N(0, 1) draws coincide with probability 0).
+    let (q0, q1) = (
+        beaver_mc::sim::simulate(&t0).unwrap(),
+        beaver_mc::sim::simulate(&t1).unwrap(),
+    );
+    let (a, b) = (
+        q0.channel("noise_w").unwrap(),
+        q1.channel("noise_w").unwrap(),
+    );
+    assert_eq!(a.len(), b.len());
+    assert!(a.len() > 10, "{} samples", a.len());
+    let same = a.iter().zip(b).filter(|(x, y)| x == y).count();
+    assert_eq!(
+        same,
+        0,
+        "{same} of {} noise samples equal with CRN off",
+        a.len()
+    );
 }
 
 #[test]
@@ -220,9 +239,16 @@ fn campaign_killed_midway_resumes_to_the_same_dataset() {
 /// The AVX-compiled model, stages and noise (taken when the CPU has AVX) and the portable
 /// SSE2 code (what a CPU without AVX runs; forced by `BEAVER_MC_NO_AVX`) give the same
 /// dataset bit for bit: single runs, SIMD lanes, fixed and adaptive steps, held and
-/// per-step noise. On a CPU without AVX both runs take the portable path.
+/// per-step noise. On a CPU without AVX both runs take the portable path: the test then
+/// says, in the test output, that the AVX path was not exercised.
 #[test]
 fn campaign_is_the_same_on_the_avx_and_the_portable_path() {
+    if let Some(why) = avx_not_exercised() {
+        crate::common::not_exercised(
+            "campaign_is_the_same_on_the_avx_and_the_portable_path",
+            &format!("NOT EXERCISED: {why}"),
+        );
+    }
     let spec = concat!(env!("CARGO_MANIFEST_DIR"), "/campaigns/quick.toml");
     let (avx, portable) = (tmp("avx"), tmp("portable"));
     for (dir, no_avx) in [(&avx, false), (&portable, true)] {
@@ -241,6 +267,24 @@ fn campaign_is_the_same_on_the_avx_and_the_portable_path() {
     assert_eq!(a, p);
     for d in [avx, portable] {
         std::fs::remove_dir_all(d).unwrap();
+    }
+}
+
+/// Why the run-time AVX dispatch of `model::real` cannot take both paths in this build
+/// on this CPU, if it cannot.
+fn avx_not_exercised() -> Option<&'static str> {
+    #[cfg(all(target_arch = "x86_64", not(target_feature = "avx")))]
+    {
+        (!std::arch::is_x86_feature_detected!("avx"))
+            .then_some("this CPU has no AVX, both runs take the portable path")
+    }
+    #[cfg(all(target_arch = "x86_64", target_feature = "avx"))]
+    {
+        Some("this build assumes AVX (target-cpu), it has no portable path to compare")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        Some("not x86-64: there is no AVX path")
     }
 }
 

@@ -105,3 +105,10 @@ pub fn assert_sigma_x_1_1_fails(out: &std::path::Path, cells: &[u64], per_cell: 
         );
     }
 }
+
+/// Say, in the test output even when it is captured (written to the process' stderr, not
+/// through `eprintln!`), that `test` did not exercise what it is named after.
+pub fn not_exercised(test: &str, why: &str) {
+    use std::io::Write;
+    let _ = writeln!(std::io::stderr(), "{test}: {why}");
+}

@@ -1,7 +1,10 @@
 //! Hostile input (issue 17): a corpus of malformed campaign specs and flags, made from
 //! the shipped campaigns, must each end with exit 0 (a valid spec) or exit 2 and one
 //! line starting `error:` — never a panic (101), an abort (134), a signal, or a run past
-//! the time bound.
+//! the time bound. Which of the two each spec case must give is named: the cases that
+//! must be accepted are listed in tests/data/hostile_accepted.txt (reviewed: a value
+//! the documented ranges allow, or a deleted key with a documented default); every other
+//! case must be refused, and no non-finite value may be on the list.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -46,11 +49,27 @@ fn run_bounded(args: &[&str]) -> (i32, String, String, Duration) {
 }
 
 /// The verdict on one case: a clean success or a clean refusal.
-fn check(what: &str, (code, _out, err, t): (i32, String, String, Duration)) -> Option<String> {
+fn check(what: &str, r: (i32, String, String, Duration)) -> Option<String> {
+    check_expecting(what, r, None)
+}
+
+/// The verdict on one case whose outcome is named: `Some(true)` must exit 0,
+/// `Some(false)` must be refused cleanly, `None` either.
+fn check_expecting(
+    what: &str,
+    (code, _out, err, t): (i32, String, String, Duration),
+    accept: Option<bool>,
+) -> Option<String> {
     let lines: Vec<&str> = err.lines().filter(|l| !l.trim().is_empty()).collect();
-    match code {
-        0 => None,
-        2 if lines.len() == 1 && lines[0].starts_with("error: ") && lines[0].len() < 2000 => None,
+    let refused =
+        code == 2 && lines.len() == 1 && lines[0].starts_with("error: ") && lines[0].len() < 2000;
+    match (code, accept) {
+        (0, Some(false)) => Some(format!("{what}: accepted (exit 0), expected a refusal")),
+        _ if refused && accept == Some(true) => {
+            Some(format!("{what}: refused, expected exit 0: {}", lines[0]))
+        }
+        (0, _) => None,
+        _ if refused => None,
         _ => Some(format!(
             "{what}: exit {code} after {:.1} s, stderr {:?}",
             t.as_secs_f64(),
@@ -151,7 +170,14 @@ fn write_case(dir: &Path, i: usize, text: &[u8]) -> PathBuf {
     p
 }
 
-/// The corpus over every shipped campaign, through `run --dry-run`.
+/// The cases of the corpus that must be accepted (exit 0); every other must be refused.
+const ACCEPTED: &str = include_str!("../data/hostile_accepted.txt");
+
+/// The corpus over every shipped campaign, through `run --dry-run`. Each case's outcome
+/// is named (accepted: tests/data/hostile_accepted.txt; refused: every other case), so a
+/// value that is silently accepted where it must be refused fails (before, exit 0 passed
+/// for every case). Defect tried: the finiteness check of src/campaign/axes.rs dropped —
+/// `integrator.max_step = inf` accepted in min-step.toml and oloop2.toml: FAIL.
 #[test]
 fn cli_hostile_specs_never_panic_abort_or_hang() {
     let dir = std::env::temp_dir().join(format!("beaver-mc-hostile-{}", std::process::id()));
@@ -214,14 +240,49 @@ fn cli_hostile_specs_never_panic_abort_or_hang() {
         "deep nesting".into(),
         format!("x = {}1{}", "[".repeat(100_000), "]".repeat(100_000)).into_bytes(),
     ));
+    // The named outcomes: the list of cases that must be accepted.
+    let accepted_list = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/data/hostile_accepted.txt"
+    );
+    let accepted: std::collections::BTreeSet<&str> = ACCEPTED
+        .lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty() && !l.starts_with('#'))
+        .collect();
+    for a in &accepted {
+        assert!(
+            !a.ends_with("= nan") && !a.ends_with("inf"),
+            "{accepted_list}: a non-finite value cannot be a valid spec: {a}"
+        );
+        assert!(
+            cases.iter().any(|(w, _)| w == a),
+            "{accepted_list}: {a} is not a case of the corpus"
+        );
+    }
     let mut failures = vec![];
+    let mut now_accepted = vec![];
     for (i, (what, text)) in cases.iter().enumerate() {
         let p = write_case(&dir, i, text);
         let r = run_bounded(&["run", "--dry-run", p.to_str().unwrap()]);
-        failures.extend(check(what, r));
+        if r.0 == 0 {
+            now_accepted.push(what.as_str());
+        }
+        failures.extend(check_expecting(
+            what,
+            r,
+            Some(accepted.contains(what.as_str())),
+        ));
     }
     std::fs::remove_dir_all(&dir).unwrap();
     assert!(cases.len() > 500, "{} cases", cases.len());
+    if !failures.is_empty() {
+        eprintln!(
+            "cases accepted by this build ({}):\n{}",
+            now_accepted.len(),
+            now_accepted.join("\n")
+        );
+    }
     assert!(
         failures.is_empty(),
         "{} of {} cases:\n{}",

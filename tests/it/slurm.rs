@@ -1,5 +1,8 @@
-//! `beaver-mc slurm` on a real single-node Slurm (installed and started by
-//! tests/slurm/single-node.sh; skipped, saying why, only where it cannot be installed).
+//! `beaver-mc slurm` on a real single-node Slurm (started by tests/slurm/single-node.sh;
+//! installed by `.ci/run` before the tests, never by `cargo test`). Where Slurm is not
+//! installed or cannot start, the test prints `SKIPPED` with the reason to the test
+//! output (uncaptured) and passes — unless `BEAVER_REQUIRE_SLURM=1` (set by `.ci/run`),
+//! where it fails.
 
 use crate::campaign::content;
 use beaver_mc::campaign::Campaign;
@@ -17,7 +20,8 @@ struct SlurmNode {
 }
 
 impl SlurmNode {
-    /// Start, or None (with the reason printed) where Slurm cannot run here.
+    /// Start, or None (with the reason printed) where Slurm cannot run here; a panic
+    /// instead where `BEAVER_REQUIRE_SLURM=1`.
     fn up() -> Option<SlurmNode> {
         let state =
             Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("slurm-{}", std::process::id()));
@@ -32,7 +36,17 @@ impl SlurmNode {
         match o.status.code() {
             Some(0) => {}
             Some(3) => {
-                eprintln!("SKIPPED: Slurm cannot be installed or started here: {err}");
+                assert!(
+                    std::env::var_os("BEAVER_REQUIRE_SLURM").is_none_or(|v| v != "1"),
+                    "BEAVER_REQUIRE_SLURM=1 and Slurm cannot run here: {err}"
+                );
+                crate::common::not_exercised(
+                    "slurm_job_array_equals_a_local_run",
+                    &format!(
+                        "SKIPPED: Slurm is not installed or cannot start here: {}",
+                        err.trim()
+                    ),
+                );
                 return None;
             }
             _ => panic!("single-node.sh up failed: {err}"),

@@ -1,13 +1,17 @@
 #!/usr/bin/env bash
 # A single-node Slurm on this machine, for the test suite (tests/it/slurm.rs).
 #
-#   single-node.sh up STATE_DIR     install (apt-get, if sbatch is missing), configure in
-#                                   STATE_DIR, start munged, slurmctld, slurmd; print
-#                                   SLURM_CONF=... on success
-#   single-node.sh down STATE_DIR   stop the daemons this script started (by their pids)
+#   single-node.sh install STATE_DIR  install slurm-wlm and munge (apt-get, as root) if
+#                                     sbatch, slurmctld or munged is missing; .ci/run
+#                                     does this as its own step, before the tests
+#   single-node.sh up STATE_DIR       configure in STATE_DIR, start munged, slurmctld,
+#                                     slurmd; print SLURM_CONF=... on success. Never
+#                                     installs: `cargo test` does not run apt-get.
+#   single-node.sh down STATE_DIR     stop the daemons this script started (by their pids)
 #
-# Exit status 3: Slurm cannot be installed or started here (the test then skips, saying
-# why). Traffic stays on loopback: the node and the controller are 127.0.0.1.
+# Exit status 3: Slurm is not installed or cannot be started here (the test then prints
+# SKIPPED with the reason, or fails where BEAVER_REQUIRE_SLURM=1, as in .ci/run).
+# Traffic stays on loopback: the node and the controller are 127.0.0.1.
 set -euo pipefail
 cmd=${1:?up|down}
 state=$(realpath -m "${2:?state dir}")
@@ -26,9 +30,14 @@ if [[ $cmd == down ]]; then
     done
     exit 0
 fi
-[[ $cmd == up ]] || { log "unknown command $cmd"; exit 2; }
+[[ $cmd == up || $cmd == install ]] || { log "unknown command $cmd"; exit 2; }
 
-if ! command -v sbatch >/dev/null || ! command -v slurmctld >/dev/null || ! command -v munged >/dev/null; then
+have_slurm() { command -v sbatch >/dev/null && command -v slurmctld >/dev/null && command -v munged >/dev/null; }
+if [[ $cmd == up ]] && ! have_slurm; then
+    log "Slurm is not installed (single-node.sh install, as .ci/run does, installs it)"; exit 3
+fi
+if [[ $cmd == install ]]; then
+    have_slurm && exit 0
     if [[ $(id -u) != 0 ]] || ! command -v apt-get >/dev/null; then
         log "Slurm is not installed and cannot be (needs root and apt-get)"; exit 3
     fi
@@ -38,6 +47,7 @@ if ! command -v sbatch >/dev/null || ! command -v slurmctld >/dev/null || ! comm
         DEBIAN_FRONTEND=noninteractive apt-get install -y -q slurm-wlm munge >>"$state/apt.log" 2>&1 \
             || { log "apt-get install failed (see $state/apt.log)"; exit 3; }
     fi
+    exit 0
 fi
 [[ $(id -u) == 0 ]] || { log "the daemons need root here"; exit 3; }
 
