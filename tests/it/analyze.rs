@@ -97,7 +97,8 @@ fn theory_val_analyze_correct_generators_pass() {
 }
 
 /// docs/design/turbulence.md §5.2: σ × 1.1 fails variance and PSD level; L × 1.3 fails the PSD tests
-/// with the variance unchanged; noise not scaled by 1/Δt fails everything.
+/// with the variance unchanged (asserted: its variance check passes); noise not scaled by
+/// 1/Δt fails every check but the mean (27 of 30: a zero-mean process cannot fail it).
 #[test]
 fn theory_val_analyze_wrong_generators_fail() {
     let nominal = AnalyzeOptions {
@@ -128,6 +129,11 @@ fn theory_val_analyze_wrong_generators_fail() {
                 .any(|x| x.starts_with(ch) && (x.contains("log_bias") || x.contains("coverage"))),
             "L×1.3 not caught on {ch}: {f:?}"
         );
+        // … with the variance unchanged: σ is the same, only the spectrum's shape moved.
+        assert!(
+            !f.contains(&format!("{ch}:variance_ratio")),
+            "L×1.3 moved the variance on {ch}: {f:?}"
+        );
     }
     std::fs::remove_dir_all(out).unwrap();
     let out = dataset(
@@ -138,20 +144,41 @@ fn theory_val_analyze_wrong_generators_fail() {
     // Without forcing, per-step cells are judged against their own (per-step) theory,
     // not the band-limited one …
     let a = analyze(&out, &AnalyzeOptions::default()).unwrap();
-    assert!(a
+    let gusts: Vec<_> = a
         .results
         .iter()
         .filter(|r| r.kind == beaver_mc::analysis::VerdictKind::Gust)
+        .collect();
+    assert_eq!(gusts.len(), 3, "u, v, w judged");
+    assert!(gusts
+        .iter()
         .all(|r| r.applicable && r.note.contains("per-step") && r.variance_ratio_predicted < 0.05));
     // … and judged as band-limited they fail every statistic.
-    let f = failing_checks(
-        &out,
-        &AnalyzeOptions {
-            force_held_theory: true,
-            ..Default::default()
-        },
+    let held = AnalyzeOptions {
+        force_held_theory: true,
+        ..Default::default()
+    };
+    let f = failing_checks(&out, &held);
+    // Every check of every axis fails but the mean's, which cannot: the process is
+    // zero-mean whatever its intensity (σ²h instead of σ², so a mean even closer to 0).
+    let all: Vec<String> = analyze(&out, &held)
+        .unwrap()
+        .results
+        .iter()
+        .flat_map(|r| {
+            let v = r.verdict.as_ref().unwrap();
+            v.checks
+                .iter()
+                .filter(|c| c.name != "mean_over_sigma")
+                .map(|c| format!("{}:{}", r.channel, c.name))
+                .collect::<Vec<_>>()
+        })
+        .collect();
+    assert_eq!(all.len(), 27, "9 checks × 3 axes: {all:?}");
+    assert_eq!(
+        f, all,
+        "noise not scaled must fail every check but the mean"
     );
-    assert!(f.len() >= 9, "{f:?}");
     std::fs::remove_dir_all(out).unwrap();
 }
 
@@ -200,8 +227,17 @@ integrator = { method = "rk45", rtol = 1e-13, atol = 1e-15, min_step = 0.005, mi
         err.contains("incomplete") && err.contains("--allow-partial"),
         "{err}"
     );
-    let (code, _, _) = beaver(&["analyze", out.to_str().unwrap(), "--allow-partial"]);
-    assert!(code == 0 || code == 1);
+    // With --allow-partial it is analysed: the one committed block (block_size 2) holds
+    // run 0 (cell 0, completed) and run 1 (cell 1, failed), too few to judge any cell —
+    // not a pass (exit 1), and said so.
+    let (code, so, se) = beaver(&["analyze", out.to_str().unwrap(), "--allow-partial"]);
+    assert_eq!(code, 1, "{so}{se}");
+    assert!(
+        so.contains("1/3 blocks")
+            && so.contains("\"completed\": 1, \"step_size_too_small\": 1")
+            && so.contains("not a pass: no gust verdict was judged"),
+        "{so}"
+    );
     let (code, _, _) = beaver(&[
         "run",
         spec.to_str().unwrap(),
@@ -348,20 +384,31 @@ step = 0.01
         ..Default::default()
     };
     let a = analyze(&out, &wrong).unwrap();
+    let mut responses = 0;
     for r in a
         .results
         .iter()
         .filter(|r| r.kind == beaver_mc::analysis::VerdictKind::Response)
     {
+        responses += 1;
         let v = r.verdict.as_ref().unwrap();
         let bp = v.checks.iter().find(|c| c.name == "band_power").unwrap();
         assert!(!bp.pass, "{}: σ×1.1 not caught: {bp:?}", r.channel);
+        // A linear response's power scales with σ²: against σ × 1.1 the band power is
+        // low by ln 1.21 exactly, but for the nonlinear model's second-order departure
+        // (2σ/V = 0.011 at σ = 0.25 m/s, V = 45 m/s) and the statistic's sampling error.
+        let bound = 2.0 * 0.25 / 45.0 + 4.0 * bp.se;
+        eprintln!(
+            "{}: band power {:+.4} vs −ln 1.21 (bound {bound:.4})",
+            r.channel, bp.value
+        );
         assert!(
-            (bp.value + 1.21f64.ln()).abs() < 0.05,
-            "{}: {bp:?}",
+            (bp.value + 1.21f64.ln()).abs() < bound,
+            "{}: {bp:?} (bound {bound})",
             r.channel
         );
     }
+    assert_eq!(responses, 9, "V α β p q r θ φ nz judged");
     assert!(!a.pass);
     std::fs::remove_dir_all(out).unwrap();
 }

@@ -162,10 +162,19 @@ fn analytic_val_stiff_robertson_gear_versus_rk45() {
         }
         other => panic!("expected step_size_too_small, got {other:?}"),
     }
-    // Accept policy: the run finishes, counting the clamped steps.
-    let (r, _, st) = run(Method::Rk45, MinStepPolicy::Accept, 0.01);
-    assert!(r.is_ok() || matches!(r, Err(StepError::NonFinite { .. })));
-    assert!(st.clamped_min_step > 0 || r.is_err());
+    // Accept policy: the step is clamped to min_step and taken, counted — and at
+    // h = 0.01 s the explicit rk45 is unstable on Robertson: the fast eigenvalue ≈ −6e7·y₂
+    // reaches −2.4e4 /s within the step (y₂ ≈ 0.04 h = 4e-4 at its end), hλ ≈ −240, far
+    // outside the stability region (about −3.3 on the real axis); the first clamped step
+    // already leaves the finite numbers, and the run ends `non_finite` at t = min_step —
+    // the policy's two observable effects, asserted exactly.
+    let (r, y, st) = run(Method::Rk45, MinStepPolicy::Accept, 0.01);
+    eprintln!("rk45 accept at min_step 0.01: {r:?} {y:?} {st:?}");
+    match r {
+        Err(StepError::NonFinite { t_s }) => assert!((t_s - 0.01).abs() < 1e-12, "{t_s}"),
+        other => panic!("expected non_finite at the first clamped step, got {other:?}"),
+    }
+    assert_eq!(st.clamped_min_step, 1, "{st:?}");
 }
 
 /// Van der Pol μ = 1000 in MATLAB's `vdp1000` form y₂' = μ(1 − y₁²)y₂ − y₁. On the slow

@@ -121,6 +121,8 @@ fn dataset_readers_see_committed_parts_only() {
     let committed = beaver_mc::dataset::committed_blocks(&ds).unwrap();
     let named: std::collections::BTreeSet<String> =
         committed.values().flat_map(|m| m.parts.clone()).collect();
+    assert!(!named.is_empty(), "blocks were committed before the abort");
+    let mut seen = 0;
     for table in ["runs", "psd", "timeseries"] {
         for e in std::fs::read_dir(ds.join(table)).unwrap().flatten() {
             let n = e.file_name().to_string_lossy().to_string();
@@ -128,8 +130,11 @@ fn dataset_readers_see_committed_parts_only() {
                 named.contains(&format!("{table}/{n}")),
                 "{table}/{n} is not committed"
             );
+            seen += 1;
         }
     }
+    // Every committed part is on disk, and nothing else: the loop saw each of them.
+    assert_eq!(seen, named.len(), "files on disk vs committed parts");
     // What an interrupted block leaves: a staged part, a hidden temporary file, a part
     // in place (as written by a build before staging).
     let left = [
@@ -178,6 +183,10 @@ fn campaign_race_two_processes_one_folder() {
     let fresh = d.join("fresh");
     assert_eq!(run(QUICK, &fresh, &[]).0, 0);
     let want = content(&fresh);
+    let fresh_other = d.join("fresh-other");
+    assert_eq!(run(other.to_str().unwrap(), &fresh_other, &[]).0, 0);
+    let want_other = content(&fresh_other);
+    assert!(!want.is_empty() && !want_other.is_empty());
     let spawn = |spec: &str, out: &Path| {
         Command::new(env!("CARGO_BIN_EXE_beaver-mc"))
             .args([
@@ -208,10 +217,16 @@ fn campaign_race_two_processes_one_folder() {
         let loser = if a.status.code() == Some(2) { &a } else { &b };
         assert!(String::from_utf8_lossy(&loser.stderr).contains("holds campaign"));
         assert_eq!(beaver(&["verify", ds.to_str().unwrap()]).0, 0);
+        // Whichever won, the folder holds its campaign's dataset alone.
         if a.status.code() == Some(0) {
             assert!(
                 content(&ds) == want,
                 "race {i}: the folder is quick's alone"
+            );
+        } else {
+            assert!(
+                content(&ds) == want_other,
+                "race {i}: the folder is other's alone"
             );
         }
         let ds = d.join(format!("same-{i}"));

@@ -782,5 +782,12 @@ fn theory_val_linear_run_near_nonlinear_for_small_inputs() {
         "linear vs nonlinear: {small:.2e} of the excursion at 0.002 rad, {large:.2e} at 0.05 rad"
     );
     assert!(small < 0.02, "{small}");
-    assert!(large > 5.0 * small, "{large} vs {small}");
+    // The departure is second order: relative to the first-order excursion it grows in
+    // proportion to the amplitude, so large/small = 0.05/0.002 = 25 but for the
+    // third-order term (measured: 25.7, 3 %); asserted within 10 %.
+    let ratio = large / small;
+    assert!(
+        (ratio / 25.0 - 1.0).abs() < 0.10,
+        "{large} / {small} = {ratio}, not 25"
+    );
 }

@@ -7,6 +7,7 @@ use crate::common::{run_fresh, runs_table};
 use beaver_mc::analysis::{analyze, AnalyzeOptions, VerdictKind};
 use beaver_mc::campaign::Campaign;
 use beaver_mc::dataset::parquet::f64_column;
+use beaver_mc::stats::ensemble::Tolerances;
 use beaver_mc::turbulence::DrydenParams;
 use std::path::Path;
 
@@ -127,9 +128,18 @@ fn theory_val_rotational_gusts_against_their_filters() {
         assert!(v.pass, "cell {} {}", r.cell_index, r.channel);
         if rot.contains(&r.channel.as_str()) {
             judged += 1;
+            // The mean square against the filter's variance, within 5 of its own standard
+            // errors (theory's, or the runs' spread if larger; P(|z| > 5) = 6e-7), not a
+            // flat 10 %.
+            let var = v
+                .checks
+                .iter()
+                .find(|c| c.name == "variance_ratio")
+                .unwrap();
+            eprintln!("{} variance {:+.4} se {:.4}", r.channel, var.value, var.se);
             assert!(
-                (r.variance_ratio_observed - 1.0).abs() < 0.10,
-                "{} {}",
+                var.value.abs() < 5.0 * var.se && var.se < 0.05,
+                "{} {var:?} (observed ratio {})",
                 r.channel,
                 r.variance_ratio_observed
             );
@@ -147,7 +157,9 @@ fn theory_val_rotational_gusts_against_their_filters() {
     assert!(a.pass, "{:?}", a.lacking_evidence);
     // Each cell's aircraft response against the linear theory with the rotational
     // inputs (B_rot, D_rot) and the cell's own filters: judged, and passing.
+    let mut responses = 0;
     for r in a.results.iter().filter(|r| r.kind == VerdictKind::Response) {
+        responses += 1;
         let v = r
             .verdict
             .as_ref()
@@ -164,6 +176,7 @@ fn theory_val_rotational_gusts_against_their_filters() {
         );
         assert!(v.pass, "cell {} {}", r.cell_index, r.channel);
     }
+    assert_eq!(responses, 10, "2 cells × 5 response channels judged");
     let sigma_x = DrydenParams::new([1.1; 3], [150.0; 3], Default::default()).unwrap();
     let long = DrydenParams::new([1.0; 3], [225.0; 3], Default::default()).unwrap();
     for cell in [0, 1] {
@@ -305,9 +318,14 @@ fn theory_val_linear_model_with_rotational_gusts() {
     assert!(a.pass, "{:?}", a.lacking_evidence);
     assert!(!a.departures.is_empty());
     for d in &a.departures {
+        // The nonlinear model departs from the linear one at second order: the response
+        // power by about 2σ/V ≈ 4.4 % at σ/V = 1/45 (Tolerances::RESPONSE, 0.05), plus
+        // the paired estimate's sampling error (4 SE). Measured: α +0.004, p −0.003,
+        // q +0.015 (SE 0.020), r +0.037 (SE 0.009), nz +0.010.
+        let bound = Tolerances::RESPONSE.variance + 4.0 * d.log_variance_ratio_se;
         assert!(
-            d.log_variance_ratio.abs() < 0.1,
-            "{}: {}",
+            d.log_variance_ratio.abs() < bound,
+            "{}: {} > {bound}",
             d.channel,
             d.log_variance_ratio
         );

@@ -365,9 +365,12 @@ fn theory_val_per_step_noise_has_historical_intensity() {
             "{name}: mean square {mean} vs σ²h·zoh {}",
             r[0]
         );
+        // The historical figure, quoted to 3 digits (±0.0005), within the same z of the
+        // std's standard error (se of the mean square / (2 std)).
+        let bound = 0.0005 + z * se / (2.0 * mean.sqrt());
         assert!(
-            (mean.sqrt() - 0.141).abs() < 0.01,
-            "{name}: std {} vs the historical 0.141",
+            (mean.sqrt() - 0.141).abs() < bound,
+            "{name}: std {} vs the historical 0.141 (bound {bound})",
             mean.sqrt()
         );
     }
@@ -403,8 +406,18 @@ fn theory_val_held_noise_identical_across_integrators() {
             assert_eq!(o.channel(ch).unwrap(), a, "{ch}");
         }
     }
-    // And the gusts agree to the integration tolerance.
-    for o in &outs[1..3] {
+    // And the gusts agree to the integration tolerance: every integrator, gear included.
+    // rk4 at 0.01 s integrates the held-noise filters exactly but for its local error
+    // (the filter poles V/L ≈ 0.3 /s: (0.003)⁵/120 per step, negligible); each adaptive
+    // method's global error is at most its steps × the local tolerance (rtol·|x| + atol,
+    // with |x| ≤ max |wg| here: the stable filters contract older errors). Measured:
+    // rk45 3.6e-12, adams 2.8e-12, gear 2.5e-5 (bound 7e-4 over its steps).
+    let wmax = outs[0]
+        .channel("wg_mps")
+        .unwrap()
+        .iter()
+        .fold(0.0f64, |m, x| m.max(x.abs()));
+    for (i, (o, tol)) in outs.iter().zip([0.0, 1e-6, 1e-7, 1e-6]).enumerate().skip(1) {
         let d = o
             .channel("wg_mps")
             .unwrap()
@@ -412,7 +425,12 @@ fn theory_val_held_noise_identical_across_integrators() {
             .zip(outs[0].channel("wg_mps").unwrap())
             .map(|(a, b)| (a - b).abs())
             .fold(0.0, f64::max);
-        assert!(d < 1e-5, "wg differs by {d}");
+        let bound = o.stats.steps as f64 * tol * (wmax + 1.0);
+        eprintln!(
+            "integrator {i}: wg differs from rk4 by {d:e} (bound {bound:e}, {} steps)",
+            o.stats.steps
+        );
+        assert!(d < bound, "integrator {i}: wg differs by {d} > {bound}");
     }
 }
 

@@ -56,7 +56,9 @@ fn theory_val_von_karman_campaign_against_its_filters() {
     let out = std::env::temp_dir().join(format!("beaver-it-vk-{}", std::process::id()));
     assert_eq!(run_fresh(&c, &out).failed(), 0);
     let a = analyze(&out, &AnalyzeOptions::default()).unwrap();
+    let mut gusts = 0;
     for r in a.results.iter().filter(|r| r.kind == VerdictKind::Gust) {
+        gusts += 1;
         let v = r
             .verdict
             .as_ref()
@@ -80,6 +82,7 @@ fn theory_val_von_karman_campaign_against_its_filters() {
             assert!(fit.is_nan() && judged.is_none());
         }
     }
+    assert_eq!(gusts, 6, "2 cells × 3 gust channels judged");
     assert!(a.pass, "{:?}", a.lacking_evidence);
     let q = a
         .results
