@@ -280,6 +280,97 @@ mod tests {
         }
     }
 
+    /// A rooted tree: the subtrees of its root (a leaf has none).
+    #[derive(Clone, Debug, PartialEq, Eq, PartialOrd, Ord)]
+    struct Tree(Vec<Tree>);
+
+    impl Tree {
+        fn order(&self) -> usize {
+            1 + self.0.iter().map(Tree::order).sum::<usize>()
+        }
+        /// γ(t) = |t| Π γ(t_k): the order condition is b·Φ(t) = 1/γ(t).
+        fn density(&self) -> f64 {
+            self.order() as f64 * self.0.iter().map(Tree::density).product::<f64>()
+        }
+        /// Φ(t)_i = Π_k (A Φ(t_k))_i, the stage vector of the elementary weight.
+        fn stage_weights<const S: usize>(&self, a: &[[f64; S]; S]) -> [f64; S] {
+            let mut g = [1.0; S];
+            for sub in &self.0 {
+                let h = sub.stage_weights(a);
+                for i in 0..S {
+                    g[i] *= (0..S).map(|j| a[i][j] * h[j]).sum::<f64>();
+                }
+            }
+            g
+        }
+    }
+
+    /// Every rooted tree of order n (each once: subtrees as a sorted multiset).
+    fn trees(n: usize) -> Vec<Tree> {
+        fn multisets(left: usize, max: Option<&Tree>, pool: &[Vec<Tree>]) -> Vec<Vec<Tree>> {
+            if left == 0 {
+                return vec![vec![]];
+            }
+            let mut out = vec![];
+            for k in 1..=left {
+                for t in &pool[k] {
+                    if max.is_some_and(|m| t > m) {
+                        continue;
+                    }
+                    for mut rest in multisets(left - k, Some(t), pool) {
+                        rest.insert(0, t.clone());
+                        out.push(rest);
+                    }
+                }
+            }
+            out
+        }
+        let mut pool: Vec<Vec<Tree>> = vec![vec![]];
+        for m in 1..=n {
+            let ts = multisets(m - 1, None, &pool)
+                .into_iter()
+                .map(Tree)
+                .collect();
+            pool.push(ts);
+        }
+        pool.swap_remove(n)
+    }
+
+    /// The largest q such that weights `b` satisfy every order condition of order ≤ q
+    /// (to `tol`), up to 6.
+    fn order_of<const S: usize>(a: &[[f64; S]; S], b: &[f64; S], tol: f64) -> usize {
+        for n in 1..=6 {
+            for t in trees(n) {
+                let g = t.stage_weights(a);
+                let phi: f64 = (0..S).map(|i| b[i] * g[i]).sum();
+                if (phi - 1.0 / t.density()).abs() > tol {
+                    return n - 1;
+                }
+            }
+        }
+        6
+    }
+
+    /// Butcher's count of rooted trees, hence of order conditions: 1, 1, 2, 4, 9, 20 of
+    /// orders 1 … 6 (8 conditions to order 4, 17 to order 5; Butcher, Numerical Methods
+    /// for ODEs, 2016, Table 300(I); HNW I Table II.2.2).
+    #[test]
+    fn rooted_trees_are_butchers() {
+        let counts: Vec<usize> = (1..=6).map(|n| trees(n).len()).collect();
+        assert_eq!(counts, [1, 1, 2, 4, 9, 20]);
+        // γ of the tall tree of order 5 is 5!, of the bushy one 5.
+        let densities: Vec<f64> = trees(5).iter().map(Tree::density).collect();
+        assert!(densities.contains(&120.0) && densities.contains(&5.0));
+    }
+
+    /// Every tableau satisfies all the order conditions (rooted trees) of its stated
+    /// order and not all of the next one (so the order is exact), and its embedded
+    /// weights b̂ = b − e those of the pair's other order: BS23 b̂ 2, DOPRI5 b̂ 4, RKF45 b̂
+    /// 5 (Fehlberg propagates the 4th-order solution). Tolerance 1e-13: the f64 roundings
+    /// of the rational coefficients (1e-16 each) through sums of at most S⁴ products.
+    /// Defects tried: DOPRI5's a[5][3] + 1e-7 with a[5][0] − 1e-7 (row sum kept, so the
+    /// consistency check passes) — order of b found 2, not 5: FAIL; a[5][3] alone changed
+    /// in its 8th digit — the row-sum check: FAIL.
     #[test]
     fn tableaux_satisfy_order_conditions() {
         check(&EULER);
@@ -287,5 +378,38 @@ mod tests {
         check(&BS23);
         check(&DOPRI5);
         check(&RKF45);
+        let tol = 1e-13;
+        let (bs, dp, rkf) = (
+            sub(BS23.b, BS23.e),
+            sub(DOPRI5.b, DOPRI5.e),
+            sub(RKF45.b, RKF45.e),
+        );
+        let got = [
+            (order_of(&EULER.a, &EULER.b, tol), None),
+            (order_of(&RK4.a, &RK4.b, tol), None),
+            (
+                order_of(&BS23.a, &BS23.b, tol),
+                Some(order_of(&BS23.a, &bs, tol)),
+            ),
+            (
+                order_of(&DOPRI5.a, &DOPRI5.b, tol),
+                Some(order_of(&DOPRI5.a, &dp, tol)),
+            ),
+            (
+                order_of(&RKF45.a, &RKF45.b, tol),
+                Some(order_of(&RKF45.a, &rkf, tol)),
+            ),
+        ];
+        let stated = [
+            (EULER.order, None),
+            (RK4.order, None),
+            (BS23.order, Some(BS23.err_order)),
+            (DOPRI5.order, Some(DOPRI5.err_order)),
+            (RKF45.order, Some(5)),
+        ];
+        for (i, (g, s)) in got.iter().zip(stated).enumerate() {
+            assert_eq!(g.0, s.0 as usize, "tableau {i}: order of b");
+            assert_eq!(g.1, s.1.map(|o| o as usize), "tableau {i}: order of b̂");
+        }
     }
 }

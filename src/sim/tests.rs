@@ -91,8 +91,9 @@ fn own_adaptive_steps_equal_generic_solver_steps_bit_for_bit() {
 
 /// A single run's own fixed steps (the model inlined, AVX-compiled on this CPU when
 /// it has AVX; and the portable form) equal the solver's generic step through
-/// [`System::rhs`] bit for bit: rk4 and euler, every filter variant, held and
-/// per-step noise, no turbulence, with a block and a ramp input crossing the run.
+/// [`System::rhs`] bit for bit: rk4 and euler, every filter variant with held noise,
+/// per-step noise scaled (varying filters) and unscaled (constant filters), no
+/// turbulence, with a block and a ramp input crossing the run.
 #[test]
 fn own_fixed_steps_equal_generic_solver_steps_bit_for_bit() {
     use crate::integrate::tableau::{EulerTab, Rk4Tab};
@@ -105,6 +106,7 @@ fn own_fixed_steps_equal_generic_solver_steps_bit_for_bit() {
         Some((FilterVariant::JsbsimTustin, NoiseMode::Held)),
         Some((FilterVariant::ForwardEuler, NoiseMode::Held)),
         Some((FilterVariant::Varying, NoiseMode::PerStepScaled)),
+        Some((FilterVariant::Constant, NoiseMode::PerStep)),
     ];
     for (method, h) in [
         (crate::integrate::Method::Rk4, 0.01),
