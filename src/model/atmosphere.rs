@@ -346,7 +346,7 @@ mod pow_tests {
 
     /// ρ(H) of the equations of motion (the table) against FDC's formula evaluated with
     /// 40 significant digits (mpmath 1.3.0, the decimal constants of this module; the
-    /// values rounded to the nearest double). Bound, in ulp of ρ: exp's < 1, ln x's < 1
+    /// values rounded to the nearest double: tests/data/scripts/make_density_forty_digits.py). Bound, in ulp of ρ: exp's < 1, ln x's < 1
     /// times (e − 1)·|ln x| ≤ 1.3, the node's and the correction's final roundings ½
     /// each, the pinned value's rounding ½ — 3.8. (The plain formula, whose rounded x
     /// and e are multiplied by e − 1, is up to 6.5 ulp off.)

@@ -40,6 +40,8 @@ fn cli_trim_json_has_the_contract_keys() {
     }
     assert_eq!(v["x"].as_array().unwrap().len(), 12);
     assert_eq!(v["u"].as_array().unwrap().len(), 12);
+    // pz of the CR4520 root: a regression value (docs/design/model.md §8, the "reference
+    // root" row; no independent script for it is in the repository).
     assert!((v["pz"].as_f64().unwrap() - 22.657375).abs() < 1e-5);
     assert!(v["residual"].as_f64().unwrap() <= 1e-10);
 }

@@ -44,8 +44,13 @@ fn spec(h_m: f64, vertical: Vertical) -> TrimSpec {
     }
 }
 
-/// docs/design/model.md §8 "ours" rows (exact roots of the reference implementation):
-/// [α, β, θ, δe, δa, δr, pz, γ].
+/// docs/design/model.md §8 "reference root" rows: [α, β, θ, δe, δa, δr, pz, γ]. Regression
+/// values, not an independent oracle: they are cited as the roots of a reference
+/// implementation of which no file or script is in the repository (issue 37). What makes
+/// them roots is checked independently — the trim residual ≤ 1e-10 of f(x, u), whose
+/// every term is validated against FDC's own dx/dt (`fdc_val_` tests) — and these
+/// pinned values then catch a change of the root found (another branch, a changed
+/// constant) to the printed digits.
 const CR4520_OURS: [f64; 8] = [
     0.12602600, -0.0137128, 0.12602600, -0.0289943, 0.00929037, -0.0441556, 22.657375, 0.0,
 ];
@@ -93,17 +98,17 @@ fn check_trim(h_m: f64, vertical: Vertical, want: [f64; 8]) {
 }
 
 #[test]
-fn fdc_val_trim_cr4520_level_exact_root() {
+fn regress_trim_cr4520_level_exact_root() {
     check_trim(609.6, Vertical::Gamma(0.0), CR4520_OURS);
 }
 
 #[test]
-fn fdc_val_trim_cr4560_level_exact_root() {
+fn regress_trim_cr4560_level_exact_root() {
     check_trim(1828.8, Vertical::Gamma(0.0), CR4560_OURS);
 }
 
 #[test]
-fn fdc_val_trim_cr4520_pz20_exact_root() {
+fn regress_trim_cr4520_pz20_exact_root() {
     check_trim(609.6, Vertical::Pz(20.0), CR4520_PZ20_OURS);
 }
 
