@@ -3,6 +3,7 @@
 //!
 //! `cargo run --release --example read_dataset -- out/quick`
 
+use beaver_mc::campaign::Campaign;
 use beaver_mc::dataset::reader::Dataset;
 use beaver_mc::sim::GUST_CHANNELS;
 use std::collections::BTreeMap;
@@ -11,8 +12,9 @@ fn main() -> Result<(), beaver_mc::Error> {
     let dir = std::env::args()
         .nth(1)
         .unwrap_or_else(|| "out/quick".into());
-    let ds = Dataset::open(dir.as_ref())?;
-    let c = &ds.campaign;
+    let dir = std::path::PathBuf::from(dir);
+    let ds = Dataset::open(&dir)?;
+    let c = &Campaign::from_manifest(&ds.manifest, &dir.join("manifest.json"))?;
     println!(
         "{}: {}/{} blocks committed, {} cells",
         c.spec.campaign.name,
@@ -23,7 +25,7 @@ fn main() -> Result<(), beaver_mc::Error> {
     let runs = ds.runs(&GUST_CHANNELS)?;
     let mut by_status: BTreeMap<&str, usize> = BTreeMap::new();
     for r in runs.values() {
-        *by_status.entry(r.status.as_str()).or_default() += 1;
+        *by_status.entry(r.status.name()).or_default() += 1;
     }
     println!("runs by status: {by_status:?}");
     for cell in &c.cells {

@@ -70,7 +70,8 @@ fn restore_default_sigpipe() {
 /// Exit status of a failure: 3 when reading or writing a file failed (disk full,
 /// permission denied: the input was fine, and `--resume` completes the campaign once the
 /// cause is gone), 2 for everything else — bad input: flags, specs, a damaged or foreign
-/// dataset.
+/// dataset. A full device is an I/O failure wherever its message was wrapped (a Parquet
+/// writer reports it as text): ENOSPC and EDQUOT are found by their OS message too.
 fn exit_status(e: &anyhow::Error) -> u8 {
     let io = e.chain().any(|c| {
         c.downcast_ref::<std::io::Error>().is_some()
@@ -78,12 +79,63 @@ fn exit_status(e: &anyhow::Error) -> u8 {
                 c.downcast_ref::<beaver_mc::Error>(),
                 Some(beaver_mc::Error::Io { .. })
             )
+            || device_full(&c.to_string())
     });
     if io {
         3
     } else {
         2
     }
+}
+
+/// Does the message carry the OS's text for a full device or quota (ENOSPC, EDQUOT)?
+fn device_full(message: &str) -> bool {
+    [libc::ENOSPC, libc::EDQUOT].iter().any(|&code| {
+        let os = std::io::Error::from_raw_os_error(code).to_string();
+        message.contains(&os)
+    })
+}
+
+/// A command-line error of clap in one line: its first line, the items of a list that
+/// follows it (missing arguments), without clap's usage, tips and advice lines; then
+/// where to look for more.
+fn clap_one_line(e: &clap::Error) -> String {
+    let text = e.render().to_string();
+    let mut lines = text.lines();
+    let first = lines
+        .next()
+        .unwrap_or_default()
+        .trim()
+        .trim_start_matches("error:")
+        .trim()
+        .to_string();
+    let items: Vec<&str> = lines
+        .take_while(|l| !l.trim().is_empty())
+        .filter(|l| l.starts_with(' '))
+        .map(str::trim)
+        .collect();
+    let mut line = first;
+    // A negative number taken for a flag: say what it is.
+    if let Some(arg) = line
+        .strip_prefix("unexpected argument '")
+        .and_then(|r| r.split('\'').next())
+    {
+        if arg.len() > 1 && arg[1..].starts_with(|c: char| c.is_ascii_digit() || c == '.') {
+            line = format!("{line}: a negative number is not accepted there");
+        }
+    }
+    if !items.is_empty() {
+        line = format!("{} {}", line.trim_end_matches(':'), items.join(", "));
+        if !line.contains(':') {
+            line = line.replacen("provided ", "provided: ", 1);
+        }
+    }
+    let args: Vec<String> = std::env::args().skip(1).take(1).collect();
+    let cmd = args
+        .first()
+        .filter(|a| !a.starts_with('-'))
+        .map_or(String::new(), |a| format!("{a} "));
+    format!("{line} (beaver-mc {cmd}--help lists what is expected)")
 }
 
 /// The error and its causes as one line: a cause already spelled by the message before
@@ -101,7 +153,23 @@ fn one_line(e: &anyhow::Error) -> String {
         }
         line.push_str(text.trim());
     }
-    let line: String = line.split_whitespace().collect::<Vec<_>>().join(" ");
+    one_line_text(&line)
+}
+
+/// `text` on one line: control characters (NUL bytes of a hostile input too) shown as
+/// `\u{..}` escapes, runs of white space as one space, cut at 500 characters.
+fn one_line_text(text: &str) -> String {
+    let shown: String = text
+        .chars()
+        .map(|c| {
+            if c.is_control() && !c.is_whitespace() {
+                c.escape_unicode().to_string()
+            } else {
+                c.to_string()
+            }
+        })
+        .collect();
+    let line: String = shown.split_whitespace().collect::<Vec<_>>().join(" ");
     if line.chars().count() > 500 {
         let cut: String = line.chars().take(500).collect();
         format!("{cut} …")
@@ -112,7 +180,28 @@ fn one_line(e: &anyhow::Error) -> String {
 
 fn main() -> ExitCode {
     restore_default_sigpipe();
-    let cli = Cli::parse();
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            use clap::error::ErrorKind;
+            // Help and version are asked for (exit 0, the text lost on a full device);
+            // help shown for a missing subcommand is clap's.
+            if matches!(
+                e.kind(),
+                ErrorKind::DisplayHelp
+                    | ErrorKind::DisplayVersion
+                    | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand
+            ) {
+                let _ = e.print();
+                return ExitCode::from(if e.use_stderr() { 2 } else { 0 });
+            }
+            cli::write_stderr(format_args!(
+                "error: {}\n",
+                one_line_text(&clap_one_line(&e))
+            ));
+            return ExitCode::from(2);
+        }
+    };
     let result = match &cli.command {
         Command::Trim(a) => cli::trim::run_trim(a).map(|_| 0),
         Command::Linearize(a) => cli::trim::run_linearize(a).map(|_| 0),
@@ -125,10 +214,18 @@ fn main() -> ExitCode {
         Command::Bode(a) => cli::bode::run_bode(a).map(|_| 0),
         Command::CheckSeries(a) => cli::check_series::run_check_series(a),
     };
+    // Whatever is still buffered must reach standard output (a full device: exit 3).
+    let result = result.and_then(|code| {
+        use std::io::Write;
+        std::io::stdout()
+            .flush()
+            .map_err(|e| anyhow::Error::new(e).context("writing standard output"))?;
+        Ok(code)
+    });
     match result {
         Ok(code) => ExitCode::from(code),
         Err(e) => {
-            eprintln!("error: {}", one_line(&e));
+            cli::write_stderr(format_args!("error: {}\n", one_line(&e)));
             ExitCode::from(exit_status(&e))
         }
     }

@@ -339,6 +339,11 @@ pub fn analyze_and_report(
     stats_dir: Option<&Path>,
     report_dir: &Path,
 ) -> Result<(Analysis, Vec<std::path::PathBuf>)> {
+    use crate::dataset::integrity::refuse_output_inside;
+    if let Some(s) = stats_dir {
+        refuse_output_inside(dir, s, "stats-out")?;
+    }
+    refuse_output_inside(dir, report_dir, "out")?;
     let an = analyze(dir, opts)?;
     if let Some(s) = stats_dir {
         write_stats(s, &an)?;

@@ -341,6 +341,15 @@ pub fn bode(lin: &LinearModel, r: &BodeRequest) -> Result<Bode> {
     check_request(r)?;
     let input = BodeInput::from_name(&r.input)?;
     let states = r.fixed.free_of(&r.model.states());
+    if states.is_empty() {
+        return Err(Error::invalid(
+            "fix",
+            format!(
+                "every state of the {} model is fixed: nothing is left to respond",
+                r.model.name()
+            ),
+        ));
+    }
     let names: Vec<String> = if r.outputs.is_empty() {
         states
             .iter()

@@ -89,8 +89,23 @@ fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, b: &Bode, in_unit: &s
     Ok(())
 }
 
+/// Most decades of frequency a picture spans (its log axis has a label per decade).
+pub const MAX_PLOT_DECADES: f64 = 60.0;
+
 /// Draw `b` into `path` (`.svg` or `.png`).
 pub fn write_plot(b: &Bode, path: &Path) -> Result<()> {
+    let w = &b.frequency_radps;
+    if let (Some(&w0), Some(&w1)) = (w.first(), w.last()) {
+        let decades = w1.log10() - w0.log10();
+        if decades.is_nan() || decades > MAX_PLOT_DECADES {
+            return Err(Error::invalid(
+                "from/to",
+                format!(
+                    "a picture spans at most {MAX_PLOT_DECADES} decades of frequency, got {decades:.0} ({w0:e} to {w1:e} rad/s); the table has no limit"
+                ),
+            ));
+        }
+    }
     register_font();
     let in_unit = BodeInput::from_name(&b.input)
         .map(|i| i.unit())

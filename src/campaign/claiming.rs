@@ -4,8 +4,9 @@
 //! blocks themselves are taken as each block starts ([`crate::dataset::claims`]).
 
 use super::{Campaign, Shard};
+use crate::dataset::blocks::marker_files;
 use crate::dataset::claims::{claim_block, release_block, BlockClaim};
-use crate::dataset::integrity::check_block;
+use crate::dataset::integrity::{check_block, check_marker, Expected};
 use crate::dataset::staging::{clean_block, roll_forward};
 use crate::dataset::{blocks::marker_path, committed_blocks};
 use crate::error::{Error, Result};
@@ -25,7 +26,26 @@ pub(super) struct Plan {
 /// The plan of shard `shard` of `c` in `out`; with `resume`, damaged committed blocks
 /// are uncommitted (when this process can claim them) and redone.
 pub(super) fn plan(c: &Campaign, out: &Path, shard: Shard, resume: bool) -> Result<Plan> {
+    // A marker file that cannot be read, or whose name gives another block, is not
+    // taken for any block: the dataset is refused.
+    for f in marker_files(out) {
+        let m = f.marker?;
+        if f.named_block != Some(m.block) {
+            return Err(Error::Damaged(format!(
+                "{}: _blocks/{} holds block {}, not the block its name gives (a marker of another dataset, or edited); remove it",
+                out.display(),
+                f.name,
+                m.block
+            )));
+        }
+    }
     let committed = committed_blocks(out)?;
+    let expected = Expected {
+        spec_sha256: c.sha256.clone(),
+        block_size: c.block_size(),
+        n_runs: c.n_runs(),
+        n_blocks: c.n_blocks(),
+    };
     let mine: Vec<u64> = (0..c.n_blocks())
         .filter(|b| b % shard.count == shard.index)
         .collect();
@@ -42,8 +62,10 @@ pub(super) fn plan(c: &Campaign, out: &Path, shard: Shard, resume: bool) -> Resu
             continue;
         }
         roll_forward(out, m)?;
-        let damage: Vec<String> = check_block(out, m)
+        let name = format!("block-{b:06}.json");
+        let damage: Vec<String> = check_marker(m, &name, &expected)
             .into_iter()
+            .chain(check_block(out, m))
             .filter(|d| d.is_fatal())
             .map(|d| d.to_string())
             .collect();

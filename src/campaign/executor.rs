@@ -407,6 +407,10 @@ pub fn execute(c: &Campaign, opts: &ExecOptions) -> Result<Summary> {
     let (trim_points, trims_computed) = trims_checked(c)?;
     let identity = c.identity();
     let started = prepare(&identity, out)?;
+    if opts.resume {
+        // Half-written files of processes killed mid-write (SIGKILL) go first.
+        crate::dataset::claims::remove_dead_temporaries(out);
+    }
     write_manifest(&identity, out, &started, None)?;
     let plan = plan(c, out, opts.shard, opts.resume)?;
     let (mine, todo) = (&plan.mine, &plan.todo);

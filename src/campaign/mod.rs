@@ -74,13 +74,16 @@ pub struct Campaign {
 impl Campaign {
     /// Read and expand a campaign file.
     pub fn load(path: &Path) -> Result<Self> {
-        let raw = std::fs::read_to_string(path).map_err(|e| match e.kind() {
-            // Bytes that are not text are bad input, not an I/O failure.
-            std::io::ErrorKind::InvalidData => Error::Spec(format!(
+        use crate::sim::limits::{read_text_file, ReadRefusal};
+        let raw = read_text_file(path).map_err(|e| match e {
+            // Bytes that are not text, a FIFO, a device or a huge file are bad input,
+            // not an I/O failure.
+            ReadRefusal::Refused(why) if why.contains("UTF-8") => Error::Spec(format!(
                 "{}: not UTF-8 text (a campaign file is TOML)",
                 path.display()
             )),
-            _ => Error::Io {
+            ReadRefusal::Refused(why) => Error::Spec(format!("{}: {why}", path.display())),
+            ReadRefusal::Io(e) => Error::Io {
                 path: path.display().to_string(),
                 source: e,
             },

@@ -31,26 +31,64 @@ fn bad(path: &Path, why: impl std::fmt::Display) -> Error {
     Error::invalid("FILE", format!("{}: {why}", path.display()))
 }
 
-/// Parquet by the extension `.parquet`/`.pq` or the magic bytes `PAR1`, CSV otherwise.
+/// Parquet by the magic bytes `PAR1` (whatever the name) or the extension
+/// `.parquet`/`.pq`, CSV otherwise. Only a regular file is read (a FIFO or a device is
+/// refused before anything is read from it).
 fn format_of(path: &Path) -> Result<Format> {
+    use crate::sim::limits::{open_regular, ReadRefusal};
+    use std::io::Read;
+    let f = open_regular(path).map_err(|r| match r {
+        ReadRefusal::Io(e) => bad(path, e),
+        ReadRefusal::Refused(why) => bad(path, why),
+    })?;
+    let mut magic = Vec::with_capacity(4);
+    f.take(4)
+        .read_to_end(&mut magic)
+        .map_err(|e| bad(path, e))?;
+    if magic == b"PAR1" {
+        return Ok(Format::Parquet);
+    }
     let ext = path
         .extension()
         .and_then(|e| e.to_str())
         .map(str::to_ascii_lowercase);
-    match ext.as_deref() {
-        Some("parquet" | "pq") => return Ok(Format::Parquet),
-        Some("csv") => return Ok(Format::Csv),
-        _ => {}
-    }
-    use std::io::Read;
-    let mut magic = [0u8; 4];
-    let mut f = std::fs::File::open(path).map_err(|e| bad(path, e))?;
-    let n = f.read(&mut magic).map_err(|e| bad(path, e))?;
-    Ok(if n == 4 && &magic == b"PAR1" {
-        Format::Parquet
-    } else {
-        Format::Csv
+    Ok(match ext.as_deref() {
+        Some("parquet" | "pq") => Format::Parquet,
+        _ => Format::Csv,
     })
+}
+
+/// Longest CSV line read [bytes]: a line longer than this (a file of NUL bytes, a
+/// binary file) is refused as soon as it is seen, before it fills memory.
+pub const MAX_CSV_LINE_BYTES: usize = 1 << 20;
+
+/// A reader that fails once a line exceeds [`MAX_CSV_LINE_BYTES`].
+struct LineBound<R> {
+    inner: R,
+    since_newline: usize,
+}
+
+impl<R: std::io::Read> std::io::Read for LineBound<R> {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        let n = self.inner.read(buf)?;
+        for &b in &buf[..n] {
+            if b == b'\n' {
+                self.since_newline = 0;
+            } else {
+                self.since_newline += 1;
+                if self.since_newline > MAX_CSV_LINE_BYTES {
+                    return Err(std::io::Error::new(
+                        std::io::ErrorKind::InvalidData,
+                        format!(
+                            "a line longer than {} MiB: not a CSV table",
+                            MAX_CSV_LINE_BYTES >> 20
+                        ),
+                    ));
+                }
+            }
+        }
+        Ok(n)
+    }
 }
 
 /// Read `columns` of the file at `path`, split into records by `run_column`.
@@ -233,17 +271,34 @@ fn run_labels(path: &Path, b: &RecordBatch, name: &str, out: &mut Vec<String>) -
 }
 
 fn read_csv_columns(path: &Path, run_column: &str, columns: &[&str]) -> Result<Columns> {
+    let file = crate::sim::limits::open_regular(path).map_err(|r| match r {
+        crate::sim::limits::ReadRefusal::Io(e) => bad(path, e),
+        crate::sim::limits::ReadRefusal::Refused(why) => bad(path, why),
+    })?;
     let mut rd = csv::ReaderBuilder::new()
         .trim(csv::Trim::All)
         .comment(Some(b'#'))
-        .from_path(path)
-        .map_err(|e| bad(path, e))?;
+        .from_reader(LineBound {
+            inner: std::io::BufReader::new(file),
+            since_newline: 0,
+        });
     let header: Vec<String> = rd
         .headers()
         .map_err(|e| bad(path, e))?
         .iter()
         .map(str::to_string)
         .collect();
+    for (i, h) in header.iter().enumerate() {
+        if header[..i].contains(h) {
+            return Err(Error::invalid(
+                "column",
+                format!(
+                    "{}: the header names column '{h}' twice (which one is meant?)",
+                    path.display()
+                ),
+            ));
+        }
+    }
     let find = |name: &str| {
         header
             .iter()

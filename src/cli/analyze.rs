@@ -54,6 +54,10 @@ pub struct AnalyzeArgs {
 
 /// Run `analyze`; exit code 0 when every applicable verdict passes, 1 otherwise.
 pub fn run_analyze(a: &AnalyzeArgs) -> Result<u8> {
+    let stats = a.stats.stats_dir(&a.dir);
+    if let Some(s) = &stats {
+        beaver_mc::dataset::integrity::refuse_output_inside(&a.dir, s, "stats-out")?;
+    }
     let an = analyze(
         &a.dir,
         &AnalyzeOptions {
@@ -63,25 +67,31 @@ pub fn run_analyze(a: &AnalyzeArgs) -> Result<u8> {
             ..Default::default()
         },
     )?;
-    let stats = a.stats.stats_dir(&a.dir);
     if let Some(s) = &stats {
         write_stats(s, &an)?;
     }
     if a.json {
-        println!("{}", serde_json::to_string_pretty(&an)?);
+        outln!("{}", serde_json::to_string_pretty(&an)?);
     } else {
-        print_table(&an, a.gate_response, stats.as_deref());
+        print_table(&an, a.gate_response, stats.as_deref())?;
     }
     Ok(if an.pass { 0 } else { 1 })
 }
 
 /// The verdict table, the reasons a verdict lacks evidence, the overall line.
-fn print_table(an: &beaver_mc::analysis::Analysis, gate_response: bool, stats: Option<&Path>) {
-    println!(
+fn print_table(
+    an: &beaver_mc::analysis::Analysis,
+    gate_response: bool,
+    stats: Option<&Path>,
+) -> Result<()> {
+    outln!(
         "campaign '{}': {}/{} blocks, runs {:?} (non-completed runs are excluded and counted)",
-        an.name, an.blocks[0], an.blocks[1], an.runs_by_status
+        an.name,
+        an.blocks[0],
+        an.blocks[1],
+        an.runs_by_status
     );
-    println!(
+    outln!(
         "{:>4} {:<9} {:>4} {:>4} {:>8} {:>8} {:>8} {:>8} {:>8} {:>7} {:>8}  verdict",
         "cell",
         "channel",
@@ -97,21 +107,30 @@ fn print_table(an: &beaver_mc::analysis::Analysis, gate_response: bool, stats: O
     );
     for r in &an.results {
         match &r.verdict {
-            Some(v) => print_verdict_row(an, r, v, gate_response),
-            None if r.variance_ratio_observed.is_finite() => println!(
+            Some(v) => print_verdict_row(an, r, v, gate_response)?,
+            None if r.variance_ratio_observed.is_finite() => outln!(
                 "{:>4} {:<9} {:>4} {:>4}  n/a: {} (mean square / sigma^2 = {:.4})",
-                r.cell_index, r.channel, r.n_runs, r.n_excluded, r.note, r.variance_ratio_observed
+                r.cell_index,
+                r.channel,
+                r.n_runs,
+                r.n_excluded,
+                r.note,
+                r.variance_ratio_observed
             ),
-            None => println!(
+            None => outln!(
                 "{:>4} {:<9} {:>4} {:>4}  n/a: {}",
-                r.cell_index, r.channel, r.n_runs, r.n_excluded, r.note
+                r.cell_index,
+                r.channel,
+                r.n_runs,
+                r.n_excluded,
+                r.note
             ),
         }
     }
-    print_departures(an);
-    print_ungated_linear_cells(an);
+    print_departures(an)?;
+    print_ungated_linear_cells(an)?;
     for why in &an.lacking_evidence {
-        println!("not a pass: {why}");
+        outln!("not a pass: {why}");
     }
     let has_response = an
         .results
@@ -120,7 +139,7 @@ fn print_table(an: &beaver_mc::analysis::Analysis, gate_response: bool, stats: O
     let wrote = stats.map_or("no stats tables written".into(), |s| {
         format!("wrote {}", s.display())
     });
-    println!(
+    outln!(
         "overall: {}{}  ({wrote})",
         if an.pass { "PASS" } else { "FAIL" },
         match (has_response, an.pass_response, gate_response) {
@@ -130,6 +149,7 @@ fn print_table(an: &beaver_mc::analysis::Analysis, gate_response: bool, stats: O
             (true, false, false) => "; response vs linear model: FAIL (informative)",
         },
     );
+    Ok(())
 }
 
 /// One judged channel's row: its statistics, verdict and what qualifies it.
@@ -138,7 +158,7 @@ fn print_verdict_row(
     r: &beaver_mc::analysis::ChannelResult,
     v: &beaver_mc::stats::ensemble::CellVerdict,
     gate_response: bool,
-) {
+) -> Result<()> {
     let g = |n: &str| v.value(n);
     let worst = v.worst_sub_band().map_or(f64::NAN, |c| c.value);
     let num = |x: f64| {
@@ -178,7 +198,7 @@ fn print_verdict_row(
     } else {
         String::new()
     };
-    println!(
+    outln!(
         "{:>4} {:<9} {:>4} {:>4} {:>8} {:>8} {:>8} {:>8} {:>8} {:>7.3} {:>8}  {}{}",
         r.cell_index,
         r.channel,
@@ -194,10 +214,11 @@ fn print_verdict_row(
         verdict,
         info
     );
+    Ok(())
 }
 
 /// A linear cell's response verdicts gate; say so where it has none to gate with.
-fn print_ungated_linear_cells(an: &beaver_mc::analysis::Analysis) {
+fn print_ungated_linear_cells(an: &beaver_mc::analysis::Analysis) -> Result<()> {
     for c in an
         .cells
         .iter()
@@ -209,20 +230,22 @@ fn print_ungated_linear_cells(an: &beaver_mc::analysis::Analysis) {
             .filter(|r| r.cell_index == c.cell_index && r.kind == VerdictKind::Response)
             .collect();
         if !resp.is_empty() && resp.iter().all(|r| r.verdict.is_none()) {
-            println!(
+            outln!(
                 "note: linear cell {}: no response verdict judged ({}), nothing of it gates",
-                c.cell_index, resp[0].note
+                c.cell_index,
+                resp[0].note
             );
         }
     }
+    Ok(())
 }
 
 /// Each nonlinear cell's departure from its linear twin (informative).
-fn print_departures(an: &beaver_mc::analysis::Analysis) {
+fn print_departures(an: &beaver_mc::analysis::Analysis) -> Result<()> {
     let Some(first) = an.departures.first() else {
-        return;
+        return Ok(());
     };
-    println!(
+    outln!(
         "nonlinear departure from the linear twin ({}; informative):",
         if first.paired {
             "replicates paired on common random numbers"
@@ -230,7 +253,7 @@ fn print_departures(an: &beaver_mc::analysis::Analysis) {
             "independent cells"
         }
     );
-    println!(
+    outln!(
         "{:>4} {:>4} {:<9} {:>5} {:>16} {:>9} {:>22} {:>9} {:>9} {:>8}",
         "nl",
         "lin",
@@ -244,7 +267,7 @@ fn print_departures(an: &beaver_mc::analysis::Analysis) {
         "at Hz"
     );
     for d in &an.departures {
-        println!(
+        outln!(
             "{:>4} {:>4} {:<9} {:>5} {:>+8.4} ± {:<6.4} {:>9.4} {:>+11.3e} ± {:<8.2e} {:>+9.4} {:>9.4} {:>8.3}{}",
             d.nonlinear_cell,
             d.linear_cell,
@@ -261,4 +284,5 @@ fn print_departures(an: &beaver_mc::analysis::Analysis) {
             if d.significant { "  significant (99 %)" } else { "" }
         );
     }
+    Ok(())
 }

@@ -81,7 +81,7 @@ pub fn run_bode(a: &BodeArgs) -> Result<()> {
     let model = Beaver::fdc();
     let t = trim(&model, &a.op.spec())?;
     for w in &t.warnings {
-        eprintln!("warning: {w}");
+        errln!("warning: {w}");
     }
     let lin = linearize(&model, &t.x.to_vector(), &t.u.to_vector());
     let b = bode(&lin, &req)?;
@@ -89,22 +89,22 @@ pub fn run_bode(a: &BodeArgs) -> Result<()> {
         write_plot(&b, p).with_context(|| format!("writing {}", p.display()))?;
     }
     if a.json {
-        println!("{}", serde_json::to_string_pretty(&b.to_json())?);
+        outln!("{}", serde_json::to_string_pretty(&b.to_json())?);
     } else {
-        print!("{:>12}", "w [rad/s]");
+        out!("{:>12}", "w [rad/s]");
         for (n, _, _) in &b.outputs {
-            print!(" {:>12} {:>10}", format!("|{n}| dB"), "deg");
+            out!(" {:>12} {:>10}", format!("|{n}| dB"), "deg");
         }
-        println!();
+        outln!();
         for (k, w) in b.frequency_radps.iter().enumerate() {
-            print!("{w:>12.5}");
+            out!("{w:>12.5}");
             for (_, _, r) in &b.outputs {
-                print!(" {:>12.4} {:>10.3}", r.magnitude_db[k], r.phase_deg[k]);
+                out!(" {:>12.4} {:>10.3}", r.magnitude_db[k], r.phase_deg[k]);
             }
-            println!();
+            outln!();
         }
         if let Some(p) = &a.out {
-            println!("wrote {}", p.display());
+            outln!("wrote {}", p.display());
         }
     }
     Ok(())

@@ -185,23 +185,23 @@ pub fn run_check_series(a: &CheckSeriesArgs) -> Result<u8> {
         None => None,
     };
     if a.json {
-        println!("{}", serde_json::to_string_pretty(&check)?);
+        outln!("{}", serde_json::to_string_pretty(&check)?);
     } else {
-        print_table(&a.file, &check);
+        print_table(&a.file, &check)?;
         if let Some((dir, n)) = wrote {
-            println!("wrote {n} files into {}", dir.display());
+            outln!("wrote {n} files into {}", dir.display());
         }
     }
     Ok(if check.pass { 0 } else { 1 })
 }
 
 /// The verdict table (as `analyze` prints it) and the overall line.
-fn print_table(file: &std::path::Path, c: &SeriesCheck) {
+fn print_table(file: &std::path::Path, c: &SeriesCheck) -> Result<()> {
     let sampling = match c.sampling {
         Sampling::Exact => "exact samples".to_string(),
         Sampling::Zoh { noise_dt_s } => format!("zoh, noise held {noise_dt_s} s"),
     };
-    println!(
+    outln!(
         "{}: fs {} Hz, V {} m/s, dryden ({sampling}), lengths {}, welch nperseg {} noverlap {}",
         file.display(),
         c.fs_hz,
@@ -210,9 +210,18 @@ fn print_table(file: &std::path::Path, c: &SeriesCheck) {
         c.welch.nperseg,
         c.welch.noverlap
     );
-    println!(
+    outln!(
         "{:<12} {:>4} {:>5} {:>6} {:>8} {:>8} {:>8} {:>8} {:>8} {:>7}  verdict",
-        "column", "comp", "recs", "n", "var-1", "mean/s", "bandpow", "logbias", "worstsub", "cover"
+        "column",
+        "comp",
+        "recs",
+        "n",
+        "var-1",
+        "mean/s",
+        "bandpow",
+        "logbias",
+        "worstsub",
+        "cover"
     );
     let num = |x: f64| {
         if x.is_finite() {
@@ -227,7 +236,7 @@ fn print_table(file: &std::path::Path, c: &SeriesCheck) {
         let worst = v.worst_sub_band().map_or(f64::NAN, |c| c.value);
         let failed = v.failed();
         let cover = g("coverage");
-        println!(
+        outln!(
             "{:<12} {:>4} {:>5} {:>6} {:>8} {:>8} {:>8} {:>8} {:>8} {:>7}  {}",
             r.column,
             format!("{:?}", r.component).to_lowercase(),
@@ -250,5 +259,6 @@ fn print_table(file: &std::path::Path, c: &SeriesCheck) {
             }
         );
     }
-    println!("overall: {}", if c.pass { "PASS" } else { "FAIL" });
+    outln!("overall: {}", if c.pass { "PASS" } else { "FAIL" });
+    Ok(())
 }

@@ -32,7 +32,7 @@ pub fn run_report(a: &ReportArgs) -> Result<u8> {
     };
     let stats = a.stats.stats_dir(&a.dir);
     let (_, files) = analyze_and_report(&a.dir, &opts, stats.as_deref(), &out)?;
-    println!(
+    outln!(
         "wrote {} files; open {}",
         files.len(),
         out.join("index.html").display()

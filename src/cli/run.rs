@@ -68,7 +68,7 @@ impl Observer for Progress {
                 *last = Instant::now();
                 let rate = n as f64 / self.start.elapsed().as_secs_f64().max(1e-9);
                 let eta = (self.total - n) as f64 / rate.max(1e-9);
-                eprintln!(
+                errln!(
                     "progress: {n}/{} runs, {rate:.1} runs/s, ETA {eta:.0} s, {} failed",
                     self.total,
                     self.failed.load(Ordering::SeqCst)
@@ -150,11 +150,26 @@ pub fn run_run(a: &RunArgs) -> Result<u8> {
         report_after_run(a, &s)?;
     }
     if s.interrupted {
-        eprintln!(
+        errln!(
             "interrupted: {} of {} blocks committed; run again with --resume",
-            s.dataset_blocks_committed, s.dataset_blocks_total
+            s.dataset_blocks_committed,
+            s.dataset_blocks_total
         );
         return Ok(130);
+    }
+    // Blocks of this shard still uncommitted (held by processes that look alive) are
+    // not a success.
+    let uncommitted = if shard.count == 1 {
+        s.dataset_blocks_total - s.dataset_blocks_committed
+    } else {
+        s.blocks_held_elsewhere
+    };
+    if uncommitted > 0 {
+        errln!(
+            "incomplete: {uncommitted} blocks of this shard are not committed (claimed by other processes that are alive, in {}/_claims/); run again with --resume once they end",
+            a.out.display()
+        );
+        return Ok(1);
     }
     Ok(if s.failed() > 0 { 1 } else { 0 })
 }
@@ -194,7 +209,7 @@ fn interrupt_flag() -> Arc<AtomicBool> {
         if s.swap(true, Ordering::SeqCst) {
             std::process::exit(130); // second Ctrl-C: leave now (committed blocks are safe)
         }
-        eprintln!("\ninterrupt: finishing the runs in progress; committed blocks stay (run again with --resume)");
+        errln!("\ninterrupt: finishing the runs in progress; committed blocks stay (run again with --resume)");
     });
     stop
 }
@@ -210,7 +225,7 @@ fn report_after_run(a: &RunArgs, s: &beaver_mc::campaign::executor::Summary) -> 
             &a.out.join("report"),
         )?;
         if !a.json {
-            println!(
+            outln!(
                 "  statistics: gusts {}, response vs linear model {} (informative); report: {} ({} files)",
                 if an.pass { "PASS" } else { "FAIL" },
                 if an.pass_response { "PASS" } else { "FAIL" },
@@ -219,9 +234,10 @@ fn report_after_run(a: &RunArgs, s: &beaver_mc::campaign::executor::Summary) -> 
             );
         }
     } else if !a.json {
-        println!(
+        outln!(
             "  report: not written, {}/{} blocks committed (the other shards are still to run)",
-            s.dataset_blocks_committed, s.dataset_blocks_total
+            s.dataset_blocks_committed,
+            s.dataset_blocks_total
         );
     }
     Ok(())
@@ -232,7 +248,7 @@ fn print_dry_run(c: &Campaign, json: bool) -> Result<()> {
     // the cell that cannot be).
     let (_, trims) = c.trims()?;
     if json {
-        println!(
+        outln!(
             "{}",
             serde_json::to_string_pretty(
                 &serde_json::json!({"name": c.spec.campaign.name, "cells": c.cells, "n_cells": c.n_cells(), "replicates": c.spec.campaign.replicates, "n_runs": c.n_runs(), "n_blocks": c.n_blocks(), "spec_sha256": c.sha256, "trims": trims})
@@ -240,7 +256,7 @@ fn print_dry_run(c: &Campaign, json: bool) -> Result<()> {
         );
         return Ok(());
     }
-    println!(
+    outln!(
         "campaign '{}': {} cells x {} replicates = {} runs in {} blocks of {}",
         c.spec.campaign.name,
         c.n_cells(),
@@ -249,7 +265,7 @@ fn print_dry_run(c: &Campaign, json: bool) -> Result<()> {
         c.n_blocks(),
         c.block_size()
     );
-    println!("trims: {trims} operating points, all trimmed");
+    outln!("trims: {trims} operating points, all trimmed");
     // Names as &str: the enums' Display writes without padding.
     let vk = c.cells.iter().any(|cell| !cell.spectrum.is_dryden());
     let spectrum = |name: &str| {
@@ -259,7 +275,7 @@ fn print_dry_run(c: &Campaign, json: bool) -> Result<()> {
             String::new()
         }
     };
-    println!(
+    outln!(
         "{:>5} {:>6} {:>8} {:>9} {:>18} {:>15} {:>9} {:>13} {:>9} {:>9}{}",
         "cell",
         "V",
@@ -274,7 +290,7 @@ fn print_dry_run(c: &Campaign, json: bool) -> Result<()> {
         spectrum("spectrum")
     );
     for cell in &c.cells {
-        println!(
+        outln!(
             "{:>5} {:>6} {:>8} {:>9} {:>18} {:>15} {:>9} {:>13} {:>9} {:>9}{}",
             cell.cell_index,
             cell.speed_mps,
@@ -295,7 +311,7 @@ fn print_dry_run(c: &Campaign, json: bool) -> Result<()> {
 /// The execution's summary: JSON, or the lines a user reads.
 fn print_summary(a: &RunArgs, c: &Campaign, s: &Summary, shard: Shard, elapsed: f64) -> Result<()> {
     if a.json {
-        println!(
+        outln!(
             "{}",
             serde_json::to_string_pretty(
                 &serde_json::json!({"summary": s, "elapsed_s": elapsed, "out": a.out})
@@ -303,7 +319,7 @@ fn print_summary(a: &RunArgs, c: &Campaign, s: &Summary, shard: Shard, elapsed: 
         );
     } else {
         let ran: u64 = s.runs_by_status.values().sum();
-        println!(
+        outln!(
             "{}: {ran} runs in {} blocks in {elapsed:.1} s ({:.1} runs/s); {} blocks already committed; shard {}/{}",
             c.spec.campaign.name,
             s.blocks_run,
@@ -312,14 +328,14 @@ fn print_summary(a: &RunArgs, c: &Campaign, s: &Summary, shard: Shard, elapsed: 
             shard.index,
             shard.count
         );
-        println!(
+        outln!(
             "  this process: {:?}; trims: {} for {} cells",
             s.runs_by_status,
             s.trims_computed,
             c.n_cells()
         );
         if s.parallel_wall_s > 0.0 && s.blocks_run > 0 {
-            println!(
+            outln!(
                 "  workers: {} threads, busy {:.2} of {} over {:.2} s ({:.0} %)",
                 s.threads,
                 s.busy_s / s.parallel_wall_s,
@@ -328,7 +344,7 @@ fn print_summary(a: &RunArgs, c: &Campaign, s: &Summary, shard: Shard, elapsed: 
                 100.0 * s.busy_s / (s.threads as f64 * s.parallel_wall_s)
             );
         }
-        println!(
+        outln!(
             "  dataset {}: {}/{} blocks committed, runs {:?}",
             a.out.display(),
             s.dataset_blocks_committed,
@@ -336,16 +352,16 @@ fn print_summary(a: &RunArgs, c: &Campaign, s: &Summary, shard: Shard, elapsed: 
             s.dataset_runs_by_status
         );
         if s.failed() > 0 {
-            println!(
+            outln!(
                 "  {} runs did not complete (status and message in runs/)",
                 s.failed()
             );
         }
         for (b, why) in &s.blocks_redone {
-            println!("  block {b} was damaged and is redone: {why}");
+            outln!("  block {b} was damaged and is redone: {why}");
         }
         if s.blocks_held_elsewhere > 0 {
-            println!(
+            outln!(
                 "  {} blocks of this shard are being run by another live process (their claims in _claims/)",
                 s.blocks_held_elsewhere
             );

@@ -258,7 +258,7 @@ pub fn run_simulate(a: &SimArgs) -> Result<bool> {
     }
     if a.json {
         let g: Vec<_> = gusts.iter().map(|(n, ms, s2)| serde_json::json!({"channel": n, "mean_square": ms, "sigma_squared": s2})).collect();
-        println!(
+        outln!(
             "{}",
             serde_json::to_string_pretty(&serde_json::json!({
                 "status": out.status.name(), "message": out.message, "t_end_s": out.t_end_s,
@@ -267,7 +267,7 @@ pub fn run_simulate(a: &SimArgs) -> Result<bool> {
             }))?
         );
     } else {
-        println!(
+        outln!(
             "status      {}{}",
             out.status.name(),
             if out.message.is_empty() {
@@ -276,15 +276,15 @@ pub fn run_simulate(a: &SimArgs) -> Result<bool> {
                 format!(" ({})", out.message)
             }
         );
-        println!("t_end       {:.4} s of {} s", out.t_end_s, spec.duration_s);
-        println!(
+        outln!("t_end       {:.4} s of {} s", out.t_end_s, spec.duration_s);
+        outln!(
             "solver      {}: {} steps, {} rejected, {} rhs evaluations, {} clamped at min_step, h in [{:.3e}, {:.3e}] s",
             spec.integrator.method, st.steps, st.rejected, st.rhs_evals, st.clamped_min_step, st.h_min, st.h_max
         );
         for (n, ms, s2) in &gusts {
-            println!("{n:<11} mean square {ms:.4} (m/s)^2 vs sigma^2 {s2:.4} (ratio {:.3}; one run, see `run` for ensembles)", ms / s2);
+            outln!("{n:<11} mean square {ms:.4} (m/s)^2 vs sigma^2 {s2:.4} (ratio {:.3}; one run, see `run` for ensembles)", ms / s2);
         }
-        println!(
+        outln!(
             "wrote       {} ({} rows x {} channels)",
             a.out.display(),
             out.channels[0].len(),

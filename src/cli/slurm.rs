@@ -103,14 +103,14 @@ pub fn run_slurm(a: &SlurmArgs) -> Result<u8> {
     let (run_path, an_path) = (dir.join("run.sbatch"), dir.join("analyze.sbatch"));
     beaver_mc::dataset::parquet::write_atomic(&run_path, s.run.as_bytes())?;
     beaver_mc::dataset::parquet::write_atomic(&an_path, s.analyze.as_bytes())?;
-    println!(
+    outln!(
         "wrote {} ({} tasks) and {}",
         run_path.display(),
         a.tasks,
         an_path.display()
     );
     if !a.submit {
-        println!(
+        outln!(
             "submit with:  jid=$(sbatch --parsable {}) && sbatch --dependency=afterany:$jid {}",
             run_path.display(),
             an_path.display()
@@ -125,11 +125,11 @@ pub fn run_slurm(a: &SlurmArgs) -> Result<u8> {
         &dir.join("jobs.json"),
         serde_json::to_string_pretty(&jobs)?.as_bytes(),
     )?;
-    println!(
+    outln!(
         "submitted array job {run_id} ({} tasks) and analyze job {an_id} (afterany:{run_id})",
         a.tasks
     );
-    println!(
+    outln!(
         "watch: squeue -j {run_id},{an_id}; logs in {}",
         dir.join("logs").display()
     );

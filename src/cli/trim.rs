@@ -55,9 +55,9 @@ fn trim_json(t: &TrimPoint) -> serde_json::Value {
     })
 }
 
-fn print_trim_table(t: &TrimPoint) {
+fn print_trim_table(t: &TrimPoint) -> Result<()> {
     let e = Beaver::fdc().evaluate(&t.x.to_vector(), &t.u.to_vector());
-    println!("Trimmed flight condition (FDC Beaver)");
+    outln!("Trimmed flight condition (FDC Beaver)");
     let rows: [(&str, f64, &str); 19] = [
         ("V", t.x.v_mps, "m/s"),
         ("H", t.x.h_m, "m"),
@@ -80,24 +80,26 @@ fn print_trim_table(t: &TrimPoint) {
         ("nz", e.nz_g, "g"),
     ];
     for (name, v, unit) in rows {
-        println!("  {name:<6} {:>16.9} {unit}", v + 0.0); // + 0.0 prints -0 as 0
+        outln!("  {name:<6} {:>16.9} {unit}", v + 0.0); // + 0.0 prints -0 as 0
     }
-    println!(
+    outln!(
         "  residual {:.3e} after {} Newton iterations",
-        t.residual, t.iterations
+        t.residual,
+        t.iterations
     );
+    Ok(())
 }
 
 /// Run `trim`.
 pub fn run_trim(a: &TrimArgs) -> Result<()> {
     let t = trim(&Beaver::fdc(), &a.op.spec())?;
     for w in &t.warnings {
-        eprintln!("warning: {w}");
+        errln!("warning: {w}");
     }
     if a.json {
-        println!("{}", serde_json::to_string_pretty(&trim_json(&t))?);
+        outln!("{}", serde_json::to_string_pretty(&trim_json(&t))?);
     } else {
-        print_trim_table(&t);
+        print_trim_table(&t)?;
     }
     Ok(())
 }
@@ -107,13 +109,21 @@ fn opt(v: Option<f64>, prec: usize) -> String {
         .unwrap_or_else(|| "-".into())
 }
 
-fn print_modes(modes: &[Mode]) {
-    println!(
+fn print_modes(modes: &[Mode]) -> Result<()> {
+    outln!(
         "  {:<13} {:>11} {:>11} {:>9} {:>8} {:>9} {:>9} {:>9} {:>9}",
-        "mode", "Re [1/s]", "Im [rad/s]", "wn", "zeta", "P [s]", "tau [s]", "T1/2 [s]", "T2 [s]"
+        "mode",
+        "Re [1/s]",
+        "Im [rad/s]",
+        "wn",
+        "zeta",
+        "P [s]",
+        "tau [s]",
+        "T1/2 [s]",
+        "T2 [s]"
     );
     for m in modes {
-        println!(
+        outln!(
             "  {:<13} {:>11.5} {:>11.5} {:>9} {:>8} {:>9} {:>9} {:>9} {:>9}",
             m.name,
             m.eigenvalue[0],
@@ -126,6 +136,7 @@ fn print_modes(modes: &[Mode]) {
             opt(m.t_double, 3)
         );
     }
+    Ok(())
 }
 
 fn rows(m: &nalgebra::DMatrix<f64>) -> Vec<Vec<f64>> {
@@ -139,7 +150,7 @@ pub fn run_linearize(a: &LinArgs) -> Result<()> {
     let model = Beaver::fdc();
     let t = trim(&model, &a.op.spec())?;
     for w in &t.warnings {
-        eprintln!("warning: {w}");
+        errln!("warning: {w}");
     }
     let lin = linearize(&model, &t.x.to_vector(), &t.u.to_vector());
     let fixed = FixedStates::parse_list("fix", a.fix.as_deref().unwrap_or(""))?;
@@ -172,17 +183,17 @@ pub fn run_linearize(a: &LinArgs) -> Result<()> {
             "full_eigenvalues": full,
             "trim_residual": t.residual,
         });
-        println!("{}", serde_json::to_string_pretty(&out)?);
+        outln!("{}", serde_json::to_string_pretty(&out)?);
     } else {
-        println!(
+        outln!(
             "Modes at V = {} m/s, H = {} m, gamma = {:.5} rad (decoupled 4x4 blocks [V alpha q theta], [beta p r phi])",
             t.x.v_mps, t.x.h_m, t.gamma_rad
         );
-        print_modes(&modes);
+        print_modes(&modes)?;
         let full = lin.full_eigenvalues();
-        println!("Full coupled 12-state eigenvalues:");
+        outln!("Full coupled 12-state eigenvalues:");
         for l in full {
-            println!("  {:>12.6} {:+12.6}j", l.re, l.im);
+            outln!("  {:>12.6} {:+12.6}j", l.re, l.im);
         }
     }
     Ok(())
@@ -210,11 +221,11 @@ fn print_reduced(t: &TrimPoint, lin: &LinearModel, fixed: FixedStates, json: boo
             "full_eigenvalues": eig.iter().map(|l| [l.re, l.im]).collect::<Vec<_>>(),
             "trim_residual": t.residual,
         });
-        println!("{}", serde_json::to_string_pretty(&out)?);
+        outln!("{}", serde_json::to_string_pretty(&out)?);
         return Ok(());
     }
     let free: Vec<&str> = r.states.iter().map(|&i| SHORT_STATE_NAMES[i]).collect();
-    println!(
+    outln!(
         "Modes at V = {} m/s, H = {} m, gamma = {:.5} rad with {} fixed (rows and columns removed from A; remaining states {})",
         t.x.v_mps,
         t.x.h_m,
@@ -222,10 +233,10 @@ fn print_reduced(t: &TrimPoint, lin: &LinearModel, fixed: FixedStates, json: boo
         fixed,
         free.join(" ")
     );
-    print_modes(&modes);
-    println!("Eigenvalues of the reduced {n}x{n} A:", n = r.states.len());
+    print_modes(&modes)?;
+    outln!("Eigenvalues of the reduced {n}x{n} A:", n = r.states.len());
     for l in eig {
-        println!("  {:>12.6} {:+12.6}j", l.re, l.im);
+        outln!("  {:>12.6} {:+12.6}j", l.re, l.im);
     }
     Ok(())
 }

@@ -20,7 +20,34 @@ pub struct VerifyArgs {
 /// uncommitted part sits among them), 1 when the dataset is damaged, 2 when `DIR` is not
 /// a dataset.
 pub fn run_verify(a: &VerifyArgs) -> Result<u8> {
-    let ds = Dataset::open(&a.dir)?;
+    // Not a dataset (no folder, or no manifest in it): exit 2, as bad input.
+    let manifest = a.dir.join("manifest.json");
+    if !a.dir.is_dir() || std::fs::symlink_metadata(&manifest).is_err() {
+        anyhow::bail!(
+            "{}: not a dataset (not a folder with a manifest.json)",
+            a.dir.display()
+        );
+    }
+    let ds = match Dataset::open(&a.dir) {
+        Ok(ds) => ds,
+        // A manifest or marker that cannot be read as one is damage.
+        Err(e) => {
+            let problem = e.to_string();
+            if a.json {
+                outln!(
+                    "{}",
+                    serde_json::to_string_pretty(&serde_json::json!({
+                        "dir": a.dir, "intact": false,
+                        "problems": [{"block": null, "problem": problem, "fatal": true}],
+                    }))?
+                );
+            } else {
+                outln!("damaged: {problem}");
+                outln!("{}: unreadable: damaged", a.dir.display());
+            }
+            return Ok(1);
+        }
+    };
     let problems = check_dataset(&a.dir)?;
     let fatal = problems
         .iter()
@@ -41,7 +68,7 @@ pub fn run_verify(a: &VerifyArgs) -> Result<u8> {
                 })
             })
             .collect();
-        println!(
+        outln!(
             "{}",
             serde_json::to_string_pretty(&serde_json::json!({
                 "dir": a.dir, "blocks_committed": ds.markers.len(),
@@ -52,9 +79,9 @@ pub fn run_verify(a: &VerifyArgs) -> Result<u8> {
     } else {
         for d in problems.iter().flat_map(|(_, d)| d.iter()) {
             let tag = if d.is_fatal() { "damaged" } else { "note" };
-            println!("{tag}: {d}");
+            outln!("{tag}: {d}");
         }
-        println!(
+        outln!(
             "{}: {} of {} blocks committed, {parts} parts: {}",
             a.dir.display(),
             ds.markers.len(),

@@ -55,25 +55,56 @@ pub(crate) fn marker_path(out: &Path, b: u64) -> PathBuf {
     out.join("_blocks").join(format!("block-{b:06}.json"))
 }
 
-/// Committed block markers of the dataset at `out`.
+/// Committed block markers of the dataset at `out` (an unreadable marker is an error;
+/// [`marker_files`] lists them one by one).
 pub fn committed_blocks(out: &Path) -> Result<BTreeMap<u64, BlockMarker>> {
-    let dir = out.join("_blocks");
     let mut m = BTreeMap::new();
-    let Ok(rd) = std::fs::read_dir(&dir) else {
-        return Ok(m);
-    };
-    for e in rd.flatten() {
-        let name = e.file_name().to_string_lossy().to_string();
-        if !(name.starts_with("block-") && name.ends_with(".json")) {
-            continue;
-        }
-        let text = std::fs::read_to_string(e.path()).map_err(|er| Error::Io {
-            path: e.path().display().to_string(),
-            source: er,
-        })?;
-        let mk: BlockMarker = serde_json::from_str(&text)
-            .map_err(|er| Error::Output(format!("{}: {er}", e.path().display())))?;
+    for f in marker_files(out) {
+        let mk = f.marker?;
         m.insert(mk.block, mk);
     }
     Ok(m)
+}
+
+/// One file `_blocks/block-*.json` and what it holds.
+#[derive(Debug)]
+pub struct MarkerFile {
+    /// Its file name.
+    pub name: String,
+    /// The block number its name gives (None: not `block-` and a number).
+    pub named_block: Option<u64>,
+    /// The marker, or why it cannot be read as one.
+    pub marker: Result<BlockMarker>,
+}
+
+/// Every marker file of the dataset at `out`, in name order (temporary files of
+/// atomic writes, which start with '.', are not markers).
+pub fn marker_files(out: &Path) -> Vec<MarkerFile> {
+    let dir = out.join("_blocks");
+    let Ok(rd) = std::fs::read_dir(&dir) else {
+        return vec![];
+    };
+    let mut files: Vec<MarkerFile> = rd
+        .flatten()
+        .filter_map(|e| {
+            let name = e.file_name().to_string_lossy().to_string();
+            let digits = name.strip_prefix("block-")?.strip_suffix(".json")?;
+            let named_block = (!digits.is_empty() && digits.bytes().all(|b| b.is_ascii_digit()))
+                .then(|| digits.parse().ok())
+                .flatten();
+            let path = e.path();
+            let marker = super::digest::read_dataset_text(&path).and_then(|text| {
+                serde_json::from_str(&text).map_err(|er| {
+                    Error::Damaged(format!("{}: not a block marker: {er}", path.display()))
+                })
+            });
+            Some(MarkerFile {
+                name,
+                named_block,
+                marker,
+            })
+        })
+        .collect();
+    files.sort_by(|a, b| a.name.cmp(&b.name));
+    files
 }

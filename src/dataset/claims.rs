@@ -60,12 +60,72 @@ pub fn host_name() -> String {
         .unwrap_or_default()
 }
 
-/// The start time of process `pid` (field 22 of /proc/PID/stat), if it exists.
+/// The start time of process `pid` (field 22 of /proc/PID/stat), if it exists and is
+/// not dead: a zombie (state Z, killed but not yet reaped by its parent) or a dying
+/// process (X) holds nothing.
 fn start_ticks(pid: u32) -> Option<u64> {
     let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+    start_ticks_of(&stat)
+}
+
+/// [`start_ticks`] of the text of a /proc/PID/stat.
+fn start_ticks_of(stat: &str) -> Option<u64> {
     // The command name (field 2) is in parentheses and may hold spaces.
-    let rest = &stat[stat.rfind(')')? + 2..];
-    rest.split(' ').nth(19)?.parse().ok()
+    let rest = stat.get(stat.rfind(')')? + 2..)?;
+    let mut fields = rest.split(' ');
+    if matches!(fields.next()?, "Z" | "X" | "x") {
+        return None;
+    }
+    fields.nth(18)?.parse().ok()
+}
+
+/// Remove the temporary files of atomic writes (`.NAME.tmp-HOST-PID-N`, see
+/// [`super::parquet::temp_path`]) that dead processes of this host left in the dataset
+/// at `out` (killed between writing and renaming). Those of live processes, and of
+/// other hosts, are left alone. Returns how many were removed.
+pub fn remove_dead_temporaries(out: &Path) -> usize {
+    let host: String = host_name()
+        .chars()
+        .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
+        .collect();
+    let mut dirs = vec![
+        out.to_path_buf(),
+        out.join("_blocks"),
+        out.join("_claims"),
+        out.join("stats"),
+    ];
+    for t in super::staging::TABLES {
+        dirs.push(out.join(t));
+        dirs.push(out.join("_staging").join(t));
+    }
+    let mut removed = 0;
+    for d in dirs {
+        let Ok(rd) = std::fs::read_dir(&d) else {
+            continue;
+        };
+        for e in rd.flatten() {
+            let name = e.file_name().to_string_lossy().to_string();
+            let Some((_, tail)) = name.split_once(".tmp-").filter(|_| name.starts_with('.')) else {
+                continue;
+            };
+            let mut fields = tail.rsplitn(3, '-');
+            let (Some(_seq), Some(pid), Some(h)) = (fields.next(), fields.next(), fields.next())
+            else {
+                continue;
+            };
+            let Ok(pid) = pid.parse::<u32>() else {
+                continue;
+            };
+            if h == host
+                && pid != std::process::id()
+                && start_ticks(pid).is_none()
+                && std::fs::remove_file(e.path()).is_ok()
+            {
+                removed += 1;
+            }
+        }
+    }
+    removed
 }
 
 fn io(path: &Path, e: std::io::Error) -> Error {
@@ -143,12 +203,12 @@ pub fn claim_campaign(out: &Path, claim: &CampaignClaim) -> Result<()> {
 /// The folder's campaign claim, if it has one.
 pub fn read_campaign_claim(out: &Path) -> Result<Option<CampaignClaim>> {
     let path = campaign_claim_path(out);
-    match std::fs::read_to_string(&path) {
+    match super::digest::read_dataset_text(&path) {
         Ok(t) => serde_json::from_str(&t)
             .map(Some)
-            .map_err(|e| Error::Output(format!("{}: {e}", path.display()))),
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
-        Err(e) => Err(io(&path, e)),
+            .map_err(|e| Error::Damaged(format!("{}: {e}", path.display()))),
+        Err(e) if super::digest::is_not_found(&e) => Ok(None),
+        Err(e) => Err(e),
     }
 }
 
@@ -197,14 +257,14 @@ pub fn claim_block(out: &Path, b: u64, take_stale: bool) -> Result<BlockClaim> {
 
 /// The holder written in a claim file (None when it vanished, or is half-written).
 fn read_holder(path: &Path) -> Result<Option<Holder>> {
-    match std::fs::read_to_string(path) {
+    match super::digest::read_dataset_text(path) {
         Ok(t) => Ok(serde_json::from_str(&t).ok().or(Some(Holder {
             host: String::new(),
             pid: 0,
             start_ticks: 0,
         }))),
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
-        Err(e) => Err(io(path, e)),
+        Err(e) if super::digest::is_not_found(&e) => Ok(None),
+        Err(e) => Err(e),
     }
 }
 

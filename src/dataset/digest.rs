@@ -59,7 +59,12 @@ pub fn hex(b: &[u8]) -> String {
 
 /// (size, SHA-256 hex) of the file at `path`.
 pub fn file_digest(path: &Path) -> std::io::Result<(u64, String)> {
-    let mut f = std::fs::File::open(path)?;
+    let mut f = crate::sim::limits::open_regular(path).map_err(|r| match r {
+        crate::sim::limits::ReadRefusal::Io(e) => e,
+        crate::sim::limits::ReadRefusal::Refused(why) => {
+            std::io::Error::new(std::io::ErrorKind::InvalidInput, why)
+        }
+    })?;
     let mut h = Sha256::new();
     let mut buf = vec![0u8; 1 << 16];
     let mut n_total = 0u64;
@@ -72,4 +77,25 @@ pub fn file_digest(path: &Path) -> std::io::Result<(u64, String)> {
         n_total += n as u64;
     }
     Ok((n_total, hex(&h.finalize())))
+}
+
+/// The text of a dataset's JSON file (manifest, marker, claim), read as
+/// [`crate::sim::limits::read_text_file`] reads: a FIFO, a device or a huge file in a
+/// dataset is damage ([`Error::Damaged`]), never a blocked or unbounded read.
+pub fn read_dataset_text(path: &Path) -> crate::error::Result<String> {
+    use crate::sim::limits::{read_text_file, ReadRefusal};
+    read_text_file(path).map_err(|r| match r {
+        ReadRefusal::Io(source) => crate::error::Error::Io {
+            path: path.display().to_string(),
+            source,
+        },
+        ReadRefusal::Refused(why) => {
+            crate::error::Error::Damaged(format!("{}: {why}", path.display()))
+        }
+    })
+}
+
+/// Is this error of [`read_dataset_text`] "the file does not exist"?
+pub fn is_not_found(e: &crate::error::Error) -> bool {
+    matches!(e, crate::error::Error::Io { source, .. } if source.kind() == std::io::ErrorKind::NotFound)
 }

@@ -138,7 +138,12 @@ fn held_campaign(c: &CampaignIdentity, out: &Path) -> Result<String> {
             )));
         }
     }
-    if let Ok(text) = std::fs::read_to_string(&mpath) {
+    let text = match super::digest::read_dataset_text(&mpath) {
+        Ok(t) => Some(t),
+        Err(e) if super::digest::is_not_found(&e) => None,
+        Err(e) => return Err(e),
+    };
+    if let Some(text) = text {
         let m: serde_json::Value = serde_json::from_str(&text)
             .map_err(|e| Error::Output(format!("{}: {e}", mpath.display())))?;
         let hash = m["spec_sha256"].as_str().unwrap_or_default();

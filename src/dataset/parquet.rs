@@ -90,7 +90,8 @@ fn create_parent(path: &Path) -> Result<()> {
     Ok(())
 }
 
-/// Write `bytes` to `path` atomically (temporary sibling, fsync, rename).
+/// Write `bytes` to `path` atomically (temporary sibling, fsync, rename); on failure
+/// (a full device) the temporary file is removed.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     use std::io::Write;
     create_parent(path)?;
@@ -99,13 +100,19 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
         path: tmp.display().to_string(),
         source: e,
     };
-    let mut f = std::fs::File::create(&tmp).map_err(io)?;
-    f.write_all(bytes).map_err(io)?;
-    f.sync_all().map_err(io)?;
-    std::fs::rename(&tmp, path).map_err(|e| Error::Io {
-        path: path.display().to_string(),
-        source: e,
-    })
+    let written = (|| {
+        let mut f = std::fs::File::create(&tmp).map_err(io)?;
+        f.write_all(bytes).map_err(io)?;
+        f.sync_all().map_err(io)?;
+        std::fs::rename(&tmp, path).map_err(|e| Error::Io {
+            path: path.display().to_string(),
+            source: e,
+        })
+    })();
+    if written.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    written
 }
 
 /// Write `batches` (all of `schema`) to `path` atomically; returns the file's size
@@ -178,9 +185,12 @@ pub type KeyValues = Vec<(String, String)>;
 
 /// Read a Parquet file: its record batches and key-value metadata.
 pub fn read_parquet(path: &Path) -> Result<(Vec<RecordBatch>, KeyValues)> {
-    let file = std::fs::File::open(path).map_err(|e| Error::Io {
-        path: path.display().to_string(),
-        source: e,
+    let file = crate::sim::limits::open_regular(path).map_err(|r| match r {
+        crate::sim::limits::ReadRefusal::Io(e) => Error::Io {
+            path: path.display().to_string(),
+            source: e,
+        },
+        crate::sim::limits::ReadRefusal::Refused(why) => out_err(path, why),
     })?;
     let builder = ParquetRecordBatchReaderBuilder::try_new(file).map_err(|e| out_err(path, e))?;
     let kv = builder

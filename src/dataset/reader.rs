@@ -63,14 +63,22 @@ fn f64_at(a: &Float64Array, i: usize) -> f64 {
     }
 }
 
+/// A part holding run `r`, which its block does not have, or twice.
+fn run_index_damage(path: &Path, m: &BlockMarker, r: u64) -> Error {
+    Error::Damaged(format!(
+        "{}: run_index {r} outside its block {} (runs {}..{}) or repeated: a part of another block or dataset",
+        path.display(),
+        m.block,
+        m.first_run,
+        m.end_run
+    ))
+}
+
 impl Dataset {
     /// Open the dataset at `dir`: its manifest, campaign and committed markers.
     pub fn open(dir: &Path) -> Result<Self> {
         let mpath = dir.join("manifest.json");
-        let text = std::fs::read_to_string(&mpath).map_err(|e| Error::Io {
-            path: mpath.display().to_string(),
-            source: e,
-        })?;
+        let text = super::digest::read_dataset_text(&mpath)?;
         let manifest: serde_json::Value = serde_json::from_str(&text)
             .map_err(|e| Error::Output(format!("{}: {e}", mpath.display())))?;
         let n_blocks = manifest["spec_resolved"]["n_blocks"]
@@ -92,21 +100,27 @@ impl Dataset {
         self.markers.len() as u64 == self.n_blocks
     }
 
-    /// The committed parts of table `table` (`runs`, `psd`, `timeseries`), in block order.
-    fn parts(&self, table: &str) -> impl Iterator<Item = PathBuf> + '_ {
+    /// The committed parts of table `table` (`runs`, `psd`, `timeseries`), in block order,
+    /// each with its marker.
+    fn parts(&self, table: &str) -> impl Iterator<Item = (&BlockMarker, PathBuf)> + '_ {
         let prefix = format!("{table}/");
-        self.markers
-            .values()
-            .flat_map(|m| m.parts.iter())
-            .filter(move |p| p.starts_with(&prefix))
-            .map(|p| self.dir.join(p))
+        self.markers.values().flat_map(move |m| {
+            m.parts
+                .iter()
+                .filter(|p| p.starts_with(&prefix))
+                .map(move |p| (m, self.dir.join(p)))
+                .collect::<Vec<_>>()
+        })
     }
 
     /// Every committed run's summary by run index, with (mean, variance) of `channels`.
     pub fn runs(&self, channels: &[&str]) -> Result<BTreeMap<u64, RunSummary>> {
         let mut runs = BTreeMap::new();
-        for path in self.parts("runs") {
+        for (m, path) in self.parts("runs") {
             let (batches, _) = read_parquet(&path)?;
+            // Every run of the block exactly once, and nothing else (a part swapped for
+            // another block's, or duplicated, is refused whatever its marker says).
+            let mut seen = 0u64;
             for b in &batches {
                 let ri = col::<UInt64Array>(b, "run_index")?;
                 let ci = col::<UInt64Array>(b, "cell_index")?;
@@ -158,8 +172,21 @@ impl Dataset {
                         startup,
                         predicted,
                     };
-                    runs.insert(ri.value(i), summary);
+                    let r = ri.value(i);
+                    if !(m.first_run..m.end_run).contains(&r) || runs.insert(r, summary).is_some() {
+                        return Err(run_index_damage(&path, m, r));
+                    }
+                    seen += 1;
                 }
+            }
+            if seen != m.end_run.saturating_sub(m.first_run) {
+                return Err(Error::Damaged(format!(
+                    "{}: {seen} runs, its block {} has runs {}..{}",
+                    path.display(),
+                    m.block,
+                    m.first_run,
+                    m.end_run
+                )));
             }
         }
         Ok(runs)
@@ -168,13 +195,16 @@ impl Dataset {
     /// Every committed PSD of `channels` by (run index, channel), bins in frequency order.
     pub fn psds(&self, channels: &[&str]) -> Result<BTreeMap<(u64, String), Vec<f64>>> {
         let mut psd: BTreeMap<(u64, String), Vec<f64>> = BTreeMap::new();
-        for path in self.parts("psd") {
+        for (m, path) in self.parts("psd") {
             let (batches, _) = read_parquet(&path)?;
             for b in &batches {
                 let ri = col::<UInt64Array>(b, "run_index")?;
                 let ch = col::<StringArray>(b, "channel")?;
                 let p = col::<Float64Array>(b, "psd")?;
                 for i in 0..b.num_rows() {
+                    if !(m.first_run..m.end_run).contains(&ri.value(i)) {
+                        return Err(run_index_damage(&path, m, ri.value(i)));
+                    }
                     if !channels.contains(&ch.value(i)) {
                         continue;
                     }

@@ -133,7 +133,9 @@ impl Bins<'_> {
     }
 }
 
-/// Can the value be drawn on a log axis?
+/// Can the value be drawn on a log axis? Within 1e-300 … 1e300 only: an axis over
+/// subnormal or overflowing spans has no tick values that can be computed (plotters
+/// never finishes laying them out), so such values are left undrawn.
 pub(crate) fn positive(x: f64) -> bool {
-    x.is_finite() && x > 0.0
+    x.is_finite() && (1e-300..=1e300).contains(&x)
 }

@@ -171,8 +171,13 @@ impl InitialCondition {
     /// Read and parse an initial-condition file (an unreadable file is bad input: the
     /// user named it).
     pub fn read(path: &std::path::Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| bad(&path.display().to_string(), format!("cannot read: {e}")))?;
+        let text = super::limits::read_text_file(path).map_err(|e| {
+            let why = match e {
+                super::limits::ReadRefusal::Io(e) => format!("cannot read: {e}"),
+                super::limits::ReadRefusal::Refused(why) => why,
+            };
+            bad(&path.display().to_string(), why)
+        })?;
         Self::parse(&text, &path.display().to_string())
     }
 

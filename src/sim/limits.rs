@@ -108,3 +108,81 @@ pub fn check_recorded_samples(duration_s: f64, output_rate_hz: f64) -> Result<()
         ),
     ))
 }
+
+/// Largest text file read whole: a campaign spec, an initial condition, a dataset's
+/// manifest, marker or claim (16 MiB; the largest shipped file is a few kB).
+pub const MAX_TEXT_FILE_BYTES: u64 = 16 << 20;
+
+/// Why a file was not read.
+#[derive(Debug)]
+pub enum ReadRefusal {
+    /// Opening or reading it failed (the OS's error).
+    Io(std::io::Error),
+    /// It is not what may be read (not a regular file, too large, not UTF-8): why.
+    Refused(String),
+}
+
+/// Open `path` for reading only if it is a regular file: a FIFO, a device or a folder
+/// is refused without blocking or reading (a FIFO is opened non-blocking, so a missing
+/// writer cannot hang the open).
+pub fn open_regular(path: &std::path::Path) -> std::result::Result<std::fs::File, ReadRefusal> {
+    use std::os::unix::fs::OpenOptionsExt;
+    let f = std::fs::OpenOptions::new()
+        .read(true)
+        .custom_flags(libc::O_NONBLOCK)
+        .open(path)
+        .map_err(ReadRefusal::Io)?;
+    let meta = f.metadata().map_err(ReadRefusal::Io)?;
+    if !meta.is_file() {
+        let kind = if meta.is_dir() {
+            "a folder"
+        } else {
+            use std::os::unix::fs::FileTypeExt;
+            let t = meta.file_type();
+            if t.is_fifo() {
+                "a FIFO"
+            } else if t.is_char_device() || t.is_block_device() {
+                "a device"
+            } else if t.is_socket() {
+                "a socket"
+            } else {
+                "not a file"
+            }
+        };
+        return Err(ReadRefusal::Refused(format!(
+            "{kind}, not a regular file (only regular files are read)"
+        )));
+    }
+    Ok(f)
+}
+
+/// The text of the regular file `path`, at most [`MAX_TEXT_FILE_BYTES`] long.
+pub fn read_text_file(path: &std::path::Path) -> std::result::Result<String, ReadRefusal> {
+    use std::io::Read;
+    let f = open_regular(path)?;
+    let mut bytes = vec![];
+    f.take(MAX_TEXT_FILE_BYTES + 1)
+        .read_to_end(&mut bytes)
+        .map_err(ReadRefusal::Io)?;
+    if bytes.len() as u64 > MAX_TEXT_FILE_BYTES {
+        return Err(ReadRefusal::Refused(format!(
+            "larger than the {} MiB a text input may have",
+            MAX_TEXT_FILE_BYTES >> 20
+        )));
+    }
+    String::from_utf8(bytes).map_err(|_| ReadRefusal::Refused("not UTF-8 text".into()))
+}
+
+impl ReadRefusal {
+    /// As the library's error: an I/O failure as [`Error::Io`], a refusal as bad input
+    /// about `what` (the file).
+    pub fn into_error(self, path: &std::path::Path, what: &str) -> Error {
+        match self {
+            ReadRefusal::Io(source) => Error::Io {
+                path: path.display().to_string(),
+                source,
+            },
+            ReadRefusal::Refused(why) => Error::invalid(what, format!("{}: {why}", path.display())),
+        }
+    }
+}

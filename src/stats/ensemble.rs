@@ -258,12 +258,16 @@ pub fn compare(s: &CellSeries, reference: &Reference, welch: &Welch) -> CellVerd
 fn moment_checks(s: &CellSeries, reference: &Reference, r: &[f64]) -> Vec<Check> {
     let m = s.psds.len();
     let tol = reference.tol;
-    // 1. Variance ratio.
-    let (ms, ms_sd) = mean_sd(s.mean_squares);
-    let se_theory = (mean_square_variance(r, s.n_samples) / m as f64).sqrt();
+    // 1. Variance ratio, computed on the mean squares and autocovariance over the
+    // expected mean square: scale-free (at σ = 1e-100 the squares of the mean squares,
+    // behind their spread and the standard error, would underflow to zero).
     let want = reference.expected_mean_square.unwrap_or(r[0]);
-    let se = se_theory.max(ms_sd / (m as f64).sqrt()) / want;
-    let variance = check("variance_ratio", ms / want - 1.0, se, tol.variance);
+    let ratios: Vec<f64> = s.mean_squares.iter().map(|x| x / want).collect();
+    let (ratio, ratio_sd) = mean_sd(&ratios);
+    let r_scaled: Vec<f64> = r.iter().map(|x| x / want).collect();
+    let se_theory = (mean_square_variance(&r_scaled, s.n_samples) / m as f64).sqrt();
+    let se = se_theory.max(ratio_sd / (m as f64).sqrt());
+    let variance = check("variance_ratio", ratio - 1.0, se, tol.variance);
     // 2. Mean / σ: Var(mean) = (1/N²)[N R0 + 2Σ(N−k)R_k].
     let n = s.n_samples as f64;
     let mut vm = n * r[0];

@@ -220,8 +220,19 @@ fn campaign_race_two_processes_one_folder() {
             let b = s.spawn(|| spawn(QUICK, &ds));
             (a.join().unwrap(), b.join().unwrap())
         });
-        assert_eq!((a.status.code(), b.status.code()), (Some(0), Some(0)));
-        // Both may finish while the other still holds a block; a last resume completes.
+        // One may finish while the other still holds a block: it says so and exits 1
+        // (issue 30: blocks left uncommitted are no success); the last to finish sees
+        // every block committed.
+        let codes = [a.status.code(), b.status.code()];
+        assert!(codes.contains(&Some(0)), "{codes:?}");
+        for o in [&a, &b] {
+            if o.status.code() == Some(1) {
+                assert!(String::from_utf8_lossy(&o.stderr).contains("not committed"));
+            } else {
+                assert_eq!(o.status.code(), Some(0));
+            }
+        }
+        // A last resume completes.
         assert_eq!(run(QUICK, &ds, &["--resume"]).0, 0);
         assert!(content(&ds) == want, "race {i}: same campaign twice");
     }
@@ -239,7 +250,7 @@ fn campaign_stale_claims_are_recovered_on_resume() {
     let dead =
         serde_json::json!({"host": host, "pid": std::process::id(), "start_ticks": u64::MAX});
     std::fs::write(ds.join("_claims/block-000000.json"), dead.to_string()).unwrap();
-    let (code, out, _) = beaver(&[
+    let (code, out, err) = beaver(&[
         "run",
         QUICK,
         "--out",
@@ -247,8 +258,10 @@ fn campaign_stale_claims_are_recovered_on_resume() {
         "--shard",
         "0/2",
     ]);
-    assert_eq!(code, 0, "{out}");
+    // A block of this shard is left uncommitted: no success (issue 30), said so.
+    assert_eq!(code, 1, "{out}");
     assert!(out.contains("being run by another live process"), "{out}");
+    assert!(err.contains("not committed"), "{err}");
     assert!(!ds.join("_blocks/block-000000.json").exists());
     assert_eq!(run(QUICK, &ds, &["--resume"]).0, 0);
     assert!(ds.join("_blocks/block-000000.json").exists());

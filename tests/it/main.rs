@@ -11,6 +11,8 @@ mod departure;
 mod fdc_reference;
 mod generators;
 mod hostile;
+mod hostile_dataset;
+mod hostile_io;
 mod integrators;
 mod integrity;
 mod linear;

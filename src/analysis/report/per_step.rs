@@ -80,7 +80,7 @@ pub fn per_step_chart<DB: DrawingBackend>(
     let ys: Vec<f64> = rows
         .iter()
         .flat_map(|r| r.observed.into_iter().chain(r.predicted))
-        .filter(|y| y.is_finite() && *y > 0.0)
+        .filter(|y| crate::plot::positive(*y))
         .collect();
     let (x0, x1) = bounds(&xs, 1.0);
     let (y0, _) = bounds(&ys, 1.0);
