@@ -661,3 +661,74 @@ fn cell_of(
         run,
     }
 }
+
+/// Refuse, by their presence in the file (whatever their value, the default too), the
+/// keys that no cell would use: a trim key beside `initial` in the same table; the
+/// custom intensities, lengths and their convention when no cell has preset "custom";
+/// any other turbulence key when every cell has preset "none" (or in a table that sets
+/// it).
+pub(super) fn refuse_ignored_keys(written: &toml::Table, cells: &[Cell], file: &str) -> Result<()> {
+    const TRIM_KEYS: [&str; 5] = ["speed", "altitude", "flaps", "rpm", "gamma"];
+    const CUSTOM_KEYS: [&str; 7] = [
+        "sigma_u",
+        "sigma_v",
+        "sigma_w",
+        "length_u",
+        "length_v",
+        "length_w",
+        "length_convention",
+    ];
+    let table = |t: &toml::Table, name: &str| t.get(name).and_then(|v| v.as_table()).cloned();
+    // (prefix, operating_point, turbulence) of the base and of every [[cells]] table.
+    let mut tables = vec![(
+        String::new(),
+        table(written, "operating_point"),
+        table(written, "turbulence"),
+    )];
+    if let Some(list) = written.get("cells").and_then(|v| v.as_array()) {
+        for (i, c) in list.iter().enumerate() {
+            if let Some(c) = c.as_table() {
+                tables.push((
+                    format!("cells[{i}]."),
+                    table(c, "operating_point"),
+                    table(c, "turbulence"),
+                ));
+            }
+        }
+    }
+    let refuse = |key: String, why: &str| Err(spec_err(file, &key, why));
+    let any_custom = cells.iter().any(|c| c.turbulence == Preset::Custom);
+    let all_none = cells.iter().all(|c| c.turbulence == Preset::None);
+    for (prefix, op, tu) in &tables {
+        if let Some(op) = op.as_ref().filter(|op| op.contains_key("initial")) {
+            if let Some(k) = TRIM_KEYS.iter().find(|k| op.contains_key(**k)) {
+                return refuse(
+                    format!("{prefix}operating_point.{k}"),
+                    "is not used with operating_point.initial (the file gives the operating point); remove one of them",
+                );
+            }
+        }
+        let Some(tu) = tu else { continue };
+        if !any_custom {
+            if let Some(k) = CUSTOM_KEYS.iter().find(|k| tu.contains_key(**k)) {
+                return refuse(
+                    format!("{prefix}turbulence.{k}"),
+                    "is used only by turbulence preset \"custom\" and no cell has it (the preset's own values would apply); remove it or set preset = \"custom\"",
+                );
+            }
+        }
+        // A cell's own table setting preset "none" (the base section's keys may still
+        // apply to other cells).
+        let sets_none =
+            !prefix.is_empty() && tu.get("preset").and_then(|p| p.as_str()) == Some("none");
+        if all_none || sets_none {
+            if let Some(k) = tu.keys().find(|k| k.as_str() != "preset") {
+                return refuse(
+                    format!("{prefix}turbulence.{k}"),
+                    "has no effect under turbulence preset \"none\" (no turbulence is flown); remove it",
+                );
+            }
+        }
+    }
+    Ok(())
+}

@@ -96,6 +96,9 @@ impl Campaign {
         let spec: CampaignSpec = toml::from_str(raw)
             .map_err(|e| Error::Spec(format!("{file}: {}", e.to_string().trim_end())))?;
         let cells = expand::expand(&spec, file)?;
+        if let Ok(written) = toml::from_str::<toml::Table>(raw) {
+            expand::refuse_ignored_keys(&written, &cells, file)?;
+        }
         let c = &spec.campaign;
         let n_runs = (cells.len() as u64).checked_mul(c.replicates);
         if n_runs.is_none_or(|n| n > MAX_RUNS) {

@@ -134,6 +134,20 @@ type Columns = (Vec<String>, Vec<Vec<f64>>);
 fn read_parquet_columns(path: &Path, run_column: &str, columns: &[&str]) -> Result<Columns> {
     let (batches, _) = crate::dataset::parquet::read_parquet(path).map_err(|e| match e {
         Error::Io { source, .. } => bad(path, source),
+        Error::Output(m) if m.contains("Disabled feature at compile time: ") => {
+            let codec = m
+                .rsplit("Disabled feature at compile time: ")
+                .next()
+                .unwrap_or("")
+                .trim();
+            Error::invalid(
+                "FILE",
+                format!(
+                    "{}: compressed with {codec}, which this build does not read (it reads uncompressed, snappy, gzip, lz4 and brotli Parquet; zstd would need a C library: rewrite the file with one of those, e.g. polars' write_parquet(compression=\"lz4\"))",
+                    path.display()
+                ),
+            )
+        }
         Error::Output(m) => Error::invalid("FILE", format!("not a readable Parquet file: {m}")),
         other => other,
     })?;
@@ -212,7 +226,41 @@ macro_rules! with_numeric {
 /// The values of a numeric column as f64 (a null read as NaN, refused later with its
 /// record and sample).
 fn numeric_values(path: &Path, b: &RecordBatch, name: &str, out: &mut Vec<f64>) -> Result<()> {
-    let col = b.column_by_name(name).expect("column checked");
+    numeric_array(
+        path,
+        name,
+        b.column_by_name(name).expect("column checked"),
+        out,
+    )
+}
+
+/// [`numeric_values`] of one array: any integer or float type (Float16 too), plain or
+/// dictionary-encoded.
+fn numeric_array(path: &Path, name: &str, col: &dyn Array, out: &mut Vec<f64>) -> Result<()> {
+    use arrow_array::cast::AsArray;
+    if let Some(d) = col.as_any_dictionary_opt() {
+        let mut values = vec![];
+        numeric_array(path, name, d.values().as_ref(), &mut values)?;
+        let keys = d.normalized_keys();
+        out.extend((0..col.len()).map(|i| {
+            if col.is_null(i) {
+                f64::NAN
+            } else {
+                values.get(keys[i]).copied().unwrap_or(f64::NAN)
+            }
+        }));
+        return Ok(());
+    }
+    if let Some(a) = col.as_primitive_opt::<arrow_array::types::Float16Type>() {
+        out.extend((0..a.len()).map(|i| {
+            if a.is_null(i) {
+                f64::NAN
+            } else {
+                a.value(i).to_f64()
+            }
+        }));
+        return Ok(());
+    }
     with_numeric!(
         col,
         |a| {
@@ -238,12 +286,28 @@ fn numeric_values(path: &Path, b: &RecordBatch, name: &str, out: &mut Vec<f64>) 
 
 /// The run column's values as text: integers, floats or strings; no nulls.
 fn run_labels(path: &Path, b: &RecordBatch, name: &str, out: &mut Vec<String>) -> Result<()> {
-    let col = b.column_by_name(name).expect("column checked");
-    if col.null_count() > 0 {
+    run_labels_of(
+        path,
+        name,
+        b.column_by_name(name).expect("column checked"),
+        out,
+    )
+}
+
+/// [`run_labels`] of one array: strings or integers, plain or dictionary-encoded.
+fn run_labels_of(path: &Path, name: &str, col: &dyn Array, out: &mut Vec<String>) -> Result<()> {
+    use arrow_array::cast::AsArray;
+    if col.logical_null_count() > 0 {
         return Err(Error::invalid(
             "run column",
             format!("{}: '{name}' has empty values", path.display()),
         ));
+    }
+    if let Some(d) = col.as_any_dictionary_opt() {
+        let mut values = vec![];
+        run_labels_of(path, name, d.values().as_ref(), &mut values)?;
+        out.extend(d.normalized_keys().into_iter().map(|k| values[k].clone()));
+        return Ok(());
     }
     if let Some(s) = col.as_any().downcast_ref::<arrow_array::StringArray>() {
         out.extend((0..s.len()).map(|i| s.value(i).to_string()));

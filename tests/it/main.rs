@@ -12,6 +12,7 @@ mod fdc_reference;
 mod generators;
 mod hostile;
 mod hostile_dataset;
+mod hostile_inputs;
 mod hostile_io;
 mod integrators;
 mod integrity;
