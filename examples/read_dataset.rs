@@ -3,6 +3,7 @@
 //!
 //! `cargo run --release --example read_dataset -- out/quick`
 
+use beaver_mc::campaign::Campaign;
 use beaver_mc::dataset::reader::Dataset;
 use beaver_mc::sim::GUST_CHANNELS;
 use std::collections::BTreeMap;
@@ -11,11 +12,9 @@ fn main() -> Result<(), beaver_mc::Error> {
     let dir = std::env::args()
         .nth(1)
         .unwrap_or_else(|| "out/quick".into());
-    let ds = Dataset::open(dir.as_ref())?;
-    let c = beaver_mc::campaign::Campaign::from_manifest(
-        &ds.manifest,
-        &std::path::Path::new(&dir).join("manifest.json"),
-    )?;
+    let dir = std::path::PathBuf::from(dir);
+    let ds = Dataset::open(&dir)?;
+    let c = &Campaign::from_manifest(&ds.manifest, &dir.join("manifest.json"))?;
     println!(
         "{}: {}/{} blocks committed, {} cells",
         c.spec.campaign.name,

@@ -392,6 +392,34 @@ pub enum Damage {
     /// The marker records no checksums (written before they existed): only the parts'
     /// presence is checked.
     Unrecorded(u64),
+    /// Something in a table folder that is no part of this campaign (another name, a
+    /// part of a block the campaign does not have, a folder, a symbolic link): readers
+    /// of the folder would count it or fail on it, and nothing of beaver-mc removes it.
+    Stray {
+        /// The entry, relative to the dataset folder.
+        path: String,
+        /// What it is.
+        what: String,
+    },
+    /// A part, marker or claim that cannot be read as one (not a regular file, not
+    /// valid JSON, not a marker).
+    Unreadable {
+        /// The file, relative to the dataset folder (or as found).
+        path: String,
+        /// Why.
+        why: String,
+    },
+    /// A marker that disagrees with the dataset it is in: another campaign's spec, a
+    /// block number other than its file's, runs outside its block, rows or statuses
+    /// that do not add up, no checksums although made by this numerics version.
+    Forged {
+        /// The marker's file name.
+        marker: String,
+        /// What disagrees.
+        why: String,
+    },
+    /// The dataset's own records disagree (the manifest and `_campaign.json`).
+    Inconsistent(String),
     /// A part in a table folder that no marker names: not committed, yet counted by
     /// readers of the folder (resuming the campaign removes it when it redoes its block).
     Uncommitted(String),
@@ -412,6 +440,10 @@ impl std::fmt::Display for Damage {
             ),
             Damage::Unrecorded(b) => write!(f, "block {b}: its marker records no checksums (an older build); only presence checked"),
             Damage::Uncommitted(p) => write!(f, "{p}: a part no block's marker names (an interrupted write)"),
+            Damage::Stray { path, what } => write!(f, "{path}: {what} in a table folder that no block's marker names, not part of this campaign (remove it: readers of the folder would count it)"),
+            Damage::Unreadable { path, why } => write!(f, "{path}: unreadable: {why}"),
+            Damage::Forged { marker, why } => write!(f, "_blocks/{marker}: {why} (a marker of another dataset, or edited)"),
+            Damage::Inconsistent(why) => write!(f, "{why}"),
         }
     }
 }
@@ -490,6 +522,22 @@ impl Error {
 
     /// Shorthand for [`Error::Spec`]: `message` about `key` (none: the whole file) of
     /// the campaign file `file`.
+    /// A dataset whose file `path` cannot be read as what it must be (a FIFO, not a
+    /// marker, malformed JSON): [`Error::Damaged`] with one [`Damage::Unreadable`].
+    pub(crate) fn unreadable(path: &std::path::Path, why: impl Into<String>) -> Self {
+        Error::Damaged {
+            dir: path
+                .parent()
+                .map(|d| d.display().to_string())
+                .unwrap_or_default(),
+            problems: vec![Damage::Unreadable {
+                path: path.display().to_string(),
+                why: why.into(),
+            }],
+            blocks: 1,
+        }
+    }
+
     pub(crate) fn spec(file: &str, key: Option<&str>, message: impl Into<String>) -> Self {
         Error::Spec {
             file: file.to_string(),

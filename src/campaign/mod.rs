@@ -74,14 +74,17 @@ pub struct Campaign {
 impl Campaign {
     /// Read and expand a campaign file.
     pub fn load(path: &Path) -> Result<Self> {
-        let raw = std::fs::read_to_string(path).map_err(|e| match e.kind() {
-            // Bytes that are not text are bad input, not an I/O failure.
-            std::io::ErrorKind::InvalidData => Error::spec(
+        use crate::sim::limits::{read_text_file, ReadRefusal};
+        let raw = read_text_file(path).map_err(|e| match e {
+            // Bytes that are not text, a FIFO, a device or a huge file are bad input,
+            // not an I/O failure.
+            ReadRefusal::Refused(why) if why.contains("UTF-8") => Error::spec(
                 &path.display().to_string(),
                 None,
                 "not UTF-8 text (a campaign file is TOML)",
             ),
-            _ => Error::io(path, e),
+            ReadRefusal::Refused(why) => Error::spec(&path.display().to_string(), None, why),
+            ReadRefusal::Io(e) => Error::io(path, e),
         })?;
         Self::parse(&raw, &path.display().to_string())
     }
@@ -91,6 +94,9 @@ impl Campaign {
         let spec: CampaignSpec =
             toml::from_str(raw).map_err(|e| Error::spec(file, None, e.to_string().trim_end()))?;
         let cells = expand::expand(&spec, file)?;
+        if let Ok(written) = toml::from_str::<toml::Table>(raw) {
+            expand::refuse_ignored_keys(&written, &cells, file)?;
+        }
         let c = &spec.campaign;
         let n_runs = (cells.len() as u64).checked_mul(c.replicates);
         if n_runs.is_none_or(|n| n > MAX_RUNS) {

@@ -31,26 +31,64 @@ fn bad(path: &Path, why: impl std::fmt::Display) -> Error {
     Error::invalid("FILE", format!("{}: {why}", path.display()))
 }
 
-/// Parquet by the extension `.parquet`/`.pq` or the magic bytes `PAR1`, CSV otherwise.
+/// Parquet by the magic bytes `PAR1` (whatever the name) or the extension
+/// `.parquet`/`.pq`, CSV otherwise. Only a regular file is read (a FIFO or a device is
+/// refused before anything is read from it).
 fn format_of(path: &Path) -> Result<Format> {
+    use crate::sim::limits::{open_regular, ReadRefusal};
+    use std::io::Read;
+    let f = open_regular(path).map_err(|r| match r {
+        ReadRefusal::Io(e) => bad(path, e),
+        ReadRefusal::Refused(why) => bad(path, why),
+    })?;
+    let mut magic = Vec::with_capacity(4);
+    f.take(4)
+        .read_to_end(&mut magic)
+        .map_err(|e| bad(path, e))?;
+    if magic == b"PAR1" {
+        return Ok(Format::Parquet);
+    }
     let ext = path
         .extension()
         .and_then(|e| e.to_str())
         .map(str::to_ascii_lowercase);
-    match ext.as_deref() {
-        Some("parquet" | "pq") => return Ok(Format::Parquet),
-        Some("csv") => return Ok(Format::Csv),
-        _ => {}
-    }
-    use std::io::Read;
-    let mut magic = [0u8; 4];
-    let mut f = std::fs::File::open(path).map_err(|e| bad(path, e))?;
-    let n = f.read(&mut magic).map_err(|e| bad(path, e))?;
-    Ok(if n == 4 && &magic == b"PAR1" {
-        Format::Parquet
-    } else {
-        Format::Csv
+    Ok(match ext.as_deref() {
+        Some("parquet" | "pq") => Format::Parquet,
+        _ => Format::Csv,
     })
+}
+
+/// Longest CSV line read [bytes]: a line longer than this (a file of NUL bytes, a
+/// binary file) is refused as soon as it is seen, before it fills memory.
+pub const MAX_CSV_LINE_BYTES: usize = 1 << 20;
+
+/// A reader that fails once a line exceeds [`MAX_CSV_LINE_BYTES`].
+struct LineBound<R> {
+    inner: R,
+    since_newline: usize,
+}
+
+impl<R: std::io::Read> std::io::Read for LineBound<R> {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        let n = self.inner.read(buf)?;
+        for &b in &buf[..n] {
+            if b == b'\n' {
+                self.since_newline = 0;
+            } else {
+                self.since_newline += 1;
+                if self.since_newline > MAX_CSV_LINE_BYTES {
+                    return Err(std::io::Error::new(
+                        std::io::ErrorKind::InvalidData,
+                        format!(
+                            "a line longer than {} MiB: not a CSV table",
+                            MAX_CSV_LINE_BYTES >> 20
+                        ),
+                    ));
+                }
+            }
+        }
+        Ok(n)
+    }
 }
 
 /// Read `columns` of the file at `path`, split into records by `run_column`.
@@ -96,13 +134,21 @@ type Columns = (Vec<String>, Vec<Vec<f64>>);
 fn read_parquet_columns(path: &Path, run_column: &str, columns: &[&str]) -> Result<Columns> {
     let (batches, _) = crate::dataset::parquet::read_parquet(path).map_err(|e| match e {
         Error::Io { source, .. } => bad(path, source),
-        e @ (Error::Format { .. } | Error::Content { .. }) => Error::invalid(
-            "FILE",
-            format!(
-                "not a readable Parquet file: {}",
-                e.output_detail().unwrap_or_default()
-            ),
-        ),
+        e @ (Error::Format { .. } | Error::Content { .. }) => {
+            let m = e.output_detail().unwrap_or_default();
+            if let Some(codec) = m.rsplit("Disabled feature at compile time: ").next().filter(|_| m.contains("Disabled feature at compile time: ")) {
+                let codec = codec.trim();
+                Error::invalid(
+                    "FILE",
+                    format!(
+                        "{}: compressed with {codec}, which this build does not read (it reads uncompressed, snappy, gzip, lz4 and brotli Parquet; zstd would need a C library: rewrite the file with one of those, e.g. polars' write_parquet(compression=\"lz4\"))",
+                        path.display()
+                    ),
+                )
+            } else {
+                Error::invalid("FILE", format!("not a readable Parquet file: {m}"))
+            }
+        }
         other => other,
     })?;
     let names: Vec<String> = batches.first().map_or(vec![], |b| {
@@ -180,7 +226,41 @@ macro_rules! with_numeric {
 /// The values of a numeric column as f64 (a null read as NaN, refused later with its
 /// record and sample).
 fn numeric_values(path: &Path, b: &RecordBatch, name: &str, out: &mut Vec<f64>) -> Result<()> {
-    let col = b.column_by_name(name).expect("column checked");
+    numeric_array(
+        path,
+        name,
+        b.column_by_name(name).expect("column checked"),
+        out,
+    )
+}
+
+/// [`numeric_values`] of one array: any integer or float type (Float16 too), plain or
+/// dictionary-encoded.
+fn numeric_array(path: &Path, name: &str, col: &dyn Array, out: &mut Vec<f64>) -> Result<()> {
+    use arrow_array::cast::AsArray;
+    if let Some(d) = col.as_any_dictionary_opt() {
+        let mut values = vec![];
+        numeric_array(path, name, d.values().as_ref(), &mut values)?;
+        let keys = d.normalized_keys();
+        out.extend((0..col.len()).map(|i| {
+            if col.is_null(i) {
+                f64::NAN
+            } else {
+                values.get(keys[i]).copied().unwrap_or(f64::NAN)
+            }
+        }));
+        return Ok(());
+    }
+    if let Some(a) = col.as_primitive_opt::<arrow_array::types::Float16Type>() {
+        out.extend((0..a.len()).map(|i| {
+            if a.is_null(i) {
+                f64::NAN
+            } else {
+                a.value(i).to_f64()
+            }
+        }));
+        return Ok(());
+    }
     with_numeric!(
         col,
         |a| {
@@ -206,12 +286,28 @@ fn numeric_values(path: &Path, b: &RecordBatch, name: &str, out: &mut Vec<f64>) 
 
 /// The run column's values as text: integers, floats or strings; no nulls.
 fn run_labels(path: &Path, b: &RecordBatch, name: &str, out: &mut Vec<String>) -> Result<()> {
-    let col = b.column_by_name(name).expect("column checked");
-    if col.null_count() > 0 {
+    run_labels_of(
+        path,
+        name,
+        b.column_by_name(name).expect("column checked"),
+        out,
+    )
+}
+
+/// [`run_labels`] of one array: strings or integers, plain or dictionary-encoded.
+fn run_labels_of(path: &Path, name: &str, col: &dyn Array, out: &mut Vec<String>) -> Result<()> {
+    use arrow_array::cast::AsArray;
+    if col.logical_null_count() > 0 {
         return Err(Error::invalid(
             "run column",
             format!("{}: '{name}' has empty values", path.display()),
         ));
+    }
+    if let Some(d) = col.as_any_dictionary_opt() {
+        let mut values = vec![];
+        run_labels_of(path, name, d.values().as_ref(), &mut values)?;
+        out.extend(d.normalized_keys().into_iter().map(|k| values[k].clone()));
+        return Ok(());
     }
     if let Some(s) = col.as_any().downcast_ref::<arrow_array::StringArray>() {
         out.extend((0..s.len()).map(|i| s.value(i).to_string()));
@@ -239,17 +335,34 @@ fn run_labels(path: &Path, b: &RecordBatch, name: &str, out: &mut Vec<String>) -
 }
 
 fn read_csv_columns(path: &Path, run_column: &str, columns: &[&str]) -> Result<Columns> {
+    let file = crate::sim::limits::open_regular(path).map_err(|r| match r {
+        crate::sim::limits::ReadRefusal::Io(e) => bad(path, e),
+        crate::sim::limits::ReadRefusal::Refused(why) => bad(path, why),
+    })?;
     let mut rd = csv::ReaderBuilder::new()
         .trim(csv::Trim::All)
         .comment(Some(b'#'))
-        .from_path(path)
-        .map_err(|e| bad(path, e))?;
+        .from_reader(LineBound {
+            inner: std::io::BufReader::new(file),
+            since_newline: 0,
+        });
     let header: Vec<String> = rd
         .headers()
         .map_err(|e| bad(path, e))?
         .iter()
         .map(str::to_string)
         .collect();
+    for (i, h) in header.iter().enumerate() {
+        if header[..i].contains(h) {
+            return Err(Error::invalid(
+                "column",
+                format!(
+                    "{}: the header names column '{h}' twice (which one is meant?)",
+                    path.display()
+                ),
+            ));
+        }
+    }
     let find = |name: &str| {
         header
             .iter()

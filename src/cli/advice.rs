@@ -49,7 +49,7 @@ pub fn damage(d: &Damage) -> String {
             format!("{p}: still in _staging/ (an interrupted commit; {RESUME})")
         }
         Damage::Uncommitted(p) => {
-            format!("{p}: a part no block's marker names (an interrupted write; {RESUME})")
+            format!("{p}: a part no block's marker names (an interrupted write; {RESUME}, which replaces it)")
         }
         other => other.to_string(),
     }
