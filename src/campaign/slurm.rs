@@ -9,6 +9,9 @@
 //! refuses a dataset with uncommitted blocks, naming them, so a missing task shows there.
 
 use super::Campaign;
+/// Most CPUs per task a script asks for: the most worker threads `beaver-mc run` takes.
+pub const MAX_CPUS_PER_TASK: u32 = 1024;
+
 use crate::error::{Error, Result};
 use std::path::{Path, PathBuf};
 
@@ -176,8 +179,14 @@ fn check_options(o: &SlurmOptions, n_blocks: u64) -> Result<()> {
             ),
         ));
     }
-    if o.cpus_per_task == 0 {
-        return Err(Error::invalid("--cpus-per-task", "must be at least 1"));
+    if !(1..=MAX_CPUS_PER_TASK).contains(&o.cpus_per_task) {
+        return Err(Error::invalid(
+            "--cpus-per-task",
+            format!(
+                "must be within 1..={MAX_CPUS_PER_TASK} (the most threads a run takes), got {}",
+                o.cpus_per_task
+            ),
+        ));
     }
     if let Some(t) = &o.time {
         check_time(t)?;

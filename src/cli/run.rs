@@ -95,11 +95,18 @@ pub fn run_run(a: &RunArgs) -> Result<u8> {
             anyhow::bail!("invalid --threads: must be in 1..={MAX_THREADS}, got {n}");
         }
     }
-    let threads = a.threads.or_else(|| {
-        std::env::var("SLURM_CPUS_PER_TASK")
-            .ok()
-            .and_then(|s| s.parse().ok())
-    });
+    // Slurm's CPU count, when set, must be one (a value that is not is refused rather
+    // than silently replaced by every core of the node).
+    let slurm_cpus = match std::env::var("SLURM_CPUS_PER_TASK").ok().filter(|_| a.threads.is_none()) {
+        Some(s) => match s.trim().parse::<usize>() {
+            Ok(n) if (1..=MAX_THREADS).contains(&n) => Some(n),
+            _ => anyhow::bail!(
+                "invalid SLURM_CPUS_PER_TASK={s:?}: expected a whole number of CPUs in 1..={MAX_THREADS} (or --threads N)"
+            ),
+        },
+        None => None,
+    };
+    let threads = a.threads.or(slurm_cpus);
     if a.out.join("manifest.json").exists() && !a.resume && shard.count == 1 {
         anyhow::bail!(
             "{} already holds a dataset; pass --resume to run its uncommitted blocks (committed blocks are never re-run), or choose another --out",

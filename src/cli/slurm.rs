@@ -36,6 +36,11 @@ pub struct SlurmArgs {
     submit: bool,
 }
 
+/// `p` as one word of a POSIX shell: in single quotes, a quote inside as `'\''`.
+fn shell_quoted(p: &std::path::Path) -> String {
+    format!("'{}'", p.display().to_string().replace('\'', "'\\''"))
+}
+
 fn absolute(p: &std::path::Path) -> Result<PathBuf> {
     Ok(if p.is_absolute() {
         p.to_path_buf()
@@ -112,8 +117,8 @@ pub fn run_slurm(a: &SlurmArgs) -> Result<u8> {
     if !a.submit {
         outln!(
             "submit with:  jid=$(sbatch --parsable {}) && sbatch --dependency=afterany:$jid {}",
-            run_path.display(),
-            an_path.display()
+            shell_quoted(&run_path),
+            shell_quoted(&an_path)
         );
         return Ok(0);
     }

@@ -208,3 +208,55 @@ fn hostile_ignored_settings_refused_by_presence() {
     std::fs::remove_dir_all(&dir).unwrap();
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
+
+/// Cosmetic (slurm): --cpus-per-task beyond the threads a run takes, and a
+/// SLURM_CPUS_PER_TASK that is not a CPU count, are refused; the printed submit line
+/// quotes its paths.
+#[test]
+fn hostile_slurm_settings() {
+    use super::hostile_io::{bin, tiny_spec, OLOOP2};
+    let dir = tmp("slurm");
+    let spec = dir.join("tiny.toml");
+    std::fs::write(&spec, tiny_spec(1, OLOOP2)).unwrap();
+    let (spec, out) = (spec.to_str().unwrap(), dir.join("ab"));
+    let out = out.to_str().unwrap();
+    let mut failures = vec![];
+    failures.extend(
+        run(&[
+            "slurm",
+            spec,
+            "--out",
+            out,
+            "--tasks",
+            "2",
+            "--cpus-per-task",
+            "100000",
+        ])
+        .expect_refusal("--cpus-per-task 100000"),
+    );
+    for v in ["abc", "0"] {
+        let o = std::process::Command::new(bin())
+            .args(["run", spec, "--out", &format!("{out}-{v}"), "--quiet"])
+            .env("SLURM_CPUS_PER_TASK", v)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        if o.status.code() != Some(2) || err.lines().count() != 1 {
+            failures.push(format!(
+                "SLURM_CPUS_PER_TASK={v}: {:?} {err:?}",
+                o.status.code()
+            ));
+        }
+    }
+    let r = run(&["slurm", spec, "--out", out, "--tasks", "2"]);
+    let line = r
+        .stdout
+        .lines()
+        .find(|l| l.starts_with("submit with:"))
+        .unwrap_or("");
+    if !line.contains(&format!("'{out}/slurm/run.sbatch'")) {
+        failures.push(format!("submit line not quoted: {line:?} ({r:?})"));
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
