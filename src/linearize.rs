@@ -167,12 +167,6 @@ impl LinearModel {
             self.a[(states[i], states[j])]
         })
     }
-    /// Sub-matrix of B for the given states and inputs.
-    pub fn b_block(&self, states: &[usize], inputs: &[usize]) -> DMatrix<f64> {
-        DMatrix::from_fn(states.len(), inputs.len(), |i, j| {
-            self.b[(states[i], inputs[j])]
-        })
-    }
     /// Longitudinal and lateral modes of the decoupled 4×4 blocks.
     pub fn modes(&self) -> Vec<Mode> {
         let mut m = longitudinal_modes(&self.a_block(&LONG_STATES));

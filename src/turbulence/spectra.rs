@@ -42,12 +42,6 @@ pub fn phi_omega(p: &DrydenParams, axis: Axis, omega: f64, v_mps: f64) -> f64 {
     }
 }
 
-/// One-sided spatial PSD Φ(Ω) [(m/s)² per rad/m].
-pub fn phi_spatial(p: &DrydenParams, axis: Axis, big_omega: f64) -> f64 {
-    // Φ(Ω) = V Φ(ω = VΩ), independent of V.
-    phi_omega(p, axis, big_omega, 1.0)
-}
-
 /// One-sided temporal PSD per Hz: G(f) = 2π Φ(2πf) [(m/s)²/Hz].
 pub fn psd_per_hz(p: &DrydenParams, axis: Axis, f_hz: f64, v_mps: f64) -> f64 {
     2.0 * PI * phi_omega(p, axis, 2.0 * PI * f_hz, v_mps)

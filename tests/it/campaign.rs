@@ -539,3 +539,110 @@ fn campaign_files_shipped_are_valid() {
     }
     assert!(n >= 7, "{n} campaign files");
 }
+
+/// `campaign.warmup > 0`: the runs table's statistics and the PSD rows are those of the
+/// samples after the warm-up — ⌈warmup · rate⌉ = ⌈50.5⌉ = 51 skipped at 10 Hz — as the
+/// test recomputes them from the run itself (`simulate` of the campaign's own spec for
+/// that run: the population variance, as docs/dataset.md defines `_var`, and Welch of
+/// the remaining samples); `analyze` then judges the dataset on 250 samples per run.
+/// Defect tried: the warm-up rounded down (50 samples) in `Campaign::warmup_samples` —
+/// variances differ: FAIL. Not checked here: the start-up window's offset in the
+/// reference (a stationary start makes it the stationary level either way).
+#[test]
+fn oracle_val_warmup_skips_its_samples_in_rows_and_psd() {
+    use beaver_mc::dataset::parquet::{f64_column, read_parquet};
+    let text = r#"
+[campaign]
+name = "warm"
+seed = 5
+replicates = 4
+duration = 30.0
+output_rate = 10.0
+warmup = 5.05
+block_size = 2
+[campaign.psd]
+nperseg = 64
+channels = ["ug_mps", "wg_mps"]
+[turbulence]
+noise_dt = 0.02
+[integrator]
+method = "rk4"
+step = 0.02
+"#;
+    let c = Campaign::parse(text, "warm.toml").unwrap();
+    assert_eq!(c.warmup_samples(), 51);
+    let out = tmp("warmup");
+    crate::common::run_fresh(&c, &out);
+    let runs = crate::common::runs_table(&out);
+    let idx: Vec<u64> = runs
+        .iter()
+        .flat_map(|b| {
+            let a = b
+                .column_by_name("run_index")
+                .unwrap()
+                .as_any()
+                .downcast_ref::<arrow_array::UInt64Array>()
+                .unwrap()
+                .clone();
+            a.values().to_vec()
+        })
+        .collect();
+    let var = f64_column(&runs, "ug_mps_var").unwrap();
+    assert_eq!(idx.len(), 4);
+    let mut psd_parts: Vec<_> = std::fs::read_dir(out.join("psd"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    psd_parts.sort();
+    let psd: Vec<RecordBatch> = psd_parts
+        .iter()
+        .flat_map(|p| read_parquet(p).unwrap().0)
+        .collect();
+    let (pv, pch): (Vec<f64>, Vec<String>) = {
+        let v = f64_column(&psd, "psd").unwrap();
+        let ch = psd
+            .iter()
+            .flat_map(|b| {
+                let a = b
+                    .column_by_name("channel")
+                    .unwrap()
+                    .as_any()
+                    .downcast_ref::<arrow_array::StringArray>()
+                    .unwrap()
+                    .clone();
+                (0..a.len())
+                    .map(|i| a.value(i).to_string())
+                    .collect::<Vec<_>>()
+            })
+            .collect();
+        (v, ch)
+    };
+    let mut welch = beaver_mc::stats::Welch::new(c.welch_config()).unwrap();
+    let mut offset = 0;
+    for (k, &ri) in idx.iter().enumerate() {
+        let (_, _, spec) = c.run(ri);
+        let o = beaver_mc::sim::simulate(&spec).unwrap();
+        let x = &o.channel("ug_mps").unwrap()[51..];
+        assert_eq!(x.len(), 250, "30 s at 10 Hz, 301 samples, 51 skipped");
+        let n = x.len() as f64;
+        let m = x.iter().sum::<f64>() / n;
+        let want = x.iter().map(|v| (v - m) * (v - m)).sum::<f64>() / n;
+        assert!(
+            (var[k] - want).abs() <= 1e-12 * want,
+            "run {ri}: ug_mps_var {} vs {want} after the warm-up",
+            var[k]
+        );
+        for ch in ["ug_mps", "wg_mps"] {
+            let want = welch.psd(&o.channel(ch).unwrap()[51..], 10.0);
+            let got: Vec<f64> = pv[offset..offset + want.len()].to_vec();
+            assert!(pch[offset..offset + want.len()].iter().all(|c| c == ch));
+            assert_eq!(got, want, "run {ri} {ch}: PSD after the warm-up");
+            offset += want.len();
+        }
+    }
+    assert_eq!(offset, pv.len());
+    let a = beaver_mc::analysis::analyze(&out, &Default::default()).unwrap();
+    let judged = a.results.iter().filter(|r| r.verdict.is_some()).count();
+    assert!(judged >= 2, "{judged} verdicts");
+    std::fs::remove_dir_all(out).unwrap();
+}
