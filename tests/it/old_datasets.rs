@@ -2,8 +2,9 @@
 //! written by the build of 2026-12-16 (commit 36263b4), before the manifest recorded the
 //! cells' run specs (`spec_resolved.cell_runs`); `release-0.1.0.analysis.json` is that
 //! build's `analyze --json` of it. Today's library must verify it intact and analyse it
-//! to the very same JSON — every verdict, statistic and theory value — through the
-//! reader's path for manifests without run specs.
+//! to the same JSON — every verdict, check, count and name exactly, every statistic and
+//! theory value to rounding (`same`) — through the reader's path for manifests without
+//! run specs.
 
 use std::path::{Path, PathBuf};
 
@@ -35,10 +36,46 @@ fn old_dataset_of_release_0_1_0_analyses_to_its_verdicts() {
         .count();
     assert!(judged >= 6, "{judged} judged results in the golden");
     assert_eq!(now["pass"], then["pass"]);
-    assert_eq!(
-        now, then,
-        "today's analysis of the 0.1.0 dataset differs from 0.1.0's own"
+    let mut diffs = vec![];
+    same(&now, &then, "", &mut diffs);
+    assert!(
+        diffs.is_empty(),
+        "today's analysis of the 0.1.0 dataset differs from 0.1.0's own: {diffs:#?}"
     );
+}
+
+/// `a` and `b` are the same JSON: every key, string, flag and count equal, every other
+/// number within 1e-12 relative. (Issue 30 item 13 computes the variance-ratio check on
+/// normalised values, so that it is scale-free: its value, SE and limit move by a few
+/// ulps, ≤ 4e-16 relative here; 1e-12 is the rounding bound of a re-ordered sum of the
+/// ≤ 10⁴ terms of these statistics, n·ε ≈ 2e-12, not a tuned figure. A reader that mixes
+/// up cells, runs or channels moves them by far more.)
+fn same(a: &serde_json::Value, b: &serde_json::Value, at: &str, diffs: &mut Vec<String>) {
+    use serde_json::Value;
+    match (a, b) {
+        (Value::Object(x), Value::Object(y)) => {
+            let keys: std::collections::BTreeSet<_> = x.keys().chain(y.keys()).collect();
+            for k in keys {
+                match (x.get(k), y.get(k)) {
+                    (Some(u), Some(v)) => same(u, v, &format!("{at}.{k}"), diffs),
+                    _ => diffs.push(format!("{at}.{k}: present on one side only")),
+                }
+            }
+        }
+        (Value::Array(x), Value::Array(y)) if x.len() == y.len() => {
+            for (i, (u, v)) in x.iter().zip(y).enumerate() {
+                same(u, v, &format!("{at}[{i}]"), diffs);
+            }
+        }
+        (Value::Number(x), Value::Number(y)) if x.is_f64() || y.is_f64() => {
+            let (u, v) = (x.as_f64().unwrap(), y.as_f64().unwrap());
+            if (u - v).abs() > 1e-12 * u.abs().max(v.abs()) {
+                diffs.push(format!("{at}: {u} vs {v}"));
+            }
+        }
+        _ if a == b => {}
+        _ => diffs.push(format!("{at}: {a} vs {b}")),
+    }
 }
 
 /// The campaign a new manifest records (cells and run specs as resolved) is the campaign
