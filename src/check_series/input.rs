@@ -58,7 +58,7 @@ fn format_of(path: &Path) -> Result<Format> {
     })
 }
 
-/// Longest CSV line read [bytes]: a line longer than this (a file of NUL bytes, a
+/// Longest CSV line read \[bytes\]: a line longer than this (a file of NUL bytes, a
 /// binary file) is refused as soon as it is seen, before it fills memory.
 pub const MAX_CSV_LINE_BYTES: usize = 1 << 20;
 

@@ -81,7 +81,7 @@ pub fn file_digest(path: &Path) -> std::io::Result<(u64, String)> {
 
 /// The text of a dataset's JSON file (manifest, marker, claim), read as
 /// [`crate::sim::limits::read_text_file`] reads: a FIFO, a device or a huge file in a
-/// dataset is damage ([`Error::Damaged`]), never a blocked or unbounded read.
+/// dataset is damage ([`crate::error::Error::Damaged`]), never a blocked or unbounded read.
 pub fn read_dataset_text(path: &Path) -> crate::error::Result<String> {
     use crate::sim::limits::{read_text_file, ReadRefusal};
     read_text_file(path).map_err(|r| match r {
