@@ -138,14 +138,18 @@ impl Campaign {
                 }
             }
         }
-        let sha256 = hex(&Sha256::digest(raw.as_bytes()));
-        Ok(Campaign {
+        Ok(Campaign::assemble(file, raw, spec, cells))
+    }
+
+    /// The campaign of `raw` (its hash computed) with its parsed spec and cells.
+    fn assemble(file: &str, raw: &str, spec: CampaignSpec, cells: Vec<Cell>) -> Campaign {
+        Campaign {
             file: file.to_string(),
             raw: raw.to_string(),
-            sha256,
+            sha256: hex(&Sha256::digest(raw.as_bytes())),
             spec,
             cells,
-        })
+        }
     }
 
     /// The trim of every cell, or an error naming the first cell that cannot be trimmed

@@ -8,7 +8,6 @@ use super::Campaign;
 use crate::dataset::manifest::CampaignIdentity;
 use crate::dataset::schema::{BlockContext, CellColumn, CellValues};
 use crate::error::{Error, Result};
-use sha2::{Digest, Sha256};
 use std::path::Path;
 
 impl Campaign {
@@ -160,16 +159,10 @@ impl Campaign {
             }
             cell.run = run;
         }
-        let sha256 = super::hex(&Sha256::digest(raw.as_bytes()));
-        if manifest["spec_sha256"].as_str() != Some(sha256.as_str()) {
+        let c = Campaign::assemble(file, raw, spec, cells);
+        if manifest["spec_sha256"].as_str() != Some(c.sha256.as_str()) {
             return Err(bad("spec_sha256 is not the hash of spec_as_given"));
         }
-        Ok(Campaign {
-            file: file.to_string(),
-            raw: raw.to_string(),
-            sha256,
-            spec,
-            cells,
-        })
+        Ok(c)
     }
 }
