@@ -86,6 +86,31 @@ pub struct TrimPoint {
     pub warnings: Vec<String>,
 }
 
+impl TrimPoint {
+    /// The trim as `beaver-mc trim --json` prints it (and the Python package's
+    /// `to_dict()`): the state and input vectors with their names, each value by name,
+    /// the residual, iterations and warnings.
+    pub fn to_json(&self) -> serde_json::Value {
+        use crate::model::{INPUT_NAMES, STATE_NAMES};
+        let (x, u) = (self.x.to_vector(), self.u.to_vector());
+        serde_json::json!({
+            "x": x.as_slice(),
+            "u": u.as_slice(),
+            "x_names": STATE_NAMES,
+            "u_names": INPUT_NAMES,
+            "v": self.x.v_mps, "h": self.x.h_m, "psi": self.x.psi_rad,
+            "alpha": self.x.alpha_rad, "beta": self.x.beta_rad, "theta": self.x.theta_rad, "phi": self.x.phi_rad,
+            "p": self.x.p_radps, "q": self.x.q_radps, "r": self.x.r_radps,
+            "gamma": self.gamma_rad,
+            "de": self.u.de_rad, "da": self.u.da_rad, "dr": self.u.dr_rad, "df": self.u.df_rad,
+            "n": self.u.n_rpm, "pz": self.u.pz_inhg,
+            "residual": self.residual,
+            "iterations": self.iterations,
+            "warnings": self.warnings,
+        })
+    }
+}
+
 fn validate(spec: &TrimSpec) -> Result<()> {
     let v = require_finite("speed", spec.v_mps)?;
     if v <= 0.0 {

@@ -39,7 +39,7 @@ use crate::stats::response::{is_response_channel, THEORY_CHANNELS};
 use crate::turbulence::DrydenParams;
 use crate::welch::{Welch, WelchConfig};
 use judge::{judge_cell, CellRuns};
-pub use stats_table::write_stats;
+pub use stats_table::{stats_tables, write_stats};
 use std::collections::BTreeMap;
 use std::path::Path;
 

@@ -5,27 +5,39 @@
 use crate::analysis::Analysis;
 use crate::dataset::table::{Col, Table};
 use crate::error::Result;
+use arrow_array::RecordBatch;
+use arrow_schema::SchemaRef;
 use std::path::Path;
 
-/// Write `verdicts.parquet` (one row per cell × channel × check) and
-/// `ensemble_psd.parquet` (cell, channel, frequency, mean PSD, band, theory) into
-/// `stats_dir` (a dataset's `stats/`, or `--stats-out`), and `departures.parquet`.
+/// The `stats/` tables of `a` in memory, as `(file stem, schema, batch)`:
+/// `verdicts` (one row per cell × channel × check), `ensemble_psd` (cell, channel,
+/// frequency, mean PSD, band, theory) and `departures` (what [`write_stats`] writes;
+/// the Python package hands them over as Arrow).
+pub fn stats_tables(a: &Analysis) -> Result<Vec<(&'static str, SchemaRef, RecordBatch)>> {
+    let mut out = vec![];
+    for (name, table) in [
+        ("verdicts", verdicts_table(a)),
+        ("ensemble_psd", ensemble_psd_table(a)),
+        ("departures", departures_table(a)),
+    ] {
+        let (schema, batch) = table.batch()?;
+        out.push((name, schema, batch));
+    }
+    Ok(out)
+}
+
+/// Write `verdicts.parquet`, `ensemble_psd.parquet` and `departures.parquet`
+/// ([`stats_tables`]) into `stats_dir` (a dataset's `stats/`, or `--stats-out`).
 pub fn write_stats(stats_dir: &Path, a: &Analysis) -> Result<()> {
-    let (schema, batch) = verdicts_table(a).batch()?;
-    crate::dataset::parquet::write_batches(
-        &stats_dir.join("verdicts.parquet"),
-        schema,
-        &[batch],
-        &[],
-    )?;
-    let (schema, batch) = ensemble_psd_table(a).batch()?;
-    crate::dataset::parquet::write_batches(
-        &stats_dir.join("ensemble_psd.parquet"),
-        schema,
-        &[batch],
-        &[],
-    )?;
-    write_departures(stats_dir, a)
+    for (name, schema, batch) in stats_tables(a)? {
+        crate::dataset::parquet::write_batches(
+            &stats_dir.join(format!("{name}.parquet")),
+            schema,
+            &[batch],
+            &[],
+        )?;
+    }
+    Ok(())
 }
 
 /// The columns of `verdicts.parquet`, a row at a time.
@@ -161,7 +173,7 @@ fn ensemble_psd_table(a: &Analysis) -> Table {
 
 /// `departures.parquet`: each nonlinear cell's departure from its linear twin per
 /// response channel ([`crate::analysis::departure`]; no rows without twins).
-fn write_departures(stats_dir: &Path, a: &Analysis) -> Result<()> {
+fn departures_table(a: &Analysis) -> Table {
     let d = &a.departures;
     let f = |g: fn(&crate::analysis::departure::Departure) -> f64| d.iter().map(g).collect();
     let mut t = Table::default();
@@ -207,12 +219,5 @@ fn write_departures(stats_dir: &Path, a: &Analysis) -> Result<()> {
                 .collect(),
         ),
     );
-    let (schema, batch) = t.batch()?;
-    crate::dataset::parquet::write_batches(
-        &stats_dir.join("departures.parquet"),
-        schema,
-        &[batch],
-        &[],
-    )?;
-    Ok(())
+    t
 }

@@ -151,6 +151,28 @@ fn read_parquet_columns(path: &Path, run_column: &str, columns: &[&str]) -> Resu
         }
         other => other,
     })?;
+    columns_of_batches(path, &batches, run_column, columns)
+}
+
+/// The records of a table already in memory (`source` names it in errors): `columns`
+/// split by `run_column`, as [`read_records`] splits a file's (the Python package's
+/// Arrow and polars tables).
+pub fn records_from_batches(
+    source: &Path,
+    batches: &[RecordBatch],
+    run_column: &str,
+    columns: &[&str],
+) -> Result<Records> {
+    let (runs, values) = columns_of_batches(source, batches, run_column, columns)?;
+    Ok(split_by_run(&runs, &values))
+}
+
+fn columns_of_batches(
+    path: &Path,
+    batches: &[RecordBatch],
+    run_column: &str,
+    columns: &[&str],
+) -> Result<Columns> {
     let names: Vec<String> = batches.first().map_or(vec![], |b| {
         b.schema()
             .fields()
@@ -172,7 +194,7 @@ fn read_parquet_columns(path: &Path, run_column: &str, columns: &[&str]) -> Resu
     columns.iter().try_for_each(|c| require(c))?;
     let mut runs = vec![];
     let mut values = vec![vec![]; columns.len()];
-    for b in &batches {
+    for b in batches {
         run_labels(path, b, run_column, &mut runs)?;
         for (c, out) in columns.iter().zip(values.iter_mut()) {
             numeric_values(path, b, c, out)?;

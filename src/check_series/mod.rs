@@ -26,7 +26,7 @@ use crate::turbulence::{von_karman, Axis, DrydenParams, LengthConvention};
 use crate::welch::{Welch, WelchConfig};
 use std::path::Path;
 
-pub use input::{read_records, Records};
+pub use input::{read_records, records_from_batches, Records};
 
 /// The spectrum the records are judged against (Dryden, or von Kármán:
 /// docs/turbulence-von-karman.md).
@@ -309,24 +309,41 @@ pub fn check_records(
     specs: &[SeriesSpec],
     opts: &CheckOptions,
 ) -> Result<SeriesCheck> {
+    check_borrowed(&records.runs, &records.series, specs, opts)
+}
+
+/// Judge records held elsewhere, without copying them: `series[i][k]` is run `k`'s
+/// record of `specs[i]`, `runs[k]` its name (the Python package passes numpy buffers).
+/// The same verdicts and numbers as [`check_records`] of the same values.
+pub fn check_slices(
+    runs: &[String],
+    series: &[Vec<&[f64]>],
+    specs: &[SeriesSpec],
+    opts: &CheckOptions,
+) -> Result<SeriesCheck> {
+    check_borrowed(runs, series, specs, opts)
+}
+
+fn check_borrowed<S: AsRef<[f64]>>(
+    runs: &[String],
+    all_series: &[Vec<S>],
+    specs: &[SeriesSpec],
+    opts: &CheckOptions,
+) -> Result<SeriesCheck> {
     let (cfg, model) = opts.validate()?;
     if specs.is_empty() {
         return Err(Error::invalid("column", "no column to check"));
     }
-    if records.series.len() != specs.len() {
+    if all_series.len() != specs.len() {
         return Err(Error::invalid(
             "records",
-            format!(
-                "{} series for {} columns",
-                records.series.len(),
-                specs.len()
-            ),
+            format!("{} series for {} columns", all_series.len(), specs.len()),
         ));
     }
     let mut welch = Welch::new(cfg)?;
     let mut results = vec![];
-    for (spec, series) in specs.iter().zip(&records.series) {
-        let n = validate_records(spec, &records.runs, series, &cfg)?;
+    for (spec, series) in specs.iter().zip(all_series) {
+        let n = validate_records(spec, runs, series, &cfg)?;
         results.push(judge_series(spec, series, n, opts, model, &mut welch)?);
     }
     Ok(SeriesCheck {
@@ -345,10 +362,10 @@ pub fn check_records(
 /// At least 2 records, all of one length, at least one segment long, finite samples.
 /// Returns the length. Records of different lengths are refused rather than cut to the
 /// shortest: a short record usually means a run that stopped, not one to judge.
-fn validate_records(
+fn validate_records<S: AsRef<[f64]>>(
     spec: &SeriesSpec,
     runs: &[String],
-    series: &[Vec<f64>],
+    series: &[S],
     cfg: &WelchConfig,
 ) -> Result<usize> {
     let col = &spec.column;
@@ -361,15 +378,29 @@ fn validate_records(
             ),
         ));
     }
-    let n = series[0].len();
-    if let Some((i, s)) = series.iter().enumerate().find(|(_, s)| s.len() != n) {
+    if series.len() != runs.len() {
+        return Err(Error::invalid(
+            "records",
+            format!(
+                "column '{col}': {} records for {} run names",
+                series.len(),
+                runs.len()
+            ),
+        ));
+    }
+    let n = series[0].as_ref().len();
+    if let Some((i, s)) = series
+        .iter()
+        .enumerate()
+        .find(|(_, s)| s.as_ref().len() != n)
+    {
         return Err(Error::invalid(
             "records",
             format!(
                 "column '{col}': records of different lengths (run {} has {n} samples, run {} has {}); cut them to a common length first",
                 runs[0],
                 runs[i],
-                s.len()
+                s.as_ref().len()
             ),
         ));
     }
@@ -381,6 +412,7 @@ fn validate_records(
         });
     }
     for (i, s) in series.iter().enumerate() {
+        let s = s.as_ref();
         if let Some(k) = s.iter().position(|x| !x.is_finite()) {
             return Err(Error::invalid(
                 "records",
@@ -396,9 +428,9 @@ fn validate_records(
 
 /// One series against its theory (the BandLimited branch of analysis::judge::judge_gust,
 /// without the start-up test).
-fn judge_series(
+fn judge_series<S: AsRef<[f64]>>(
     spec: &SeriesSpec,
-    series: &[Vec<f64>],
+    series: &[S],
     n: usize,
     opts: &CheckOptions,
     model: (SampledModel, f64, usize),
@@ -421,12 +453,18 @@ fn judge_series(
         spectrum_theory(opts.spectrum, &params, spec.axis, v, model, lags, &freqs)?;
     let expected = welch.expected(&r, opts.fs_hz)?;
     let nf = n as f64;
-    let means: Vec<f64> = series.iter().map(|s| s.iter().sum::<f64>() / nf).collect();
+    let means: Vec<f64> = series
+        .iter()
+        .map(|s| s.as_ref().iter().sum::<f64>() / nf)
+        .collect();
     let mean_squares: Vec<f64> = series
         .iter()
-        .map(|s| s.iter().map(|x| x * x).sum::<f64>() / nf)
+        .map(|s| s.as_ref().iter().map(|x| x * x).sum::<f64>() / nf)
         .collect();
-    let psds: Vec<Vec<f64>> = series.iter().map(|s| welch.psd(s, opts.fs_hz)).collect();
+    let psds: Vec<Vec<f64>> = series
+        .iter()
+        .map(|s| welch.psd(s.as_ref(), opts.fs_hz))
+        .collect();
     let cs = CellSeries {
         means: &means,
         mean_squares: &mean_squares,

@@ -1,6 +1,7 @@
 //! Operating-point flags shared by `trim`, `linearize` and `simulate`.
 
-use beaver_mc::trim::{TrimSpec, Vertical};
+use beaver_mc::sim::OpSettings;
+use beaver_mc::trim::TrimSpec;
 use clap::Args;
 
 /// Operating point (SI units and radians; engine speed in RPM, manifold pressure in inHg).
@@ -36,20 +37,23 @@ pub struct OpPoint {
 }
 
 impl OpPoint {
-    /// The library's trim request.
-    pub fn spec(&self) -> TrimSpec {
-        TrimSpec {
-            v_mps: self.speed,
-            h_m: self.altitude,
-            psi_rad: self.heading,
-            df_rad: self.flaps,
-            n_rpm: self.rpm,
-            vertical: match (self.gamma, self.pz) {
-                (_, Some(pz)) => Vertical::Pz(pz),
-                (g, None) => Vertical::Gamma(g.unwrap_or(0.0)),
-            },
-            turn_rate_radps: self.turn_rate,
+    /// The library's operating-point settings from the flags.
+    pub fn settings(&self) -> OpSettings {
+        OpSettings {
+            speed: self.speed,
+            altitude: self.altitude,
+            gamma: self.gamma,
+            pz: self.pz,
+            flaps: self.flaps,
+            rpm: self.rpm,
+            heading: self.heading,
+            turn_rate: self.turn_rate,
             zero_sideslip: self.zero_sideslip,
         }
+    }
+
+    /// The trim request of the flags.
+    pub fn spec(&self) -> TrimSpec {
+        self.settings().spec()
     }
 }

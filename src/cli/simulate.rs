@@ -3,13 +3,9 @@
 use super::oppoint::OpPoint;
 use anyhow::{Context, Result};
 use beaver_mc::dataset::write_run;
-use beaver_mc::integrate::{Method, MinStepPolicy, Settings, METHODS_HELP};
-use beaver_mc::names::Named;
-use beaver_mc::sim::{
-    simulate, ControlInput, DiscreteGust, FilterVariant, NoiseMode, RunBuilder, RunSpec,
-    StartSetting, TurbulenceRequest,
-};
-use beaver_mc::turbulence::{Axis, LengthConvention, Preset};
+use beaver_mc::integrate::METHODS_HELP;
+use beaver_mc::sim::{simulate, RunSpec, SimSettings};
+use beaver_mc::turbulence::Axis;
 use clap::Args;
 use std::path::PathBuf;
 
@@ -150,75 +146,44 @@ const OP_FLAGS: [&str; 9] = [
     "zero_sideslip",
 ];
 
-fn parse<T: std::str::FromStr<Err = beaver_mc::Error>>(s: &str) -> Result<T> {
-    Ok(s.parse::<T>()?)
+/// The library's run settings from the flags (the same as the Python package's
+/// `simulate(**settings)` makes).
+pub fn settings(a: &SimArgs) -> SimSettings {
+    let mut s = SimSettings::default();
+    s.op = a.op.settings();
+    s.duration = a.duration;
+    s.integrator = a.integrator.clone();
+    s.rtol = a.rtol;
+    s.atol = a.atol;
+    s.min_step = a.min_step;
+    s.max_step = a.max_step;
+    s.step = a.step;
+    s.initial_step = a.initial_step;
+    s.min_step_policy = a.min_step_policy.clone();
+    s.turbulence = a.turbulence.clone();
+    s.sigma_mps = [a.sigma_u, a.sigma_v, a.sigma_w];
+    s.length_m = [a.length_u, a.length_v, a.length_w];
+    s.length_convention = a.length_convention.clone();
+    s.filter = a.filter.clone();
+    s.noise = a.noise.clone();
+    s.noise_dt = a.noise_dt;
+    s.spectrum = a.spectrum.clone();
+    s.rotational = a.rotational;
+    s.start = a.start.clone();
+    s.seed = a.seed;
+    s.replicate = a.replicate;
+    s.inputs = a.inputs.clone();
+    s.gusts = a.gusts.clone();
+    s.output_rate = a.output_rate;
+    s.fix = a.fix.clone();
+    s.initial = a.initial.clone();
+    s.model = a.model.clone();
+    s
 }
 
 /// Build the library's run spec from the flags.
 pub fn run_spec(a: &SimArgs) -> Result<RunSpec> {
-    let method: Method = parse(&a.integrator)?;
-    let policy = MinStepPolicy::from_name("min-step-policy", &a.min_step_policy)?;
-    let integrator = Settings {
-        method,
-        step: a.step,
-        rtol: a.rtol,
-        atol: a.atol,
-        min_step: a.min_step,
-        max_step: a.max_step,
-        initial_step: a.initial_step,
-        min_step_policy: policy,
-    };
-    let initial = a
-        .initial
-        .as_deref()
-        .map(beaver_mc::sim::InitialCondition::read)
-        .transpose()?;
-    let convention = LengthConvention::from_name("length-convention", &a.length_convention)?;
-    let preset = Preset::from_name("turbulence", &a.turbulence)?;
-    let request = TurbulenceRequest {
-        preset,
-        sigma_mps: [a.sigma_u, a.sigma_v, a.sigma_w],
-        length_m: [a.length_u, a.length_v, a.length_w],
-        convention,
-        spectrum: parse::<beaver_mc::sim::Spectrum>(&a.spectrum)?,
-        filter: parse::<FilterVariant>(&a.filter)?,
-        noise: parse::<NoiseMode>(&a.noise)?,
-        noise_dt_s: a.noise_dt,
-        start: parse::<StartSetting>(&a.start)?,
-        rotational: a.rotational,
-    };
-    let altitude = initial.map_or(a.op.altitude, |ic| ic.x[11]);
-    let turbulence = request.resolve(altitude, a.step.is_some())?;
-    let inputs = a
-        .inputs
-        .iter()
-        .map(|s| parse::<ControlInput>(s))
-        .collect::<Result<Vec<_>>>()?;
-    let gusts = a
-        .gusts
-        .iter()
-        .map(|s| parse::<DiscreteGust>(s))
-        .collect::<Result<Vec<_>>>()?;
-    let fixed = a
-        .fix
-        .as_deref()
-        .map(|s| beaver_mc::fixed::FixedStates::parse_list("fix", s))
-        .transpose()?
-        .unwrap_or_default();
-    Ok(RunBuilder::new()
-        .trim(initial.map_or_else(|| a.op.spec(), |ic| ic.trim_spec()))
-        .duration_s(a.duration)
-        .output_rate_hz(a.output_rate)
-        .integrator(integrator)
-        .turbulence(turbulence)
-        .inputs(inputs)
-        .gusts(gusts)
-        .seed(a.seed)
-        .replicate(a.replicate)
-        .fix_states(fixed)
-        .model(parse::<beaver_mc::sim::ModelKind>(&a.model)?)
-        .initial(initial)
-        .build()?)
+    Ok(settings(a).run_spec()?)
 }
 
 /// Run `simulate`.

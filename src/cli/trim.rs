@@ -35,26 +35,6 @@ pub struct LinArgs {
     fix: Option<String>,
 }
 
-fn trim_json(t: &TrimPoint) -> serde_json::Value {
-    let x = t.x.to_vector();
-    let u = t.u.to_vector();
-    json!({
-        "x": x.as_slice(),
-        "u": u.as_slice(),
-        "x_names": STATE_NAMES,
-        "u_names": INPUT_NAMES,
-        "v": t.x.v_mps, "h": t.x.h_m, "psi": t.x.psi_rad,
-        "alpha": t.x.alpha_rad, "beta": t.x.beta_rad, "theta": t.x.theta_rad, "phi": t.x.phi_rad,
-        "p": t.x.p_radps, "q": t.x.q_radps, "r": t.x.r_radps,
-        "gamma": t.gamma_rad,
-        "de": t.u.de_rad, "da": t.u.da_rad, "dr": t.u.dr_rad, "df": t.u.df_rad,
-        "n": t.u.n_rpm, "pz": t.u.pz_inhg,
-        "residual": t.residual,
-        "iterations": t.iterations,
-        "warnings": t.warnings,
-    })
-}
-
 fn print_trim_table(t: &TrimPoint) -> Result<()> {
     let e = Beaver::fdc().evaluate(&t.x.to_vector(), &t.u.to_vector());
     outln!("Trimmed flight condition (FDC Beaver)");
@@ -97,7 +77,7 @@ pub fn run_trim(a: &TrimArgs) -> Result<()> {
         errln!("warning: {w}");
     }
     if a.json {
-        outln!("{}", serde_json::to_string_pretty(&trim_json(&t))?);
+        outln!("{}", serde_json::to_string_pretty(&t.to_json())?);
     } else {
         print_trim_table(&t)?;
     }

@@ -57,6 +57,11 @@ pub fn hex(b: &[u8]) -> String {
     b.iter().map(|x| format!("{x:02x}")).collect()
 }
 
+/// SHA-256 of `bytes`, hex.
+pub fn sha256_hex(bytes: &[u8]) -> String {
+    hex(&Sha256::digest(bytes))
+}
+
 /// (size, SHA-256 hex) of the file at `path`.
 pub fn file_digest(path: &Path) -> std::io::Result<(u64, String)> {
     let mut f = crate::sim::limits::open_regular(path).map_err(|r| match r {

@@ -204,6 +204,16 @@ pub fn read_parquet(path: &Path) -> Result<(Vec<RecordBatch>, KeyValues)> {
     Ok((batches, kv))
 }
 
+/// Decode the Parquet file `bytes`, read from `path`, into its record batches.
+pub fn decode_parquet(path: &Path, bytes: bytes::Bytes) -> Result<Vec<RecordBatch>> {
+    let reader = ParquetRecordBatchReaderBuilder::try_new(bytes)
+        .and_then(|b| b.build())
+        .map_err(|e| out_err(path, e))?;
+    reader
+        .collect::<std::result::Result<Vec<_>, _>>()
+        .map_err(|e| out_err(path, e))
+}
+
 /// Read an f64 column by name from record batches.
 pub fn f64_column(batches: &[RecordBatch], name: &str) -> Option<Vec<f64>> {
     let mut out = Vec::new();

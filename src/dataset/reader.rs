@@ -66,6 +66,22 @@ fn f64_at(a: &Float64Array, i: usize) -> f64 {
     }
 }
 
+/// The bytes of the part at `path`, read to one byte past `recorded` at most (a grown
+/// file is then seen by its size without reading it all).
+fn read_part_bytes(path: &Path, recorded: Option<u64>) -> Result<Vec<u8>> {
+    use std::io::Read;
+    let file = crate::sim::limits::open_regular(path).map_err(|r| match r {
+        crate::sim::limits::ReadRefusal::Io(e) => Error::io(path, e),
+        crate::sim::limits::ReadRefusal::Refused(why) => Error::unreadable(path, why),
+    })?;
+    let mut out = vec![];
+    let limit = recorded.map_or(u64::MAX, |b| b.saturating_add(1));
+    file.take(limit)
+        .read_to_end(&mut out)
+        .map_err(|e| Error::io(path, e))?;
+    Ok(out)
+}
+
 /// A part holding run `r`, which its block does not have, or twice.
 fn run_index_damage(path: &Path, m: &BlockMarker, r: u64) -> Error {
     Error::unreadable(path, format!(
@@ -114,6 +130,66 @@ impl Dataset {
                 .map(move |p| (m, self.dir.join(p)))
                 .collect::<Vec<_>>()
         })
+    }
+
+    /// The committed parts of `table` (`runs`, `psd`, `timeseries`) in block order.
+    pub fn committed_parts(&self, table: &str) -> Vec<PathBuf> {
+        self.parts(table).map(|(_, p)| p).collect()
+    }
+
+    /// The record batches of every committed part of `table`, a part at a time in block
+    /// order. Each part is read once, checked against its marker's record (size and
+    /// SHA-256) and only then decoded: a part that differs is refused
+    /// ([`Error::Damaged`]), never handed over. Parts of markers without checksums
+    /// (builds before them) are decoded as they are.
+    pub fn table_parts<'a>(
+        &'a self,
+        table: &str,
+    ) -> impl Iterator<Item = Result<Vec<RecordBatch>>> + 'a {
+        let parts: Vec<_> = self.parts(table).collect();
+        parts
+            .into_iter()
+            .map(move |(m, path)| self.read_checked(m, &path))
+    }
+
+    fn read_checked(&self, m: &BlockMarker, path: &Path) -> Result<Vec<RecordBatch>> {
+        let rel = path
+            .strip_prefix(&self.dir)
+            .unwrap_or(path)
+            .to_string_lossy()
+            .into_owned();
+        let record = m.files.iter().find(|f| f.path == rel);
+        let bytes = read_part_bytes(path, record.map(|r| r.bytes))?;
+        if let Some(r) = record {
+            let damage = if bytes.len() as u64 != r.bytes {
+                Some(crate::error::Damage::Size {
+                    part: rel.clone(),
+                    recorded: r.bytes,
+                    found: bytes.len() as u64,
+                })
+            } else if super::digest::sha256_hex(&bytes) != r.sha256 {
+                Some(crate::error::Damage::Checksum(rel.clone()))
+            } else {
+                None
+            };
+            if let Some(d) = damage {
+                return Err(Error::Damaged {
+                    dir: self.dir.display().to_string(),
+                    problems: vec![d],
+                    blocks: 1,
+                });
+            }
+        } else if !m.files.is_empty() {
+            return Err(Error::Damaged {
+                dir: self.dir.display().to_string(),
+                problems: vec![crate::error::Damage::Inconsistent(format!(
+                    "block {}: part {rel} has no record in its marker",
+                    m.block
+                ))],
+                blocks: 1,
+            });
+        }
+        super::parquet::decode_parquet(path, bytes::Bytes::from(bytes))
     }
 
     /// Every committed run's summary by run index, with (mean, variance) of `channels`.

@@ -22,7 +22,7 @@
 //! gusts in `turb::rot`) and their noise; `aircraft` the aircraft + filters as one
 //! ODE system; `driver` the integration loop and the recorder; [`batch`] four runs in
 //! SIMD lanes; [`signals`] control inputs and discrete gusts; [`variant`] fixed states
-//! and the linear model; [`initial`] saved initial conditions.
+//! and the linear model; [`initial`] saved initial conditions; [`settings`] a run's settings by flag name.
 
 mod aircraft;
 pub mod batch;
@@ -32,6 +32,7 @@ mod driver;
 pub mod initial;
 pub mod limits;
 mod run;
+pub mod settings;
 pub mod signals;
 pub mod spec;
 #[cfg(test)]
@@ -49,6 +50,7 @@ pub use channels::{
 };
 pub use initial::InitialCondition;
 pub use run::{simulate, simulate_from};
+pub use settings::{OpSettings, SimSettings};
 pub use signals::{Control, ControlInput, DiscreteGust, Shape};
 pub use spec::{
     status_counts_text, Envelope, FilterStart, FilterVariant, ModelKind, NoiseMode, RunOutput,
