@@ -12,11 +12,11 @@ from pathlib import Path
 import numpy as np
 import polars as pl
 import matplotlib.pyplot as plt
-sys.path.insert(0, str(Path.cwd()))  # analysis/ (notebooks run in their own folder)
-import beaver_analysis as ba
-DATA = ba.dataset_dir()  # $BEAVER_MC_DATASET, default ../out/quick
-m = ba.manifest(DATA)
-runs = ba.runs_pl(DATA)
+import beaver_mc as bm
+from beaver_mc import io as bio, theory, plot as bplot
+DATA = bio.dataset_dir()  # $BEAVER_MC_DATASET, default ../out/quick
+m = bio.manifest(DATA)
+runs = bio.runs_pl(DATA)
 print(m["spec_resolved"]["campaign"]["name"], "-", runs.height, "runs,",
       runs.filter(pl.col("status") == "completed").height, "completed")"""
 
@@ -34,7 +34,7 @@ separates the expected estimate from Φ(f), and plots the Monte-Carlo result."""
     ("code", SETUP),
     ("md", "## Verdicts (docs/design/turbulence.md §3.1): value of each statistic per cell and gust channel"),
     ("code", """\
-v = ba.verdicts_pl(DATA)
+v = bio.verdicts_pl(DATA)
 gust = v.filter(pl.col("kind") == "gust")
 table = gust.pivot(on="statistic", index=["cell_index", "channel"], values="value").sort(["cell_index", "channel"])
 print(gust.filter(pl.col("statistic") == "overall").group_by("verdict").len())
@@ -42,10 +42,10 @@ table"""),
     ("md", """\
 ## The continuous theory, independently
 `psd_continuous` (written by the Rust code) against the closed-form MIL-F-8785C spectra
-of `beaver_analysis.dryden_psd`, at every bin of every constant-coefficient cell (per-step
+of `beaver_mc.theory.dryden_psd`, at every bin of every constant-coefficient cell (per-step
 cells at a fixed step at their intensity: Φ·h for `per-step`, Φ for `per-step-scaled`)."""),
     ("code", """\
-s = ba.stats_psd_pl(DATA)
+s = bio.stats_psd_pl(DATA)
 cellpar = runs.group_by("cell_index").first().sort("cell_index")
 worst, n = 0.0, 0
 for row in cellpar.filter(pl.col("filter") == "constant").iter_rows(named=True):
@@ -55,7 +55,7 @@ for row in cellpar.filter(pl.col("filter") == "constant").iter_rows(named=True):
             continue
         f = d["frequency_hz"].to_numpy()
         k = row["step_s"] if row["noise"] == "per-step" else 1.0
-        th = k * ba.dryden_psd(a, f, row[f"sigma_{a}_mps"], row[f"length_{a}_m"], row["speed_mps"])
+        th = k * theory.dryden_psd(a, f, row[f"sigma_{a}_mps"], row[f"length_{a}_m"], row["speed_mps"])
         worst = max(worst, float(np.max(np.abs(d["psd_continuous"].to_numpy() / th - 1))))
         n += 1
 print(f"{n} cell x channel spectra, worst relative difference {worst:.2e}")
@@ -82,7 +82,7 @@ assert np.all(np.abs(r - 1) < 0.05)"""),
 fig, axs = plt.subplots(1, 3, figsize=(14, 3.8))
 for ax, a in zip(axs, "uvw"):
     d = s.filter((pl.col("cell_index") == 0) & (pl.col("channel") == f"{a}g_mps"))
-    ba.plot_psd_vs_theory(ax, d, f"{a}g_mps, cell 0")
+    bplot.plot_psd_vs_theory(ax, d, f"{a}g_mps, cell 0")
 axs[0].legend(fontsize=8)
 fig.tight_layout()"""),
     ("md", """\
@@ -90,7 +90,7 @@ fig.tight_layout()"""),
 The ensemble mean from the per-run PSDs in `psd/` (pyarrow loader) equals the
 `psd_mean` written by `analyze`."""),
     ("code", """\
-f, mean, n_runs = ba.ensemble_psd(DATA, "ug_mps", 0)
+f, mean, n_runs = bio.ensemble_psd(DATA, "ug_mps", 0)
 d = s.filter((pl.col("cell_index") == 0) & (pl.col("channel") == "ug_mps")).sort("frequency_hz")
 rel = np.max(np.abs(d["psd_mean"].to_numpy() / mean - 1))
 print(n_runs, "runs; max relative difference", rel)
@@ -143,7 +143,7 @@ def predicted_mean_square(axis, h, var_n, sigma, L, V, T, fs, stationary_start=T
     \"\"\"E[mean of g² over the output samples] / σ² for the forming filter driven by noise
     held over h with variance var_n, started from the continuous stationary state (or
     from zero).\"\"\"
-    A, B, C, _ = ba.dryden_filter(axis, sigma, L, V)
+    A, B, C, _ = theory.dryden_filter(axis, sigma, L, V)
     n = A.shape[0]
     M = np.zeros((n + 1, n + 1)); M[:n, :n] = A * h; M[:n, n:] = B * h
     E = expm(M); Phi, Gam = E[:n, :n], E[:n, n:]
@@ -239,8 +239,8 @@ assert np.all(np.linalg.eigvals(A8).real < 0)"""),
 iw = [un.index(n) for n in ["uw_mps", "vw_mps", "ww_mps"]]
 iwd = [un.index(n) for n in ["uwdot_mps2", "vwdot_mps2", "wwdot_mps2"]]
 V = row0["speed_mps"]
-# Filters: u first order, v and w second order (beaver_analysis.dryden_filter).
-blocks = [ba.dryden_filter(a, row0[f"sigma_{a}_mps"], row0[f"length_{a}_m"], V) for a in "uvw"]
+# Filters: u first order, v and w second order (beaver_mc.theory.dryden_filter).
+blocks = [theory.dryden_filter(a, row0[f"sigma_{a}_mps"], row0[f"length_{a}_m"], V) for a in "uvw"]
 nf = sum(b[0].shape[0] for b in blocks)
 F = np.zeros((8 + nf, 8 + nf)); G = np.zeros((8 + nf, 3))
 F[:8, :8] = A8
@@ -264,7 +264,7 @@ def response_psd(ch, f):
         out.append(2 * np.sum(np.abs(H[ch] @ X) ** 2))
     return np.array(out)
 
-s = ba.stats_psd_pl(DATA).filter(pl.col("kind") == "response")
+s = bio.stats_psd_pl(DATA).filter(pl.col("kind") == "response")
 worst = 0.0
 for ch in H:
     d = s.filter((pl.col("cell_index") == 0) & (pl.col("channel") == ch)).sort("frequency_hz")
@@ -279,17 +279,17 @@ chs = list(H)
 fig, axs = plt.subplots(3, 3, figsize=(14, 10))
 for ax, ch in zip(axs.flat, chs):
     d = s.filter((pl.col("cell_index") == 0) & (pl.col("channel") == ch))
-    ba.plot_psd_vs_theory(ax, d, ch)
+    bplot.plot_psd_vs_theory(ax, d, ch)
 axs[0, 0].legend(fontsize=7)
 fig.tight_layout()
-v = ba.verdicts_pl(DATA).filter(pl.col("kind") == "response")
+v = bio.verdicts_pl(DATA).filter(pl.col("kind") == "response")
 v.pivot(on="statistic", index=["cell_index", "channel"], values="value").sort(["cell_index", "channel"])"""),
     ("md", """\
 ## Time histories
 The decimated time series of the first run of the two held-noise cells (rk4 and
 rk45 on common random numbers): the same turbulence, the same response."""),
     ("code", """\
-ts = ba.timeseries_pl(DATA)
+ts = bio.timeseries_pl(DATA)
 first = runs.filter(pl.col("replicate") == 0).select(["run_index", "cell_index", "integrator", "noise"])
 held = first.filter(pl.col("noise") == "held")
 chans = [c for c in ["V_mps", "alpha_rad", "theta_rad", "nz_g", "wg_mps"] if c in ts.columns]
@@ -301,6 +301,47 @@ for r in held.iter_rows(named=True):
         ax.set_ylabel(ch)
 axs[-1].set_xlabel("t [s]"); axs[0].legend(fontsize=8)
 fig.tight_layout()"""),
+]
+
+NB4 = [
+    ("md", """\
+# 04 — A campaign from Python
+
+`beaver_mc.run` runs a campaign given as a dict (or a TOML file or text) into a dataset
+folder, with the GIL released and a progress bar; `Dataset.analyze()` judges it against
+theory, and its verdict tables are Arrow tables that polars reads without a copy. This
+is the same engine, the same dataset and the same verdicts as `beaver-mc run` and
+`beaver-mc analyze` (docs/python.md)."""),
+    ("code", """\
+import tempfile
+from pathlib import Path
+import polars as pl
+import matplotlib.pyplot as plt
+import beaver_mc as bm
+from beaver_mc import plot as bplot
+
+campaign = {
+    "campaign": {"name": "notebook", "replicates": 12, "duration": 30.0, "block_size": 4,
+                 "psd": {"nperseg": 256, "channels": ["ug_mps", "vg_mps", "wg_mps", "q_radps"]}},
+    "integrator": {"step": 0.01, "rtol": 1e-7, "atol": 1e-7},
+    "cells": [{"integrator": {"method": ["rk4", "rk45"]}}],   # a grid of two cells
+}
+out = Path(tempfile.mkdtemp()) / "notebook"
+ds = bm.run(campaign, out)
+print(ds, ds.summary["runs_by_status"])"""),
+    ("code", """\
+an = ds.analyze()
+v = pl.DataFrame(an.verdicts)
+print("passed:", an.passed)
+v.filter(pl.col("kind") == "gust").pivot(on="statistic", index=["cell_index", "channel"], values="value")"""),
+    ("code", """\
+fig, axs = plt.subplots(1, 2, figsize=(11, 3.5))
+bplot.plot_verdicts(axs[0], v.filter(pl.col("kind") == "gust"), "log_bias")
+bplot.plot_verdicts(axs[1], v.filter(pl.col("kind") == "gust"), "variance_ratio")
+fig.tight_layout()
+assert an.passed, "the gust verdicts of a plain Dryden campaign pass"
+# The streams read the committed parts: one row per run.
+assert pl.DataFrame(ds.runs).height == 24"""),
 ]
 
 
@@ -315,3 +356,4 @@ if __name__ == "__main__":
     write("01_psd_vs_theory.ipynb", NB1)
     write("02_min_step_study.ipynb", NB2)
     write("03_response_vs_linear.ipynb", NB3)
+    write("04_campaign_from_python.ipynb", NB4)

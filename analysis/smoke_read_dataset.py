@@ -7,8 +7,7 @@ import json
 import sys
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-import beaver_analysis as ba  # noqa: E402
+from beaver_mc import io as ba  # noqa: E402
 
 folder = sys.argv[1]
 m = ba.manifest(folder)

@@ -19,4 +19,4 @@ pub(crate) mod staging;
 pub mod table;
 
 pub use blocks::{committed_blocks, BlockMarker, NUMERICS_VERSION};
-pub use run_file::write_run;
+pub use run_file::{write_run, write_run_channels};

@@ -137,11 +137,13 @@ impl Dataset {
         self.parts(table).map(|(_, p)| p).collect()
     }
 
+    /// The committed parts of `table` with their block numbers, in block order.
+    pub fn part_list(&self, table: &str) -> Vec<(u64, PathBuf)> {
+        self.parts(table).map(|(m, p)| (m.block, p)).collect()
+    }
+
     /// The record batches of every committed part of `table`, a part at a time in block
-    /// order. Each part is read once, checked against its marker's record (size and
-    /// SHA-256) and only then decoded: a part that differs is refused
-    /// ([`Error::Damaged`]), never handed over. Parts of markers without checksums
-    /// (builds before them) are decoded as they are.
+    /// order ([`Dataset::read_part`] each).
     pub fn table_parts<'a>(
         &'a self,
         table: &str,
@@ -150,6 +152,21 @@ impl Dataset {
         parts
             .into_iter()
             .map(move |(m, path)| self.read_checked(m, &path))
+    }
+
+    /// The record batches of the committed part at `path` of block `block`. The part is
+    /// read once, checked against its marker's record (size and SHA-256) and only then
+    /// decoded: a part that differs is refused ([`Error::Damaged`]), never handed over.
+    /// Parts of markers without checksums (builds before them) are decoded as they are.
+    pub fn read_part(&self, block: u64, path: &Path) -> Result<Vec<RecordBatch>> {
+        let m = self.markers.get(&block).ok_or_else(|| Error::Damaged {
+            dir: self.dir.display().to_string(),
+            problems: vec![crate::error::Damage::Inconsistent(format!(
+                "block {block} is not committed"
+            ))],
+            blocks: 1,
+        })?;
+        self.read_checked(m, path)
     }
 
     fn read_checked(&self, m: &BlockMarker, path: &Path) -> Result<Vec<RecordBatch>> {

@@ -13,6 +13,25 @@ pub fn write_run(path: &std::path::Path, spec: &RunSpec, out: &RunOutput) -> Res
         .iter()
         .map(|c| c.as_slice())
         .collect();
+    write_run_channels(path, spec, out, &cols)
+}
+
+/// As [`write_run`], the written channels ([`crate::sim::written_channels`], in order)
+/// given as slices held elsewhere (`out`'s own channels are not read): the Python
+/// package writes a run from its Arrow buffers, the same file as `simulate` writes.
+pub fn write_run_channels(
+    path: &std::path::Path,
+    spec: &RunSpec,
+    out: &RunOutput,
+    cols: &[&[f64]],
+) -> Result<()> {
+    let names = crate::sim::written_channels(spec.rotational());
+    if cols.len() != names.len() {
+        return Err(crate::error::Error::invalid(
+            "channels",
+            format!("{} given, {} written", cols.len(), names.len()),
+        ));
+    }
     let mut meta = vec![
         (
             "beaver_mc.run_spec".to_string(),

@@ -1,5 +1,7 @@
-//! The dataset as notebooks see it: pyarrow (pinned, installed here into a local venv)
-//! reads the folder as it stands.
+//! Python beside Rust: the pinned packages of analysis/requirements.txt and the
+//! `beaver_mc` package built from python/ (maturin, sharing this target directory) in a
+//! local venv; pyarrow reads a dataset as it stands; the package's pytest suite and the
+//! notebooks run in it.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -44,7 +46,73 @@ fn make_venv() -> PathBuf {
         );
         std::fs::write(&stamp, wanted).unwrap();
     }
+    install_package(&root, &py);
     py
+}
+
+/// Build and install the package from python/ (`pip install ./python`, the documented
+/// command, without build isolation so the pinned maturin of the venv is the backend).
+/// Cargo reuses this test build's artifacts: the library's features are unified with
+/// the package's (Cargo.toml), so only the bindings and their own crates compile.
+fn install_package(root: &Path, py: &Path) {
+    let path = format!(
+        "{}:{}",
+        root.join("bin").display(),
+        std::env::var("PATH").unwrap_or_default()
+    );
+    let o = Command::new(py)
+        .args([
+            "-m",
+            "pip",
+            "install",
+            "--quiet",
+            "--disable-pip-version-check",
+            "--no-build-isolation",
+            "--no-deps",
+            "--force-reinstall",
+        ])
+        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("python"))
+        .env("PATH", path)
+        .output()
+        .unwrap();
+    assert!(
+        o.status.success(),
+        "building the Python package failed:\n{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+}
+
+/// The package's own tests (python/tests: against the CLI built here, bit for bit) and
+/// the doctests of its modules.
+#[test]
+fn python_package_tests() {
+    let py = venv();
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let o = Command::new(py)
+        .args([
+            "-m",
+            "pytest",
+            "-p",
+            "no:cacheprovider",
+            "-q",
+            "--doctest-modules",
+        ])
+        .arg(root.join("python/tests"))
+        .args(["--pyargs", "beaver_mc"])
+        .current_dir(root.join("python/tests"))
+        .env("MPLBACKEND", "Agg")
+        .env("BEAVER_MC_BIN", env!("CARGO_BIN_EXE_beaver-mc"))
+        .output()
+        .unwrap();
+    let text = format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    println!("{text}");
+    assert!(o.status.success(), "python/tests failed:\n{text}");
+    assert!(!text.contains("PanicException"), "{text}");
 }
 
 #[test]
@@ -113,6 +181,6 @@ fn python_notebooks_run_headless() {
     );
     println!("{text}");
     assert!(o.status.success(), "notebooks failed:\n{text}");
-    assert!(text.contains("3 passed"), "{text}");
+    assert!(text.contains("4 passed"), "{text}");
     std::fs::remove_dir_all(out).unwrap();
 }

@@ -1,16 +1,18 @@
-"""Loaders, theory and plotting helpers for beaver-mc campaign datasets.
+"""Loaders of beaver-mc dataset folders as plain Parquet (pyarrow and polars), for
+notebooks that read a folder as it stands; ``beaver_mc.open(dir)`` reads the same
+tables through the engine, each part checked against its marker.
 
-A dataset folder (written by ``beaver-mc run``) holds ``runs/``, ``psd/`` and optionally
-``timeseries/`` (each a set of ``part-*.parquet`` files), ``manifest.json``, ``_blocks/``
-(commit markers) and, after ``beaver-mc analyze`` or ``report``, ``stats/``
-(``verdicts.parquet``, ``ensemble_psd.parquet``). Files starting with ``.`` or ``_`` are
-never data, so pyarrow, polars and DuckDB read each sub-folder as it stands::
+A dataset folder (written by ``beaver-mc run`` or ``beaver_mc.run``) holds ``runs/``,
+``psd/`` and optionally ``timeseries/`` (each a set of ``part-*.parquet`` files),
+``manifest.json``, ``_blocks/`` (commit markers) and, after ``analyze`` or ``report``,
+``stats/``. Files starting with ``.`` or ``_`` are never data, so pyarrow, polars and
+DuckDB read each sub-folder as it stands::
 
     pyarrow.dataset.dataset("out/quick/runs")
     polars.scan_parquet("out/quick/runs/*.parquet")
-    duckdb.sql("select * from 'out/quick/runs/*.parquet'")
 
 Units are SI and radians, named in the column names (``V_mps``, ``alpha_rad``).
+Needs pyarrow and polars (``pip install "./python[analysis]"``).
 """
 
 from __future__ import annotations
@@ -37,9 +39,7 @@ __all__ = [
     "timeseries_pl",
     "verdicts_pl",
     "stats_psd_pl",
-    "dryden_psd",
-    "dryden_filter",
-    "plot_psd_vs_theory",
+    "departures_pl",
 ]
 
 
@@ -141,53 +141,3 @@ def departures_pl(folder: str | Path) -> pl.DataFrame:
     per response channel (paired ln-variance ratio, mean difference, PSD ln ratio;
     docs/linear.md). No rows when the campaign has no linear twins."""
     return scan(folder, "stats/departures.parquet").collect()
-
-
-# --- theory (independent of the Rust code) -------------------------------------------
-
-def dryden_psd(axis: str, f_hz, sigma: float, length_m: float, v_mps: float):
-    """One-sided Dryden PSD per Hz (MIL-F-8785C form, 8785C lengths).
-
-    u: 4σ²τ / (1 + (2πfτ)²);  v, w: 2σ²τ (1 + 3(2πfτ)²) / (1 + (2πfτ)²)²,  τ = L/V.
-    Each integrates to σ² over 0 … ∞.
-    """
-    f = np.asarray(f_hz, dtype=float)
-    tau = length_m / v_mps
-    x2 = (2 * np.pi * f * tau) ** 2
-    if axis == "u":
-        return 4 * sigma**2 * tau / (1 + x2)
-    return 2 * sigma**2 * tau * (1 + 3 * x2) / (1 + x2) ** 2
-
-
-def dryden_filter(axis: str, sigma: float, length_m: float, v_mps: float):
-    """State-space (A, B, C, D) of the forming filter driven by unit white noise
-    (R(τ) = δ(τ)); output the gust velocity. u: first order; v, w: second order."""
-    a = v_mps / length_m
-    if axis == "u":
-        return (np.array([[-a]]), np.array([[1.0]]), np.array([[sigma * np.sqrt(2 * a)]]),
-                np.zeros((1, 1)))
-    s = np.sqrt(length_m / v_mps)
-    b0 = sigma * s * a * a
-    b1 = sigma * np.sqrt(3) * s * a
-    return (np.array([[0.0, 1.0], [-a * a, -2 * a]]), np.array([[0.0], [1.0]]),
-            np.array([[b0, b1]]), np.zeros((1, 1)))
-
-
-# --- plotting ------------------------------------------------------------------------
-
-def plot_psd_vs_theory(ax, df: pl.DataFrame, title: str | None = None):
-    """Plot one cell × channel of stats/ensemble_psd.parquet on `ax` (log–log): the
-    Monte-Carlo mean, the expected Welch estimate with its 99 % band, the continuous
-    theory. Bins 0, 1 (DC leakage of the undetrended mean) and Nyquist are left out."""
-    d = df.sort("frequency_hz")[2:-1]
-    f = d["frequency_hz"].to_numpy()
-    ax.fill_between(f, d["band99_lo"].to_numpy(), d["band99_hi"].to_numpy(),
-                    color="tab:blue", alpha=0.2, lw=0, label="99 % band")
-    ax.loglog(f, d["psd_mean"].to_numpy(), color="tab:blue", lw=2, label="Monte-Carlo mean")
-    ax.loglog(f, d["psd_expected"].to_numpy(), color="k", lw=1, label="expected Welch")
-    ax.loglog(f, d["psd_continuous"].to_numpy(), "--", color="0.5", lw=1, label="continuous")
-    ax.set_xlabel("f [Hz]")
-    ax.set_ylabel("PSD [unit²/Hz]")
-    if title:
-        ax.set_title(title)
-    return ax
