@@ -13,9 +13,9 @@ import pytest
 import beaver_mc as bm
 from conftest import run_cli
 
-SETTINGS = dict(duration=5.0, integrator="rk45", turbulence="moderate", seed=7,
+SETTINGS = dict(duration=5.0, integrator="rk45", rtol=1.234567891e-7, turbulence="moderate", seed=7,
                 replicate=3, inputs=["elevator:block:amplitude=0.01,start=1,duration=1"])
-FLAGS = ["--duration", "5", "--integrator", "rk45", "--turbulence", "moderate",
+FLAGS = ["--duration", "5", "--integrator", "rk45", "--rtol", "1.234567891e-7", "--turbulence", "moderate",
          "--seed", "7", "--replicate", "3",
          "--input", "elevator:block:amplitude=0.01,start=1,duration=1"]
 

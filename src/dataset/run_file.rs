@@ -58,5 +58,5 @@ pub fn write_run_channels(
             format!("{:?}", t.params.length_in(t.convention)),
         ));
     }
-    super::parquet::write_f64_table(path, names, &cols, &meta)
+    super::parquet::write_f64_table(path, names, cols, &meta)
 }
