@@ -72,16 +72,20 @@ def test_a_damaged_part_is_refused(small_toml, tmp_path):
 
 INTERRUPT = textwrap.dedent(
     """
-    import os, signal, sys, json
+    import os, signal, sys, json, threading, time
+    from pathlib import Path
     import beaver_mc as bm
     spec, out = sys.argv[1], sys.argv[2]
-    sent = []
-    def progress(done, total, failed):
-        if done >= 1 and not sent:
-            sent.append(1)
-            os.kill(os.getpid(), signal.SIGINT)
+    def ctrl_c():
+        # As a terminal's Ctrl-C: once a block is committed, a SIGINT arrives while the
+        # main thread waits in the engine (no progress callback runs Python code in
+        # which it could be raised first).
+        while not list(Path(out, "_blocks").glob("block-*.json")):
+            time.sleep(0.005)
+        os.kill(os.getpid(), signal.SIGINT)
+    threading.Thread(target=ctrl_c, daemon=True).start()
     try:
-        bm.run(spec, out, threads=1, progress=progress)
+        bm.run(spec, out, threads=1, progress=False)
         print(json.dumps({"interrupted": False}))
     except KeyboardInterrupt:
         ds = bm.open(out)
@@ -102,7 +106,7 @@ def test_ctrl_c_then_resume_gives_the_uninterrupted_dataset(cli, tmp_path):
     assert p.returncode == 0, p.stderr
     r = json.loads(p.stdout.strip().splitlines()[-1])
     assert r["interrupted"], "the interrupt came too late to test anything"
-    assert 0 <= r["first"] < r["n"] and r["after"] == r["n"]
+    assert 1 <= r["first"] < r["n"] and r["after"] == r["n"]
     run_cli(cli, "run", str(spec), "--out", str(tmp_path / "whole"), "--quiet")
     assert same_datasets(tmp_path / "int", tmp_path / "whole") is None
 
@@ -136,3 +140,21 @@ def test_partial_analysis_and_its_refusal(small_toml, tmp_path):
         ds.analyze()
     assert (e.value.committed, e.value.total) == (2, 4)
     assert ds.analyze(allow_partial=True).to_dict()["blocks"] == [2, 4]
+
+
+def test_a_progress_callback_that_raises_stops_the_run_with_its_error(small_toml, tmp_path):
+    spec = tmp_path / "long.toml"
+    spec.write_text(SMALL.replace("replicates = 8", "replicates = 40").replace(
+        "duration = 20.0", "duration = 60.0"))
+
+    def progress(done, total, failed):
+        if done >= 1:
+            raise ValueError("stop here")
+
+    with pytest.raises(ValueError, match="stop here"):
+        bm.run(spec, tmp_path / "d", threads=1, progress=progress)
+    ds = bm.open(tmp_path / "d")
+    assert ds.blocks_committed < ds.n_blocks
+    assert bm.run(spec, tmp_path / "d", resume=True, progress=False).complete
+    bm.run(spec, tmp_path / "whole", progress=False)
+    assert same_datasets(tmp_path / "d", tmp_path / "whole") is None
