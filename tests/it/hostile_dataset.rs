@@ -353,7 +353,8 @@ fn hostile_zombie_and_live_claim_holders() {
     report(failures);
 }
 
-/// Item 15: SIGTERM and SIGHUP stop a campaign at a block boundary with exit 130 and
+/// Item 15 (and issue 37 item 6: a real SIGINT, as Ctrl-C sends): SIGINT, SIGTERM and
+/// SIGHUP stop a campaign at a block boundary with exit 130 and
 /// its claims released; resume removes the temporary files of a killed process.
 #[test]
 fn hostile_termination_signals_and_leftover_temporaries() {
@@ -365,7 +366,11 @@ fn hostile_termination_signals_and_leftover_temporaries() {
     )
     .unwrap();
     let mut failures = vec![];
-    for (sig, name) in [(libc::SIGTERM, "TERM"), (libc::SIGHUP, "HUP")] {
+    for (sig, name) in [
+        (libc::SIGINT, "INT"),
+        (libc::SIGTERM, "TERM"),
+        (libc::SIGHUP, "HUP"),
+    ] {
         let out = dir.join(name);
         let mut child = std::process::Command::new(super::hostile_io::bin())
             .args(["run", s(&spec), "--out", s(&out), "--quiet"])

@@ -20,6 +20,7 @@ mod integrity;
 mod linear;
 mod model_props;
 mod old_datasets;
+mod paths;
 mod per_step;
 mod python;
 mod rotational;
