@@ -325,3 +325,55 @@ fn theory_val_linear_model_with_rotational_gusts() {
     }
     let _ = std::fs::remove_dir_all(&out);
 }
+
+/// Φp, Φq, Φr against MIL-F-8785C §3.7.3's spatial forms evaluated by an independent
+/// script (tests/data/scripts/make_rotational_golden.py; tests/data/PROVENANCE.md):
+/// the temporal spectra at 10 frequencies over five decades for the Dryden and the
+/// von Kármán forms (to 1e-12 relative: the same closed forms in two languages), and
+/// the variances of the Dryden filters as the engine runs them (Lyapunov) against
+/// scipy's quadrature of the spectra (to 1e-8 relative, quad's error being ~1e-12).
+#[test]
+fn scipy_val_rotational_spectra_match_mil_f_8785c() {
+    use beaver_mc::turbulence::rotational::{phi_omega, state_space, variance_p, RotAxis};
+    use beaver_mc::turbulence::{LengthConvention, Spectrum};
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/rotational_golden.json");
+    let g: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    let f = |k: &str| g[k].as_f64().unwrap();
+    let params = DrydenParams::new(
+        [1.0, f("sigma_v"), f("sigma_w")],
+        [150.0, f("length_v_m"), f("length_w_m")],
+        LengthConvention::Mil8785c,
+    )
+    .unwrap();
+    let (v, b) = (f("v_mps"), f("b_m"));
+    let omegas: Vec<f64> = g["omega_radps"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
+    assert_eq!(omegas.len(), 10);
+    let mut compared = 0;
+    for (form, spectrum) in [("dryden", Spectrum::Dryden), ("von_karman", Spectrum::VonKarman)] {
+        for (name, rot) in [("p", RotAxis::P), ("q", RotAxis::Q), ("r", RotAxis::R)] {
+            let want = g[form][name].as_array().unwrap();
+            for (w, x) in omegas.iter().zip(want) {
+                let (ours, x) = (phi_omega(&params, spectrum, rot, *w, v, b), x.as_f64().unwrap());
+                assert!(
+                    ((ours - x) / x).abs() < 1e-12,
+                    "{form} {name} at {w} rad/s: {ours:e} vs {x:e}"
+                );
+                compared += 1;
+            }
+        }
+    }
+    assert_eq!(compared, 60);
+    for (name, rot) in [("p", RotAxis::P), ("q", RotAxis::Q), ("r", RotAxis::R)] {
+        let want = g["dryden"]["variance"][name].as_f64().unwrap();
+        let ours = state_space(&params, Spectrum::Dryden, rot, v, b).variance();
+        assert!(((ours - want) / want).abs() < 1e-8, "{name}: {ours:e} vs {want:e}");
+    }
+    let want_p = g["dryden"]["variance"]["p"].as_f64().unwrap();
+    assert!(((variance_p(&params, b) - want_p) / want_p).abs() < 1e-8);
+}
