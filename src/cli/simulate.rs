@@ -133,18 +133,9 @@ pub struct SimArgs {
     model: String,
 }
 
-/// The operating-point flags, which `--initial` replaces.
-const OP_FLAGS: [&str; 9] = [
-    "speed",
-    "altitude",
-    "gamma",
-    "pz",
-    "flaps",
-    "rpm",
-    "heading",
-    "turn_rate",
-    "zero_sideslip",
-];
+/// The operating-point flags, which `--initial` replaces (their ids are the library's
+/// setting names).
+const OP_FLAGS: &[&str] = beaver_mc::sim::settings::OP_KEYS;
 
 /// The library's run settings from the flags (the same as the Python package's
 /// `simulate(**settings)` makes).

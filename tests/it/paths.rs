@@ -208,6 +208,51 @@ fn fdc_val_turn_and_zero_sideslip_runs_hold_their_trim() {
     std::fs::remove_dir_all(dir).unwrap();
 }
 
+/// Run campaign `spec` (`cells` cells, 8 replicates each), analyse it, and require
+/// every gust verdict of every cell to be judged and to pass (and, when `all_complete`,
+/// every run to complete); the analysis.
+fn gusts_all_pass(
+    spec: &str,
+    name: &str,
+    cells: u64,
+    all_complete: bool,
+) -> beaver_mc::analysis::Analysis {
+    let c = Campaign::parse(spec, &format!("{name}.toml")).unwrap();
+    assert_eq!(c.n_cells(), cells);
+    let out = tmp(name).join("ds");
+    let summary = crate::common::run_fresh(&c, &out);
+    assert_eq!(
+        summary
+            .runs_by_status
+            .get(&beaver_mc::sim::Status::Completed),
+        Some(&(8 * cells))
+    );
+    let an = analyze(&out, &AnalyzeOptions::default()).unwrap();
+    let judged: Vec<_> = an
+        .results
+        .iter()
+        .filter(|r| r.kind == VerdictKind::Gust && !r.informative)
+        .filter_map(|r| r.verdict.as_ref().map(|v| (r, v)))
+        .collect();
+    assert_eq!(
+        judged.len() as u64,
+        3 * cells,
+        "every gust of every cell judged"
+    );
+    for (r, v) in judged {
+        assert!(
+            v.pass,
+            "cell {} {}: {:?}",
+            r.cell_index,
+            r.channel,
+            v.failed()
+        );
+    }
+    assert!(an.pass);
+    std::fs::remove_dir_all(out.parent().unwrap()).unwrap();
+    an
+}
+
 /// The MIL-F-8785C light, moderate and severe presets, simulated in one campaign and
 /// judged: every gust verdict is applicable, judged and passes against the theory of the
 /// cell's own σ and L, and the three intensities differ.
@@ -228,31 +273,10 @@ fn theory_val_presets_light_moderate_severe_pass_dryden_theory() {
         method = "rk4"
         step = 0.01
     "#;
-    let c = Campaign::parse(spec, "presets.toml").unwrap();
-    assert_eq!(c.n_cells(), 3);
-    let out = tmp("presets").join("ds");
-    crate::common::run_fresh(&c, &out);
-    let an = analyze(&out, &AnalyzeOptions::default()).unwrap();
-    let gusts: Vec<_> = an
-        .results
-        .iter()
-        .filter(|r| r.kind == VerdictKind::Gust)
-        .collect();
-    assert_eq!(gusts.len(), 9);
-    for r in &gusts {
-        let v = r.verdict.as_ref().unwrap_or_else(|| panic!("{r:?}"));
-        assert!(
-            v.pass,
-            "cell {} {}: {:?}",
-            r.cell_index,
-            r.channel,
-            v.failed()
-        );
-    }
-    assert!(an.pass);
+    // Severe turbulence may take a run out of the envelope (recorded, excluded).
+    let an = gusts_all_pass(spec, "presets", 3, false);
     let sigma: Vec<f64> = an.cells.iter().map(|c| c.sigma_w_mps).collect();
     assert!(sigma[0] < sigma[1] && sigma[1] < sigma[2], "{sigma:?}");
-    std::fs::remove_dir_all(out.parent().unwrap()).unwrap();
 }
 
 /// `analyze --no-verify` and `report --no-verify` skip the integrity check: a dataset
@@ -319,33 +343,5 @@ fn theory_val_adams_and_gear_campaigns_pass_dryden_theory() {
         rtol = 1e-7
         atol = 1e-7
     "#;
-    let c = Campaign::parse(spec, "multistep.toml").unwrap();
-    assert_eq!(c.n_cells(), 2);
-    let out = tmp("multistep").join("ds");
-    let summary = crate::common::run_fresh(&c, &out);
-    assert_eq!(
-        summary
-            .runs_by_status
-            .get(&beaver_mc::sim::Status::Completed),
-        Some(&16)
-    );
-    let an = analyze(&out, &AnalyzeOptions::default()).unwrap();
-    let judged: Vec<_> = an
-        .results
-        .iter()
-        .filter(|r| r.kind == VerdictKind::Gust && !r.informative)
-        .filter_map(|r| r.verdict.as_ref().map(|v| (r, v)))
-        .collect();
-    assert_eq!(judged.len(), 6, "every gust of both cells judged");
-    for (r, v) in judged {
-        assert!(
-            v.pass,
-            "cell {} {}: {:?}",
-            r.cell_index,
-            r.channel,
-            v.failed()
-        );
-    }
-    assert!(an.pass);
-    std::fs::remove_dir_all(out.parent().unwrap()).unwrap();
+    gusts_all_pass(spec, "multistep", 2, true);
 }

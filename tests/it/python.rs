@@ -83,6 +83,17 @@ fn install_package(root: &Path, py: &Path) {
     );
 }
 
+/// What a Python process printed (stdout then stderr), echoed to the test's output.
+fn printed(o: &std::process::Output) -> String {
+    let text = format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    println!("{text}");
+    text
+}
+
 /// The package's own tests (python/tests: against the CLI built here, bit for bit) and
 /// the doctests of its modules.
 #[test]
@@ -105,12 +116,7 @@ fn python_package_tests() {
         .env("BEAVER_MC_BIN", env!("CARGO_BIN_EXE_beaver-mc"))
         .output()
         .unwrap();
-    let text = format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    );
-    println!("{text}");
+    let text = printed(&o);
     assert!(o.status.success(), "python/tests failed:\n{text}");
     assert!(!text.contains("PanicException"), "{text}");
 }
@@ -174,12 +180,7 @@ fn python_notebooks_run_headless() {
         .env("BEAVER_MC_BIN", bin)
         .output()
         .unwrap();
-    let text = format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    );
-    println!("{text}");
+    let text = printed(&o);
     assert!(o.status.success(), "notebooks failed:\n{text}");
     assert!(text.contains("4 passed"), "{text}");
     std::fs::remove_dir_all(out).unwrap();

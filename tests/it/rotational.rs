@@ -336,7 +336,10 @@ fn theory_val_linear_model_with_rotational_gusts() {
 fn scipy_val_rotational_spectra_match_mil_f_8785c() {
     use beaver_mc::turbulence::rotational::{phi_omega, state_space, variance_p, RotAxis};
     use beaver_mc::turbulence::{LengthConvention, Spectrum};
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/rotational_golden.json");
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/data/rotational_golden.json"
+    );
     let g: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
     let f = |k: &str| g[k].as_f64().unwrap();
@@ -355,11 +358,17 @@ fn scipy_val_rotational_spectra_match_mil_f_8785c() {
         .collect();
     assert_eq!(omegas.len(), 10);
     let mut compared = 0;
-    for (form, spectrum) in [("dryden", Spectrum::Dryden), ("von_karman", Spectrum::VonKarman)] {
+    for (form, spectrum) in [
+        ("dryden", Spectrum::Dryden),
+        ("von_karman", Spectrum::VonKarman),
+    ] {
         for (name, rot) in [("p", RotAxis::P), ("q", RotAxis::Q), ("r", RotAxis::R)] {
             let want = g[form][name].as_array().unwrap();
             for (w, x) in omegas.iter().zip(want) {
-                let (ours, x) = (phi_omega(&params, spectrum, rot, *w, v, b), x.as_f64().unwrap());
+                let (ours, x) = (
+                    phi_omega(&params, spectrum, rot, *w, v, b),
+                    x.as_f64().unwrap(),
+                );
                 assert!(
                     ((ours - x) / x).abs() < 1e-12,
                     "{form} {name} at {w} rad/s: {ours:e} vs {x:e}"
@@ -372,7 +381,10 @@ fn scipy_val_rotational_spectra_match_mil_f_8785c() {
     for (name, rot) in [("p", RotAxis::P), ("q", RotAxis::Q), ("r", RotAxis::R)] {
         let want = g["dryden"]["variance"][name].as_f64().unwrap();
         let ours = state_space(&params, Spectrum::Dryden, rot, v, b).variance();
-        assert!(((ours - want) / want).abs() < 1e-8, "{name}: {ours:e} vs {want:e}");
+        assert!(
+            ((ours - want) / want).abs() < 1e-8,
+            "{name}: {ours:e} vs {want:e}"
+        );
     }
     let want_p = g["dryden"]["variance"]["p"].as_f64().unwrap();
     assert!(((variance_p(&params, b) - want_p) / want_p).abs() < 1e-8);
