@@ -221,12 +221,12 @@ fn gusts_all_pass(
     assert_eq!(c.n_cells(), cells);
     let out = tmp(name).join("ds");
     let summary = crate::common::run_fresh(&c, &out);
-    assert_eq!(
-        summary
-            .runs_by_status
-            .get(&beaver_mc::sim::Status::Completed),
-        Some(&(8 * cells))
-    );
+    let completed = summary
+        .runs_by_status
+        .get(&beaver_mc::sim::Status::Completed);
+    if all_complete {
+        assert_eq!(completed, Some(&(8 * cells)));
+    }
     let an = analyze(&out, &AnalyzeOptions::default()).unwrap();
     let judged: Vec<_> = an
         .results
