@@ -38,6 +38,8 @@ pub struct CellRuns<'a> {
     pub runs: &'a BTreeMap<u64, RunSummary>,
     /// PSDs by (run, channel).
     pub psd: &'a BTreeMap<(u64, String), Vec<f64>>,
+    /// Crossing statistics by (run, channel) (None: a dataset without `crossings/`).
+    pub crossings: &'a super::crossings::CrossingRows,
 }
 
 /// Every theory channel of `cell`: its result, judged where theory applies.
@@ -187,6 +189,7 @@ impl CellJob<'_> {
             spectrum_fit_max_abs_log: f64::NAN,
             informative: false,
             verdict: None,
+            crossings: None,
             lacks_runs: matches!(self.applies, Err(NotApplicable::TooFewRuns)),
             expected: vec![],
             continuous: vec![],
@@ -383,6 +386,17 @@ fn judge_band_limited(
         // The reference is the filters as simulated, so their distance from the
         // exact spectrum must be judged too: within the 0.10 target.
         judge_fit(&mut verdict, gr.fit_max_abs_log);
+    }
+    // Crossings, moments, distribution: the stationary process (not from a zero start).
+    if job.t.start == FilterStart::Stationary {
+        let ch = GUST_CHANNELS[job.a];
+        res.crossings = super::crossings::judge_channel(
+            job.data.crossings,
+            &job.data.done,
+            ch,
+            &gr.r,
+            &mut verdict,
+        )?;
     }
     res.v_theory_mps = gr.v_mps;
     res.continuous = gr.continuous;

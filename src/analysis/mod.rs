@@ -23,6 +23,7 @@
 //! held at trim in its theory.
 
 pub mod applicability;
+pub mod crossings;
 pub mod departure;
 pub mod judge;
 
@@ -152,6 +153,11 @@ pub struct ChannelResult {
     pub informative: bool,
     /// The comparison (when applicable).
     pub verdict: Option<CellVerdict>,
+    /// The level-crossing, maxima, moment and marginal-distribution judgement (gust
+    /// channels with band-limited theory and a stationary start, in datasets with
+    /// `crossings/`); its checks are also in `verdict`. Absent from the JSON when none.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub crossings: Option<crate::stats::crossings::judge::CrossingVerdict>,
     /// Theory applies to the cell but too few of its runs completed to judge it.
     pub lacks_runs: bool,
     /// Expected Welch estimate per bin (when applicable).
@@ -267,6 +273,7 @@ pub fn analyze(dir: &Path, opts: &AnalyzeOptions) -> Result<Analysis> {
     }
     let runs = ds.runs(&stat_channels)?;
     let psd = ds.psds(&frame.theory)?;
+    let cross = crossings::read(&ds)?;
     let mut by = BTreeMap::new();
     for r in runs.values() {
         *by.entry(r.status).or_insert(0u64) += 1;
@@ -292,6 +299,7 @@ pub fn analyze(dir: &Path, opts: &AnalyzeOptions) -> Result<Analysis> {
             excluded: of_cell(false).count(),
             runs: &runs,
             psd: &psd,
+            crossings: &cross,
         };
         let tp = trims.get(cell.cell_index as usize);
         results.extend(judge_cell(&frame, &mut welch, opts, cell, tp, &data)?);

@@ -1,5 +1,6 @@
 //! The `stats/` tables `analyze` writes: `verdicts.parquet` (one row per cell ×
-//! channel × statistic), `ensemble_psd.parquet` (cell × channel × bin) and
+//! channel × statistic), `ensemble_psd.parquet` (cell × channel × bin), `crossings.parquet`
+//! (cell × gust channel × level or σ-bin) and
 //! `departures.parquet` (nonlinear cell × its linear twin × response channel).
 
 use crate::analysis::Analysis;
@@ -25,7 +26,58 @@ pub fn write_stats(stats_dir: &Path, a: &Analysis) -> Result<()> {
         &[batch],
         &[],
     )?;
+    let (schema, batch) = crossings_table(a).batch()?;
+    crate::dataset::parquet::write_batches(
+        &stats_dir.join("crossings.parquet"),
+        schema,
+        &[batch],
+        &[],
+    )?;
     write_departures(stats_dir, a)
+}
+
+/// Every judged gust channel's levels and bins (`crossings.parquet`): expected against
+/// observed up-crossings per run and fraction of samples per σ-bin.
+fn crossings_table(a: &Analysis) -> Table {
+    let (mut cell, mut ch, mut stat, mut lo, mut hi) = (vec![], vec![], vec![], vec![], vec![]);
+    let (mut exp, mut obs, mut val, mut se, mut lim) = (vec![], vec![], vec![], vec![], vec![]);
+    let mut verdict = vec![];
+    for r in &a.results {
+        let Some(cv) = &r.crossings else { continue };
+        for l in &cv.levels {
+            cell.push(r.cell_index);
+            ch.push(r.channel.clone());
+            stat.push(l.statistic.to_string());
+            lo.push(l.level_sigma);
+            hi.push(l.upper_sigma);
+            exp.push(l.expected);
+            obs.push(l.observed);
+            val.push(l.value);
+            se.push(l.se);
+            lim.push(l.limit);
+            verdict.push(
+                match (l.judged, l.pass) {
+                    (false, _) => "not_judged",
+                    (true, true) => "pass",
+                    (true, false) => "fail",
+                }
+                .to_string(),
+            );
+        }
+    }
+    let mut t = Table::default();
+    t.push("cell_index", Col::U64(cell));
+    t.push("channel", Col::Str(ch));
+    t.push("statistic", Col::Str(stat));
+    t.push("level_sigma", Col::F64(lo));
+    t.push("upper_sigma", Col::F64(hi));
+    t.push("expected", Col::F64(exp));
+    t.push("observed", Col::F64(obs));
+    t.push("value", Col::F64(val));
+    t.push("se", Col::F64(se));
+    t.push("limit", Col::F64(lim));
+    t.push("verdict", Col::Str(verdict));
+    t
 }
 
 /// The columns of `verdicts.parquet`, a row at a time.

@@ -249,6 +249,7 @@ fn check_outputs(c: &super::spec::CampaignSection, file: &str) -> Result<()> {
             ));
         }
     }
+    check_crossings(&c.crossings, file)?;
     if let super::spec::TimeseriesSetting::Word(w) = &c.timeseries {
         if w != "off" && w != "all" {
             return Err(spec_err(
@@ -274,6 +275,40 @@ fn check_outputs(c: &super::spec::CampaignSection, file: &str) -> Result<()> {
                     format!("unknown channel \"{ch}\""),
                 ));
             }
+        }
+    }
+    Ok(())
+}
+
+/// The crossing channels (gusts, each once) and levels (1 … 64, finite, |a| ≤ 10,
+/// strictly ascending).
+fn check_crossings(c: &super::spec::CrossingsSection, file: &str) -> Result<()> {
+    check_unique(file, "campaign.crossings.channels", &c.channels)?;
+    for (i, ch) in c.channels.iter().enumerate() {
+        if !crate::sim::GUST_CHANNELS.contains(&ch.as_str()) {
+            return Err(spec_err(
+                file,
+                &format!("campaign.crossings.channels[{i}]"),
+                format!("\"{ch}\" is not a gust channel (ug_mps, vg_mps, wg_mps): levels are in units of the cell's gust σ"),
+            ));
+        }
+    }
+    let l = &c.levels_sigma;
+    if l.is_empty() || l.len() > 64 {
+        return Err(spec_err(
+            file,
+            "campaign.crossings.levels_sigma",
+            format!("needs 1 to 64 levels, got {}", l.len()),
+        ));
+    }
+    for (i, a) in l.iter().enumerate() {
+        let ok = a.is_finite() && a.abs() <= 10.0 && (i == 0 || *a > l[i - 1]);
+        if !ok {
+            return Err(spec_err(
+                file,
+                &format!("campaign.crossings.levels_sigma[{i}]"),
+                format!("{a}: levels must be finite, within ±10 σ and strictly ascending"),
+            ));
         }
     }
     Ok(())

@@ -2,7 +2,7 @@
 //! PSDs after the warm-up, the gusts' start-up mean squares, the decimated time series.
 
 use super::Campaign;
-use crate::dataset::schema::RunRecord;
+use crate::dataset::schema::{ChannelCrossings, RunRecord};
 use crate::sim::{RunOutput, Status, STARTUP_CHANNELS};
 use crate::welch::Welch;
 
@@ -80,6 +80,52 @@ fn predicted_mean_squares(pred: &[[f64; 3]], skip: usize) -> [f64; 3] {
     }
 }
 
+/// The crossing statistics of a completed turbulent run's `campaign.crossings`
+/// channels after the warm-up: levels at level_sigma × the cell's σ of the gust, moments
+/// about the gust's theoretical mean 0 (none for a channel of σ = 0).
+fn crossings(c: &Campaign, cell: u64, out: &RunOutput, skip: usize) -> Vec<ChannelCrossings> {
+    let cx = &c.spec.campaign.crossings;
+    let Some(t) = c.cells[cell as usize].run.turbulence.as_ref() else {
+        return vec![];
+    };
+    if out.status != Status::Completed {
+        return vec![];
+    }
+    let mut v = vec![];
+    for ch in &cx.channels {
+        let Some(a) = crate::sim::GUST_CHANNELS.iter().position(|g| g == ch) else {
+            continue;
+        };
+        let sigma = t.params.sigma()[a];
+        if sigma <= 0.0 {
+            continue;
+        }
+        let levels: Vec<f64> = cx.levels_sigma.iter().map(|l| l * sigma).collect();
+        let x = out.channel(ch).expect("validated channel");
+        let r = crate::stats::crossings::count::count(
+            x.get(skip..).unwrap_or(&[]),
+            &levels,
+            0.0,
+            sigma,
+        );
+        v.push(ChannelCrossings {
+            channel: ch.clone(),
+            levels_sigma: cx.levels_sigma.clone(),
+            levels,
+            level_unit: sigma,
+            mean: 0.0,
+            samples: r.samples,
+            up_crossings: r.up_crossings,
+            below: r.below,
+            maxima: r.maxima,
+            largest: r.largest,
+            central_m3: r.central_m3,
+            central_m4: r.central_m4,
+        });
+    }
+    v
+}
+
 /// A finished run's record: statistics and PSDs after the warm-up, start-up mean
 /// squares, the decimated time series when asked.
 pub(super) fn summarise(
@@ -100,6 +146,7 @@ pub(super) fn summarise(
         .map(|ch| channel_stats(ch.get(skip..).unwrap_or(&[])))
         .collect();
     let startup_ms = startup_mean_squares(c, cell, &out, skip);
+    let crossings = crossings(c, cell, &out, skip);
     let predicted_ms = predicted_mean_squares(&out.predicted_ms, skip);
     let psd = if out.status == Status::Completed {
         cs.psd
@@ -144,6 +191,7 @@ pub(super) fn summarise(
         predicted_ms,
         psd,
         ts,
+        crossings,
         wall_s,
     }
 }

@@ -112,6 +112,9 @@ pub struct CampaignSection {
     /// PSD settings.
     #[serde(default)]
     pub psd: PsdSection,
+    /// Level-crossing and moment statistics (`crossings/`; issue 33).
+    #[serde(default)]
+    pub crossings: CrossingsSection,
 }
 
 fn d_seed() -> u64 {
@@ -224,6 +227,36 @@ impl Default for PsdSection {
             overlap: d_overlap(),
             window: d_window(),
             channels: d_psd_channels(),
+        }
+    }
+}
+
+/// `[campaign.crossings]`: the channels whose up-crossings, maxima and third and fourth
+/// moments every completed run keeps (`crossings/`), and the levels.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct CrossingsSection {
+    /// Gust channels (`ug_mps`, `vg_mps`, `wg_mps`; none: no `crossings/` rows).
+    #[serde(default = "d_crossing_channels")]
+    pub channels: Vec<String>,
+    /// Levels in units of the cell's σ of the channel about its theoretical mean 0,
+    /// strictly ascending (default −4 … +4 in steps of 0.5; 0 gives N₀).
+    #[serde(default = "crate::stats::crossings::default_levels_sigma")]
+    pub levels_sigma: Vec<f64>,
+}
+
+fn d_crossing_channels() -> Vec<String> {
+    crate::sim::GUST_CHANNELS
+        .iter()
+        .map(|c| c.to_string())
+        .collect()
+}
+
+impl Default for CrossingsSection {
+    fn default() -> Self {
+        CrossingsSection {
+            channels: d_crossing_channels(),
+            levels_sigma: crate::stats::crossings::default_levels_sigma(),
         }
     }
 }

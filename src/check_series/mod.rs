@@ -117,8 +117,12 @@ pub struct SeriesResult {
     pub theory_mean_square: f64,
     /// Ensemble mean of the records' mean squares / σ².
     pub variance_ratio_observed: f64,
-    /// The comparison: checks (value, SE, limit, pass), band, ν, ensemble-mean PSD.
+    /// The comparison: checks (value, SE, limit, pass), band, ν, ensemble-mean PSD;
+    /// with the crossing, maxima, moment and marginal checks of `crossings`.
     pub verdict: CellVerdict,
+    /// Level crossings, maxima, third and fourth moments and the marginal distribution
+    /// against the sampled process (levels −4 … +4 σ of `sigma_mps`; docs/design/crossings.md).
+    pub crossings: Option<crate::stats::crossings::judge::CrossingVerdict>,
     /// Expected Welch estimate per bin [(m/s)²/Hz].
     pub expected: Vec<f64>,
     /// Continuous Φ(f) per bin [(m/s)²/Hz] (drawn for reference, never judged).
@@ -442,7 +446,8 @@ fn judge_series(
         tol: Tolerances::GUST,
         expected_mean_square: None,
     };
-    let verdict = compare(&cs, &reference, welch);
+    let mut verdict = compare(&cs, &reference, welch);
+    let crossings = judge_crossings(series, spec.sigma_mps, &r, &mut verdict);
     let s2 = spec.sigma_mps * spec.sigma_mps;
     Ok(SeriesResult {
         column: spec.column.clone(),
@@ -456,7 +461,44 @@ fn judge_series(
         theory_mean_square: r[0],
         variance_ratio_observed: mean_squares.iter().sum::<f64>() / series.len() as f64 / s2,
         verdict,
+        crossings,
         expected,
         continuous,
     })
+}
+
+/// The crossing judgement of `series` (levels −4 … +4 in steps of 0.5 of the given σ,
+/// moments about the theoretical mean 0) against the sampled process of autocovariance
+/// `r`, its checks added to `verdict` (as `analyze` does for a gust channel).
+fn judge_crossings(
+    series: &[Vec<f64>],
+    sigma_mps: f64,
+    r: &[f64],
+    verdict: &mut CellVerdict,
+) -> Option<crate::stats::crossings::judge::CrossingVerdict> {
+    use crate::stats::crossings::{count::count, default_levels_sigma, judge};
+    if r.len() < 3 {
+        return None;
+    }
+    let levels: Vec<f64> = default_levels_sigma()
+        .iter()
+        .map(|a| a * sigma_mps)
+        .collect();
+    let counted: Vec<_> = series
+        .iter()
+        .map(|s| count(s, &levels, 0.0, sigma_mps))
+        .collect();
+    let refs: Vec<_> = counted.iter().collect();
+    let theory = judge::GaussTheory {
+        mean: 0.0,
+        r0: r[0],
+        r1: r[1],
+        r2: r[2],
+    };
+    let cv = judge::judge(&refs, &levels, sigma_mps, &theory)?;
+    for c in &cv.checks {
+        verdict.pass &= c.pass;
+        verdict.checks.push(c.clone());
+    }
+    Some(cv)
 }

@@ -256,6 +256,77 @@ fn print_table(file: &std::path::Path, c: &SeriesCheck) -> Result<()> {
             }
         );
     }
+    print_crossings(c)?;
     outln!("overall: {}", if c.pass { "PASS" } else { "FAIL" });
+    Ok(())
+}
+
+/// One line per crossing, maxima, moment and distribution check of every column, each
+/// naming what it measures (and where, for the level and bin checks).
+fn print_crossings(c: &SeriesCheck) -> Result<()> {
+    outln!(
+        "{:<12} {:<11} {:>9} {:>8} {:>8}  verdict",
+        "column",
+        "check",
+        "value",
+        "se",
+        "limit"
+    );
+    for r in &c.results {
+        let Some(cv) = &r.crossings else { continue };
+        for k in &cv.checks {
+            let at = |stat: &str| {
+                cv.worst_level(stat).map_or(String::new(), |l| {
+                    if l.upper_sigma.is_nan() {
+                        format!(", worst at {:+.1} σ", l.level_sigma)
+                    } else {
+                        format!(
+                            ", worst bin [{:+.1}, {:+.1}) σ",
+                            l.level_sigma, l.upper_sigma
+                        )
+                    }
+                })
+            };
+            let what = match k.name.as_str() {
+                "crossings" => format!("ln(counted/expected up-crossings){}", at("up_crossings")),
+                "marginal" => format!(
+                    "ln(observed/Gaussian fraction of samples){}",
+                    at("bin_fraction")
+                ),
+                "n0_sampled" => format!(
+                    "ln(up-crossings of the mean / arccos(ρ)/2π per sample = {:.4})",
+                    cv.n0_sampled_per_sample
+                ),
+                "maxima" => "ln(counted/expected local maxima)".to_string(),
+                "skewness" => "mean (x − μ)³/σ³ about the theoretical mean".to_string(),
+                "kurtosis" => "mean (x − μ)⁴/(3σ⁴) − 1 about the theoretical mean".to_string(),
+                other => other.to_string(),
+            };
+            let num = |x: f64| {
+                if x.is_finite() {
+                    format!("{x:+.4}")
+                } else {
+                    "n/a".into()
+                }
+            };
+            outln!(
+                "{:<12} {:<11} {:>9} {:>8} {:>8}  {}  {what}",
+                r.column,
+                k.name,
+                num(k.value),
+                if k.se.is_finite() {
+                    format!("{:.4}", k.se)
+                } else {
+                    "n/a".into()
+                },
+                if k.limit.is_finite() {
+                    format!("{:.4}", k.limit)
+                } else {
+                    "n/a".into()
+                },
+                if k.pass { "PASS" } else { "FAIL" }
+            );
+        }
+    }
     Ok(())
 }

@@ -317,6 +317,7 @@ pub fn refuse_output_inside(dir: &Path, out: &Path, what: &str) -> Result<()> {
         "runs",
         "psd",
         "timeseries",
+        "crossings",
         "_blocks",
         "_claims",
         "_staging",

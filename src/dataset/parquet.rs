@@ -16,7 +16,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 /// Version of the column layout written by this crate.
-pub const SCHEMA_VERSION: &str = "1";
+pub const SCHEMA_VERSION: &str = "2";
 
 fn out_err(path: &Path, e: impl std::error::Error + Send + Sync + 'static) -> Error {
     Error::format(Some(path), e)

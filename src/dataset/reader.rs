@@ -1,10 +1,10 @@
-//! The typed reader of a campaign dataset: the manifest as written, the committed blocks, and their `runs/` and `psd/` rows decoded by the column names of
+//! The typed reader of a campaign dataset: the manifest as written, the committed blocks, and their `runs/`, `psd/` and `crossings/` rows decoded by the column names of
 //! [`super::schema`] (null read as NaN). `analyze`, `report` and the tests read
 //! through it.
 
 use super::blocks::{committed_blocks, BlockMarker};
 use super::parquet::read_parquet;
-use super::schema::{predicted_column, startup_column, stat_column, Stat};
+use super::schema::{predicted_column, startup_column, stat_column, ChannelCrossings, Stat};
 use crate::error::{Error, Result};
 use crate::names::Named;
 use crate::sim::{Status, GUST_CHANNELS};
@@ -221,5 +221,64 @@ impl Dataset {
             }
         }
         Ok(psd)
+    }
+
+    /// Every committed run's crossing statistics of `channels` by (run index, channel),
+    /// levels in the order written; None when no committed block has a `crossings/`
+    /// part (datasets of builds before issue 33, format version 1).
+    pub fn crossings(
+        &self,
+        channels: &[&str],
+    ) -> Result<Option<BTreeMap<(u64, String), ChannelCrossings>>> {
+        let mut out: BTreeMap<(u64, String), ChannelCrossings> = BTreeMap::new();
+        let mut any = false;
+        for (m, path) in self.parts("crossings") {
+            any = true;
+            let (batches, _) = read_parquet(&path)?;
+            for b in &batches {
+                let u = |n: &str| col::<UInt64Array>(b, n);
+                let f = |n: &str| col::<Float64Array>(b, n);
+                let (ri, ch) = (u("run_index")?, col::<StringArray>(b, "channel")?);
+                let (a, lv, up, below) = (
+                    f("level_sigma")?,
+                    f("level")?,
+                    u("up_crossings")?,
+                    u("samples_below")?,
+                );
+                let (unit, mean) = (f("level_unit")?, f("theory_mean")?);
+                let (n, maxima) = (u("samples")?, u("maxima")?);
+                let (largest, m3, m4) = (f("largest")?, f("moment3_sigma")?, f("moment4_sigma")?);
+                for i in 0..b.num_rows() {
+                    let r = ri.value(i);
+                    if !(m.first_run..m.end_run).contains(&r) {
+                        return Err(run_index_damage(&path, m, r));
+                    }
+                    if !channels.contains(&ch.value(i)) {
+                        continue;
+                    }
+                    let e = out.entry((r, ch.value(i).to_string())).or_insert_with(|| {
+                        ChannelCrossings {
+                            channel: ch.value(i).to_string(),
+                            levels_sigma: vec![],
+                            levels: vec![],
+                            level_unit: f64_at(unit, i),
+                            mean: f64_at(mean, i),
+                            samples: n.value(i),
+                            up_crossings: vec![],
+                            below: vec![],
+                            maxima: maxima.value(i),
+                            largest: f64_at(largest, i),
+                            central_m3: f64_at(m3, i),
+                            central_m4: f64_at(m4, i),
+                        }
+                    });
+                    e.levels_sigma.push(f64_at(a, i));
+                    e.levels.push(f64_at(lv, i));
+                    e.up_crossings.push(up.value(i));
+                    e.below.push(below.value(i));
+                }
+            }
+        }
+        Ok(any.then_some(out))
     }
 }

@@ -1,4 +1,4 @@
-//! The tables of a block — `runs/`, `psd/`, `timeseries/` — declared once: the column
+//! The tables of a block — `runs/`, `psd/`, `timeseries/`, `crossings/` — declared once: the column
 //! names (also those the reader looks up: [`stat_column`], [`startup_column`]), types
 //! and nullability, and the writer that makes a block's parts and commits it.
 
@@ -144,8 +144,85 @@ pub struct RunRecord {
     pub psd: Vec<Vec<f64>>,
     /// Decimated time series: time, then the selected channels.
     pub ts: Option<Vec<Vec<f64>>>,
+    /// Crossing statistics per `campaign.crossings` channel (completed turbulent runs).
+    pub crossings: Vec<ChannelCrossings>,
     /// Wall time of the run \[s\] (of the batch / lanes when run in lanes).
     pub wall_s: f64,
+}
+
+/// One run's crossing statistics of one channel after the warm-up (`crossings/`):
+/// up-crossings of and samples below each level, local maxima, the largest value, the
+/// third and fourth central moments about the theoretical mean.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ChannelCrossings {
+    /// Channel name.
+    pub channel: String,
+    /// Levels in units of the cell's σ of the channel.
+    pub levels_sigma: Vec<f64>,
+    /// Levels in the channel's unit (level_sigma × σ + mean).
+    pub levels: Vec<f64>,
+    /// σ, the unit of the levels and moments (channel unit).
+    pub level_unit: f64,
+    /// The theoretical mean the moments are taken about (channel unit).
+    pub mean: f64,
+    /// Samples counted.
+    pub samples: u64,
+    /// Up-crossings x_k < u ≤ x_{k+1} of each level.
+    pub up_crossings: Vec<u64>,
+    /// Samples x_k < u of each level.
+    pub below: Vec<u64>,
+    /// Local maxima x_{k−1} < x_k > x_{k+1}.
+    pub maxima: u64,
+    /// Largest value.
+    pub largest: f64,
+    /// Mean of ((x − mean)/σ)³.
+    pub central_m3: f64,
+    /// Mean of ((x − mean)/σ)⁴.
+    pub central_m4: f64,
+}
+
+/// The `crossings/` table of a block: one row per run × channel × level, the run's
+/// per-channel values repeated on its levels' rows.
+fn crossings_table(rows: &[RunRecord]) -> Table {
+    let mut ri = vec![];
+    let mut chn = vec![];
+    let (mut a, mut u, mut up, mut below) = (vec![], vec![], vec![], vec![]);
+    let (mut mean, mut unit, mut n, mut maxima) = (vec![], vec![], vec![], vec![]);
+    let (mut largest, mut m3, mut m4) = (vec![], vec![], vec![]);
+    for r in rows {
+        for c in &r.crossings {
+            for j in 0..c.levels.len() {
+                ri.push(r.run_index);
+                chn.push(c.channel.clone());
+                a.push(c.levels_sigma[j]);
+                u.push(c.levels[j]);
+                up.push(c.up_crossings[j]);
+                below.push(c.below[j]);
+                mean.push(c.mean);
+                unit.push(c.level_unit);
+                n.push(c.samples);
+                maxima.push(c.maxima);
+                largest.push(c.largest);
+                m3.push(c.central_m3);
+                m4.push(c.central_m4);
+            }
+        }
+    }
+    let mut t = Table::default();
+    t.push("run_index", Col::U64(ri));
+    t.push("channel", Col::Str(chn));
+    t.push("level_sigma", Col::F64(a));
+    t.push("level", Col::F64(u));
+    t.push("up_crossings", Col::U64(up));
+    t.push("samples_below", Col::U64(below));
+    t.push("level_unit", Col::F64(unit));
+    t.push("theory_mean", Col::F64(mean));
+    t.push("samples", Col::U64(n));
+    t.push("maxima", Col::U64(maxima));
+    t.push("largest", Col::F64(largest));
+    t.push("moment3_sigma", Col::F64(m3));
+    t.push("moment4_sigma", Col::F64(m4));
+    t
 }
 
 /// Provenance key-values of every part of block `b`.
@@ -331,6 +408,7 @@ pub fn write_block(
     let mut tables = vec![
         ("runs", runs_table(c, rows), &meta),
         ("psd", psd_table(c, rows), &meta_psd),
+        ("crossings", crossings_table(rows), &meta),
     ];
     if let Some(t) = timeseries_table(c, rows) {
         tables.push(("timeseries", t, &meta));

@@ -12,7 +12,7 @@ use crate::error::{Error, Result};
 use std::path::{Path, PathBuf};
 
 /// The tables a block has parts in.
-pub const TABLES: [&str; 3] = ["runs", "psd", "timeseries"];
+pub const TABLES: [&str; 4] = ["runs", "psd", "timeseries", "crossings"];
 
 /// Where part `rel` (`runs/part-000003.parquet`) is written before its commit.
 pub fn staged_path(dir: &Path, rel: &str) -> PathBuf {

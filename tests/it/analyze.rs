@@ -156,6 +156,10 @@ fn theory_val_analyze_wrong_generators_fail() {
     let f = failing_checks(&out, &held);
     // Every check of every axis fails but the mean's, which cannot: the process is
     // zero-mean whatever its intensity (σ²h instead of σ², so a mean even closer to 0).
+    // Of issue 33's checks, skewness cannot either (zero for a symmetric process of any
+    // intensity), and n0_sampled and maxima see the correlation ρ, not the intensity;
+    // crossings, marginal and kurtosis must fail.
+    let scale_free = ["mean_over_sigma", "skewness", "n0_sampled", "maxima"];
     let all: Vec<String> = analyze(&out, &held)
         .unwrap()
         .results
@@ -164,15 +168,19 @@ fn theory_val_analyze_wrong_generators_fail() {
             let v = r.verdict.as_ref().unwrap();
             v.checks
                 .iter()
-                .filter(|c| c.name != "mean_over_sigma")
+                .filter(|c| !scale_free.contains(&c.name.as_str()))
                 .map(|c| format!("{}:{}", r.channel, c.name))
                 .collect::<Vec<_>>()
         })
         .collect();
-    assert_eq!(all.len(), 27, "9 checks × 3 axes: {all:?}");
+    assert_eq!(all.len(), 36, "12 checks × 3 axes: {all:?}");
+    let f: Vec<String> = f
+        .into_iter()
+        .filter(|x| !scale_free.iter().any(|s| x.ends_with(&format!(":{s}"))))
+        .collect();
     assert_eq!(
         f, all,
-        "noise not scaled must fail every check but the mean"
+        "noise not scaled must fail every check but the scale-free ones"
     );
     std::fs::remove_dir_all(out).unwrap();
 }

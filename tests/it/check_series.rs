@@ -14,10 +14,10 @@ use realfft::num_complex::Complex;
 use realfft::RealFftPlanner;
 use std::path::{Path, PathBuf};
 
-const FS_HZ: f64 = 50.0;
-const V_MPS: f64 = 45.0;
-const L_M: f64 = 150.0;
-const N_SAMPLES: usize = 3000; // 60 s at 50 Hz
+pub(super) const FS_HZ: f64 = 50.0;
+pub(super) const V_MPS: f64 = 45.0;
+pub(super) const L_M: f64 = 150.0;
+pub(super) const N_SAMPLES: usize = 3000; // 60 s at 50 Hz
 const N_RECORDS: usize = 40;
 /// Noise hold of the ZOH generator: two holds per output sample.
 const NOISE_DT_S: f64 = 0.01;
@@ -26,7 +26,7 @@ const NOISE_DT_LONG_S: f64 = 0.02;
 
 /// The spectral form of a generated record.
 #[derive(Clone, Copy, PartialEq)]
-enum Form {
+pub(super) enum Form {
     /// Dryden u: R = σ²e^(−x) (first order).
     First,
     /// Dryden v, w: R = σ²e^(−x)(1 − x/2) (second order).
@@ -43,7 +43,7 @@ fn dryden_r(form: Form, sigma: f64, l_m: f64, tau_s: f64) -> f64 {
 }
 
 /// Standard normal by Box–Muller.
-fn normal(rng: &mut ChaCha8Rng) -> f64 {
+pub(super) fn normal(rng: &mut ChaCha8Rng) -> f64 {
     let u = |r: &mut ChaCha8Rng| ((r.next_u64() >> 11) as f64 + 0.5) / (1u64 << 53) as f64;
     let (u1, u2) = (u(rng), u(rng));
     (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
@@ -54,7 +54,13 @@ fn normal(rng: &mut ChaCha8Rng) -> f64 {
 /// whose first row is R(0), …, R(N−1), R(N−2), …, R(1) has the real eigenvalues
 /// λ_k = DFT(row); x_j = Σ_k Y_k e^(2πijk/M) with Hermitian Y_k of variance λ_k/M has
 /// exactly that covariance, and its first N values are the record.
-fn exact_records(form: Form, sigma: f64, l_m: f64, m: usize, seed: u64) -> Vec<Vec<f64>> {
+pub(super) fn exact_records(
+    form: Form,
+    sigma: f64,
+    l_m: f64,
+    m: usize,
+    seed: u64,
+) -> Vec<Vec<f64>> {
     exact_records_of(&|tau| dryden_r(form, sigma, l_m, tau), m, seed)
 }
 
@@ -236,7 +242,7 @@ fn vk_zoh_records(form: Form, sigma: f64, l_m: f64, noise_dt_s: f64, seed: u64) 
         .collect()
 }
 
-fn temp_dir(name: &str) -> PathBuf {
+pub(super) fn temp_dir(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("beaver-mc-it-{name}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
@@ -244,7 +250,7 @@ fn temp_dir(name: &str) -> PathBuf {
 }
 
 /// Long form: run_index (u64) and one column per series, records one after another.
-fn write_parquet(path: &Path, cols: &[(&str, &[Vec<f64>])]) {
+pub(super) fn write_parquet(path: &Path, cols: &[(&str, &[Vec<f64>])]) {
     let runs: Vec<u64> = cols[0]
         .1
         .iter()
@@ -278,7 +284,7 @@ fn write_csv(path: &Path, name: &str, recs: &[Vec<f64>]) {
 
 /// Run check-series with `--json` and `extra`, with `--fs` and `--speed` at FS_HZ and
 /// V_MPS unless `extra` gives them; (status, parsed JSON or Null, stderr).
-fn check_json(file: &Path, extra: &[&str]) -> (i32, serde_json::Value, String) {
+pub(super) fn check_json(file: &Path, extra: &[&str]) -> (i32, serde_json::Value, String) {
     let fs = FS_HZ.to_string();
     let v = V_MPS.to_string();
     let mut args = vec!["check-series", file.to_str().unwrap(), "--json"];
@@ -295,7 +301,7 @@ fn check_json(file: &Path, extra: &[&str]) -> (i32, serde_json::Value, String) {
 
 /// Result `i` as one line: every check's value / limit and pass (printed by the tests
 /// for the record; `cargo test -- --nocapture` shows them).
-fn summary(j: &serde_json::Value, i: usize) -> String {
+pub(super) fn summary(j: &serde_json::Value, i: usize) -> String {
     let r = &j["results"][i];
     let checks: Vec<String> = r["verdict"]["checks"]
         .as_array()
@@ -317,7 +323,7 @@ fn summary(j: &serde_json::Value, i: usize) -> String {
 }
 
 /// Names of the failed checks of result `i`.
-fn failed(j: &serde_json::Value, i: usize) -> Vec<String> {
+pub(super) fn failed(j: &serde_json::Value, i: usize) -> Vec<String> {
     j["results"][i]["verdict"]["checks"]
         .as_array()
         .unwrap()
@@ -327,7 +333,7 @@ fn failed(j: &serde_json::Value, i: usize) -> Vec<String> {
         .collect()
 }
 
-const W_FLAGS: [&str; 8] = [
+pub(super) const W_FLAGS: [&str; 8] = [
     "--column",
     "wg_mps",
     "--component",
@@ -469,7 +475,7 @@ fn theory_val_check_series_exact_dryden_samples_pass() {
                 .as_array()
                 .unwrap()
                 .len(),
-            9
+            15
         );
     }
     let v1797 = [
@@ -743,7 +749,7 @@ fn check_series_agrees_with_analyze_on_engine_records() {
             assert_eq!(c.pass, ac.pass, "{col} {}", c.name);
             compared += 1;
         }
-        assert_eq!(compared, 9, "{col}");
+        assert_eq!(compared, 15, "{col}");
         assert_eq!(s.n_samples, c.samples_after_warmup());
     }
     std::fs::remove_dir_all(&dir).unwrap();

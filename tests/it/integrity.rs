@@ -123,7 +123,7 @@ fn dataset_readers_see_committed_parts_only() {
         committed.values().flat_map(|m| m.parts.clone()).collect();
     assert!(!named.is_empty(), "blocks were committed before the abort");
     let mut seen = 0;
-    for table in ["runs", "psd", "timeseries"] {
+    for table in ["runs", "psd", "timeseries", "crossings"] {
         for e in std::fs::read_dir(ds.join(table)).unwrap().flatten() {
             let n = e.file_name().to_string_lossy().to_string();
             assert!(
@@ -437,6 +437,7 @@ fn dataset_refusals_carry_fields() {
             assert_eq!(
                 parts,
                 [
+                    "crossings/part-000005.parquet",
                     "psd/part-000005.parquet",
                     "runs/part-000005.parquet",
                     "timeseries/part-000005.parquet"

@@ -15,17 +15,20 @@ pub struct RecordCrossings {
     pub maxima: u64,
     /// The largest value (NaN for no sample).
     pub largest: f64,
-    /// Mean of (x − μ)³ about the given mean μ (NaN for no sample).
+    /// Mean of ((x − μ)/s)³ about the given mean μ in units of the given scale s
+    /// (NaN for no sample).
     pub central_m3: f64,
-    /// Mean of (x − μ)⁴ (NaN for no sample).
+    /// Mean of ((x − μ)/s)⁴ (NaN for no sample).
     pub central_m4: f64,
 }
 
 /// Count the crossings of `levels` (ascending, in the record's units) by `x`, with the
-/// moments about `mean`. Per sample: a binary search for the number of levels ≤ x and a
+/// moments about `mean` in units of `scale` (> 0; so that they neither underflow nor
+/// overflow whatever the record's unit). Per sample: a binary search for the number of levels ≤ x and a
 /// difference array for the up-crossings (levels in (x_k, x_{k+1}] are crossed upwards);
 /// the counts are formed once at the end.
-pub fn count(x: &[f64], levels: &[f64], mean: f64) -> RecordCrossings {
+pub fn count(x: &[f64], levels: &[f64], mean: f64, scale: f64) -> RecordCrossings {
+    let inv = 1.0 / scale;
     let nl = levels.len();
     // rank[j]: samples with exactly j levels ≤ x; diff: the up-crossing difference array.
     let mut rank = vec![0u64; nl + 1];
@@ -42,7 +45,7 @@ pub fn count(x: &[f64], levels: &[f64], mean: f64) -> RecordCrossings {
             diff[j] -= 1;
         }
         prev_rank = j;
-        let d = v - mean;
+        let d = (v - mean) * inv;
         let d2 = d * d;
         m3 += d2 * d;
         m4 += d2 * d2;
@@ -86,7 +89,7 @@ mod tests {
     fn theory_val_count_equals_definitions() {
         let x = [0.0, 1.0, -1.0, 2.0, 2.0, 0.5, 3.0, -2.0, 1.0, 0.9];
         let levels = [-1.0, 0.0, 1.0, 2.5];
-        let c = count(&x, &levels, 0.2);
+        let c = count(&x, &levels, 0.2, 0.5);
         for (j, &u) in levels.iter().enumerate() {
             let up = x.windows(2).filter(|w| w[0] < u && u <= w[1]).count() as u64;
             let below = x.iter().filter(|&&v| v < u).count() as u64;
@@ -96,7 +99,7 @@ mod tests {
         let maxima = x.windows(3).filter(|w| w[0] < w[1] && w[1] > w[2]).count() as u64;
         assert_eq!(c.maxima, maxima);
         assert_eq!(c.largest, 3.0);
-        let m4 = x.iter().map(|v| (v - 0.2f64).powi(4)).sum::<f64>() / 10.0;
+        let m4 = x.iter().map(|v| ((v - 0.2f64) / 0.5).powi(4)).sum::<f64>() / 10.0;
         assert!((c.central_m4 - m4).abs() < 1e-14);
         assert_eq!(c.samples, 10);
     }

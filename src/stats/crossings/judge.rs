@@ -135,11 +135,12 @@ fn check(name: &str, value: f64, se: f64, tol: f64, z: f64) -> Check {
     }
 }
 
-/// Judge `records` (one per run, counted at `levels` in the channel's unit about
-/// `theory.mean`) against `theory`. None without records.
+/// Judge `records` (one per run, counted at `levels` in the channel's unit, moments
+/// about `theory.mean` in units of `scale`) against `theory`. None without records.
 pub fn judge(
     records: &[&RecordCrossings],
     levels: &[f64],
+    scale: f64,
     theory: &GaussTheory,
 ) -> Option<CrossingVerdict> {
     if records.is_empty() || !(theory.r0 > 0.0) {
@@ -254,7 +255,7 @@ pub fn judge(
     let t = Tolerances::GUST;
     let skew: Vec<f64> = records
         .iter()
-        .map(|r| r.central_m3 / sigma.powi(3))
+        .map(|r| r.central_m3 * (scale / sigma).powi(3))
         .collect();
     let (s, sd) = mean_sd(&skew);
     checks.push(check(
@@ -266,7 +267,7 @@ pub fn judge(
     ));
     let kurt: Vec<f64> = records
         .iter()
-        .map(|r| r.central_m4 / (3.0 * theory.r0 * theory.r0))
+        .map(|r| r.central_m4 * (scale / sigma).powi(4) / 3.0)
         .collect();
     let (k, sd) = mean_sd(&kurt);
     let kurt_tol = (1.0 + t.variance).powi(2) - 1.0 + 2.0 * t.mean.powi(2) * (1.0 + t.variance);
@@ -287,6 +288,27 @@ pub fn judge(
         maxima_expected_per_sample: max_expected,
         largest_mean_sigma: largest,
     })
+}
+
+impl CrossingVerdict {
+    /// The judged row of `statistic` (`up_crossings`, `bin_fraction`) of the largest
+    /// |value| / limit: the level or bin a summary check reports.
+    pub fn worst_level(&self, statistic: &str) -> Option<&LevelCheck> {
+        self.levels
+            .iter()
+            .filter(|l| l.statistic == statistic && l.judged)
+            .max_by(|a, b| {
+                let r = |l: &LevelCheck| {
+                    let x = l.value.abs() / l.limit;
+                    if x.is_nan() {
+                        f64::INFINITY
+                    } else {
+                        x
+                    }
+                };
+                r(a).total_cmp(&r(b))
+            })
+    }
 }
 
 /// The summary check `name` of the judged rows of `statistic`: the row of the largest

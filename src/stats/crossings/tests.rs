@@ -45,10 +45,10 @@ fn judged(recs: &[Vec<f64>], theory: &GaussTheory) -> CrossingVerdict {
     let levels: Vec<f64> = default_levels_sigma().iter().map(|a| a * sigma).collect();
     let counted: Vec<_> = recs
         .iter()
-        .map(|r| count(r, &levels, theory.mean))
+        .map(|r| count(r, &levels, theory.mean, sigma))
         .collect();
     let refs: Vec<_> = counted.iter().collect();
-    judge(&refs, &levels, theory).expect("records")
+    judge(&refs, &levels, sigma, theory).expect("records")
 }
 
 fn failed(v: &CrossingVerdict) -> Vec<&str> {
