@@ -1,8 +1,9 @@
 //! The ensemble's crossing, maxima, moment and marginal-distribution verdicts against
 //! the exact theory of a stationary Gaussian sequence (docs/design/crossings.md §4): each
 //! deviation fails only when |dev| > max(z·SE, tol), the SE from the run-to-run spread,
-//! z Bonferroni-corrected over the family of this judgement (family-wise α = 1 %), the
-//! tolerances derived from the variance and mean tolerances of the PSD verdicts.
+//! z the Student-t quantile of that SE's R − 1 degrees of freedom, Bonferroni-corrected
+//! over the family of this judgement (family-wise α = 1 %), the tolerances derived from
+//! the variance and mean tolerances of the PSD verdicts.
 
 use super::count::RecordCrossings;
 use super::rates::{
@@ -124,6 +125,17 @@ fn variance_tolerance(f: impl Fn(f64) -> f64) -> f64 {
         .fold(TOL_RATE, f64::max)
 }
 
+/// The two-sided Student-t quantile for a tail probability `q` (both tails together)
+/// with `nu` degrees of freedom: P(|T| > t) = I_{ν/(ν+t²)}(ν/2, 1/2) inverted
+/// (puruspe's inverse regularised incomplete beta); the normal quantile for ν < 1.
+pub fn student_t_two_sided(q: f64, nu: f64) -> f64 {
+    if !(nu >= 1.0) || !(q > 0.0 && q < 1.0) {
+        return normal_quantile(1.0 - q / 2.0);
+    }
+    let x = puruspe::invbetai(q, nu / 2.0, 0.5);
+    (nu * (1.0 - x) / x).sqrt()
+}
+
 fn check(name: &str, value: f64, se: f64, tol: f64, z: f64) -> Check {
     let limit = (z * se).max(tol);
     Check {
@@ -209,7 +221,10 @@ pub fn judge(
     }
     let judged_rows = rows.iter().filter(|r| r.8).count();
     let m = (judged_rows + 4) as f64;
-    let z = normal_quantile(1.0 - FAMILY_ALPHA / (2.0 * m));
+    // The SEs are estimated from the records: Student's t with R − 1 degrees of freedom
+    // (with the normal quantile, 20 records of a long-correlated gust fail a correct
+    // generator in about 4 % of the trials instead of 1 %: docs/design/crossings.md §5).
+    let z = student_t_two_sided(FAMILY_ALPHA / m, nr - 1.0);
     let levels: Vec<LevelCheck> = rows
         .into_iter()
         .map(
@@ -343,5 +358,22 @@ fn worst(levels: &[LevelCheck], statistic: &str, name: &str) -> Check {
             limit: f64::NAN,
             pass: false,
         },
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    /// Against scipy.stats.t.ppf(1 − q/2, ν) (scipy 1.17.1).
+    #[test]
+    fn scipy_val_student_t_quantile() {
+        for (q, nu, t) in [
+            (0.01 / 40.0, 19.0, 4.491429655925217),
+            (0.01 / 40.0, 5.0, 9.235494592416048),
+            (0.001, 100.0, 3.390491311164263),
+            (0.01 / 38.0, 199.0, 3.7158026512033175),
+        ] {
+            let got = super::student_t_two_sided(q, nu);
+            assert!((got / t - 1.0).abs() < 1e-9, "q {q}, ν {nu}: {got} vs {t}");
+        }
     }
 }
