@@ -14,7 +14,7 @@ use rand_chacha::ChaCha8Rng;
 use rand_core::SeedableRng;
 
 /// Records: enough of them (1 000 × 60 s) for the kurtosis check's run-to-run SE to
-/// resolve the envelope's heavy-tailed m⁴ (E[m⁸] = exp(24s²) ≈ 19): its SE is about 0.4
+/// resolve the envelope's heavy-tailed m⁴ (E[m⁸] = exp(24s²) ≈ 19): its SE is about 0.6
 /// at 40 records, 0.08 at 1 000, against an effect of 0.63.
 const RECORDS: usize = 1000;
 const ENVELOPE_TAU_S: f64 = 10.0;

@@ -24,9 +24,11 @@ pub struct RecordCrossings {
 
 /// Count the crossings of `levels` (ascending, in the record's units) by `x`, with the
 /// moments about `mean` in units of `scale` (> 0; so that they neither underflow nor
-/// overflow whatever the record's unit). Per sample: a binary search for the number of levels ≤ x and a
-/// difference array for the up-crossings (levels in (x_k, x_{k+1}] are crossed upwards);
-/// the counts are formed once at the end.
+/// overflow whatever the record's unit). Per sample: the number of levels ≤ x, walked
+/// from the previous sample's, and a difference array for the up-crossings (levels in
+/// (x_k, x_{k+1}] are crossed upwards); the counts are formed once at the end. (A NaN
+/// sample, which completed runs and checked records never hold, keeps the previous
+/// sample's rank.)
 pub fn count(x: &[f64], levels: &[f64], mean: f64, scale: f64) -> RecordCrossings {
     let inv = 1.0 / scale;
     let nl = levels.len();
@@ -37,8 +39,17 @@ pub fn count(x: &[f64], levels: &[f64], mean: f64, scale: f64) -> RecordCrossing
     let mut largest = f64::NEG_INFINITY;
     let mut maxima = 0u64;
     let mut prev_rank = usize::MAX;
-    for (k, &v) in x.iter().enumerate() {
-        let j = levels.partition_point(|&u| u <= v);
+    // j: the levels ≤ the sample, walked from the previous sample's (a sampled gust
+    // moves by a fraction of a level step between samples: one or two comparisons).
+    let mut j = 0usize;
+    let (mut x1, mut x2) = (f64::NAN, f64::NAN);
+    for &v in x {
+        while j < nl && levels[j] <= v {
+            j += 1;
+        }
+        while j > 0 && levels[j - 1] > v {
+            j -= 1;
+        }
         rank[j] += 1;
         if prev_rank < j {
             diff[prev_rank] += 1;
@@ -50,9 +61,10 @@ pub fn count(x: &[f64], levels: &[f64], mean: f64, scale: f64) -> RecordCrossing
         m3 += d2 * d;
         m4 += d2 * d2;
         largest = largest.max(v);
-        if k >= 2 && x[k - 2] < x[k - 1] && x[k - 1] > v {
+        if x2 < x1 && x1 > v {
             maxima += 1;
         }
+        (x2, x1) = (x1, v);
     }
     let mut up_crossings = Vec::with_capacity(nl);
     let mut below = Vec::with_capacity(nl);

@@ -129,7 +129,8 @@ fn variance_tolerance(f: impl Fn(f64) -> f64) -> f64 {
 /// with `nu` degrees of freedom: P(|T| > t) = I_{ν/(ν+t²)}(ν/2, 1/2) inverted
 /// (puruspe's inverse regularised incomplete beta); the normal quantile for ν < 1.
 pub fn student_t_two_sided(q: f64, nu: f64) -> f64 {
-    if !(nu >= 1.0) || !(q > 0.0 && q < 1.0) {
+    let valid = nu >= 1.0 && q > 0.0 && q < 1.0;
+    if !valid {
         return normal_quantile(1.0 - q / 2.0);
     }
     let x = puruspe::invbetai(q, nu / 2.0, 0.5);
@@ -147,6 +148,116 @@ fn check(name: &str, value: f64, se: f64, tol: f64, z: f64) -> Check {
     }
 }
 
+/// A level's or a bin's row before the family's z is known: its tolerance in `limit`.
+#[allow(clippy::too_many_arguments)]
+fn row(
+    statistic: &'static str,
+    level_sigma: f64,
+    upper_sigma: f64,
+    expected: f64,
+    (observed, value, se): (f64, f64, f64),
+    tol: f64,
+    judged: bool,
+) -> LevelCheck {
+    LevelCheck {
+        statistic,
+        level_sigma,
+        upper_sigma,
+        expected,
+        observed,
+        value,
+        se,
+        limit: tol,
+        judged,
+        pass: true,
+    }
+}
+
+/// The up-crossing rows of the standardised levels `a` (expected `rate` per transition,
+/// `transitions` per record, `events` expected in the ensemble).
+fn level_rows(
+    records: &[&RecordCrossings],
+    a: &[f64],
+    rho: f64,
+    transitions: f64,
+    events: &[f64],
+) -> Vec<LevelCheck> {
+    a.iter()
+        .enumerate()
+        .map(|(j, &aj)| {
+            let counts: Vec<f64> = records.iter().map(|r| r.up_crossings[j] as f64).collect();
+            let expected = up_crossings_per_sample(aj, rho) * transitions;
+            let tol = variance_tolerance(|s| up_crossings_per_sample(aj * s, rho));
+            let lr = log_ratio(&counts, expected);
+            row(
+                "up_crossings",
+                aj,
+                f64::NAN,
+                expected,
+                lr,
+                tol,
+                events[j] >= MIN_EVENTS,
+            )
+        })
+        .collect()
+}
+
+/// The σ-bin rows between the standardised levels `a` (and the two tails).
+fn bin_rows(records: &[&RecordCrossings], a: &[f64], events: &[f64]) -> Vec<LevelCheck> {
+    (0..=a.len())
+        .map(|j| {
+            let lo = if j == 0 { f64::NEG_INFINITY } else { a[j - 1] };
+            let hi = a.get(j).copied().unwrap_or(f64::INFINITY);
+            let p = |s: f64| below_probability(hi * s) - below_probability(lo * s);
+            let frac: Vec<f64> = records
+                .iter()
+                .map(|r| {
+                    let below_hi = r.below.get(j).copied().unwrap_or(r.samples);
+                    let below_lo = if j == 0 { 0 } else { r.below[j - 1] };
+                    (below_hi - below_lo) as f64 / r.samples as f64
+                })
+                .collect();
+            let edge_events = [j.checked_sub(1), (j < a.len()).then_some(j)]
+                .iter()
+                .flatten()
+                .map(|&e| events[e])
+                .fold(f64::INFINITY, f64::min);
+            let judged = edge_events.is_finite() && edge_events >= MIN_EVENTS;
+            let lr = log_ratio(&frac, p(1.0));
+            row(
+                "bin_fraction",
+                lo,
+                hi,
+                p(1.0),
+                lr,
+                variance_tolerance(p),
+                judged,
+            )
+        })
+        .collect()
+}
+
+/// The skewness and kurtosis checks: the records' moments (in units of `scale`) about
+/// the theoretical mean, normalised by the theoretical σ.
+fn moment_checks(records: &[&RecordCrossings], scale: f64, sigma: f64, z: f64) -> [Check; 2] {
+    let t = Tolerances::GUST;
+    let nr = records.len() as f64;
+    let f = scale / sigma;
+    let skew: Vec<f64> = records.iter().map(|r| r.central_m3 * f.powi(3)).collect();
+    let (s, sd_s) = mean_sd(&skew);
+    let kurt: Vec<f64> = records
+        .iter()
+        .map(|r| r.central_m4 * f.powi(4) / 3.0)
+        .collect();
+    let (k, sd_k) = mean_sd(&kurt);
+    let skew_tol = 3.0 * t.mean + t.mean.powi(3);
+    let kurt_tol = (1.0 + t.variance).powi(2) - 1.0 + 2.0 * t.mean.powi(2) * (1.0 + t.variance);
+    [
+        check("skewness", s, sd_s / nr.sqrt(), skew_tol, z),
+        check("kurtosis", k - 1.0, sd_k / nr.sqrt(), kurt_tol, z),
+    ]
+}
+
 /// Judge `records` (one per run, counted at `levels` in the channel's unit, moments
 /// about `theory.mean` in units of `scale`) against `theory`. None without records.
 pub fn judge(
@@ -155,100 +266,40 @@ pub fn judge(
     scale: f64,
     theory: &GaussTheory,
 ) -> Option<CrossingVerdict> {
-    if records.is_empty() || !(theory.r0 > 0.0) {
+    if records.is_empty() || theory.r0.is_nan() || theory.r0 <= 0.0 {
         return None;
     }
     let nr = records.len() as f64;
     let sigma = theory.r0.sqrt();
     let rho = theory.rho();
     let a: Vec<f64> = levels.iter().map(|u| (u - theory.mean) / sigma).collect();
-    let transitions = records
+    let per_record = |drop: u64| {
+        records
+            .iter()
+            .map(|r| r.samples.saturating_sub(drop) as f64)
+            .sum::<f64>()
+            / nr
+    };
+    let (transitions, interior) = (per_record(1), per_record(2));
+    let events: Vec<f64> = a
         .iter()
-        .map(|r| r.samples.saturating_sub(1) as f64)
-        .sum::<f64>()
-        / nr;
-    let rate: Vec<f64> = a.iter().map(|&a| up_crossings_per_sample(a, rho)).collect();
-    let events: Vec<f64> = rate.iter().map(|r| r * transitions * nr).collect();
-    let mut rows = vec![];
-    for (j, &aj) in a.iter().enumerate() {
-        let counts: Vec<f64> = records.iter().map(|r| r.up_crossings[j] as f64).collect();
-        let expected = rate[j] * transitions;
-        let (observed, value, se) = log_ratio(&counts, expected);
-        let tol = variance_tolerance(|s| up_crossings_per_sample(aj * s, rho));
-        rows.push((
-            "up_crossings",
-            aj,
-            f64::NAN,
-            expected,
-            observed,
-            value,
-            se,
-            tol,
-            events[j] >= MIN_EVENTS,
-        ));
-    }
-    for j in 0..=a.len() {
-        let lo = if j == 0 { f64::NEG_INFINITY } else { a[j - 1] };
-        let hi = a.get(j).copied().unwrap_or(f64::INFINITY);
-        let p = |s: f64| below_probability(hi * s) - below_probability(lo * s);
-        let frac: Vec<f64> = records
-            .iter()
-            .map(|r| {
-                let below_hi = r.below.get(j).copied().unwrap_or(r.samples);
-                let below_lo = if j == 0 { 0 } else { r.below[j - 1] };
-                (below_hi - below_lo) as f64 / r.samples as f64
-            })
-            .collect();
-        let expected = p(1.0);
-        let (observed, value, se) = log_ratio(&frac, expected);
-        let edge_events = [j.checked_sub(1), (j < a.len()).then_some(j)]
-            .iter()
-            .flatten()
-            .map(|&e| events[e])
-            .fold(f64::INFINITY, f64::min);
-        let judged = edge_events.is_finite() && edge_events >= MIN_EVENTS;
-        rows.push((
-            "bin_fraction",
-            lo,
-            hi,
-            expected,
-            observed,
-            value,
-            se,
-            variance_tolerance(p),
-            judged,
-        ));
-    }
-    let judged_rows = rows.iter().filter(|r| r.8).count();
-    let m = (judged_rows + 4) as f64;
+        .map(|&a| up_crossings_per_sample(a, rho) * transitions * nr)
+        .collect();
+    let mut levels = level_rows(records, &a, rho, transitions, &events);
+    levels.extend(bin_rows(records, &a, &events));
+    let m = (levels.iter().filter(|l| l.judged).count() + 4) as f64;
     // The SEs are estimated from the records: Student's t with R − 1 degrees of freedom
     // (with the normal quantile, 20 records of a long-correlated gust fail a correct
     // generator in about 4 % of the trials instead of 1 %: docs/design/crossings.md §5).
     let z = student_t_two_sided(FAMILY_ALPHA / m, nr - 1.0);
-    let levels: Vec<LevelCheck> = rows
-        .into_iter()
-        .map(
-            |(statistic, level_sigma, upper_sigma, expected, observed, value, se, tol, judged)| {
-                let limit = (z * se).max(tol);
-                LevelCheck {
-                    statistic,
-                    level_sigma,
-                    upper_sigma,
-                    expected,
-                    observed,
-                    value,
-                    se,
-                    limit,
-                    judged,
-                    pass: !judged || value.abs() <= limit,
-                }
-            },
-        )
-        .collect();
-    let mut checks = vec![];
-    for (stat, name) in [("up_crossings", "crossings"), ("bin_fraction", "marginal")] {
-        checks.push(worst(&levels, stat, name));
+    for l in &mut levels {
+        l.limit = (z * l.se).max(l.limit);
+        l.pass = !l.judged || l.value.abs() <= l.limit;
     }
+    let mut checks = vec![
+        worst(&levels, "up_crossings", "crossings"),
+        worst(&levels, "bin_fraction", "marginal"),
+    ];
     // N₀: the up-crossings of the mean, when the mean is a level.
     let n0_expected = mean_crossings_per_sample(rho);
     let mut n0_observed = f64::NAN;
@@ -258,35 +309,11 @@ pub fn judge(
         n0_observed = obs / transitions;
         checks.push(check("n0_sampled", value, se, TOL_RATE, z));
     }
-    let interior = records
-        .iter()
-        .map(|r| r.samples.saturating_sub(2) as f64)
-        .sum::<f64>()
-        / nr;
     let max_expected = maxima_per_sample(theory.r0, theory.r1, theory.r2);
     let maxima: Vec<f64> = records.iter().map(|r| r.maxima as f64).collect();
     let (max_obs, value, se) = log_ratio(&maxima, max_expected * interior);
     checks.push(check("maxima", value, se, TOL_RATE, z));
-    let t = Tolerances::GUST;
-    let skew: Vec<f64> = records
-        .iter()
-        .map(|r| r.central_m3 * (scale / sigma).powi(3))
-        .collect();
-    let (s, sd) = mean_sd(&skew);
-    checks.push(check(
-        "skewness",
-        s,
-        sd / nr.sqrt(),
-        3.0 * t.mean + t.mean.powi(3),
-        z,
-    ));
-    let kurt: Vec<f64> = records
-        .iter()
-        .map(|r| r.central_m4 * (scale / sigma).powi(4) / 3.0)
-        .collect();
-    let (k, sd) = mean_sd(&kurt);
-    let kurt_tol = (1.0 + t.variance).powi(2) - 1.0 + 2.0 * t.mean.powi(2) * (1.0 + t.variance);
-    checks.push(check("kurtosis", k - 1.0, sd / nr.sqrt(), kurt_tol, z));
+    checks.extend(moment_checks(records, scale, sigma, z));
     let largest = records
         .iter()
         .map(|r| (r.largest - theory.mean) / sigma)
@@ -312,17 +339,17 @@ impl CrossingVerdict {
         self.levels
             .iter()
             .filter(|l| l.statistic == statistic && l.judged)
-            .max_by(|a, b| {
-                let r = |l: &LevelCheck| {
-                    let x = l.value.abs() / l.limit;
-                    if x.is_nan() {
-                        f64::INFINITY
-                    } else {
-                        x
-                    }
-                };
-                r(a).total_cmp(&r(b))
-            })
+            .max_by(|a, b| severity(a).total_cmp(&severity(b)))
+    }
+}
+
+/// |value| / limit of a row, +∞ for a NaN (a NaN row is the worst).
+fn severity(l: &LevelCheck) -> f64 {
+    let x = l.value.abs() / l.limit;
+    if x.is_nan() {
+        f64::INFINITY
+    } else {
+        x
     }
 }
 
@@ -335,14 +362,8 @@ fn worst(levels: &[LevelCheck], statistic: &str, name: &str) -> Check {
         .collect();
     let w = judged
         .iter()
-        .fold(None, |m: Option<&&LevelCheck>, l| match m {
-            Some(w)
-                if !(l.value.abs() / l.limit > w.value.abs() / w.limit) && !l.value.is_nan() =>
-            {
-                Some(w)
-            }
-            _ => Some(l),
-        });
+        .copied()
+        .max_by(|a, b| severity(a).total_cmp(&severity(b)));
     match w {
         Some(w) => Check {
             name: name.into(),
