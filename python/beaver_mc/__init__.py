@@ -468,7 +468,8 @@ class Analysis:
 
 
 class Dataset:
-    """A campaign dataset folder. ``runs``, ``psd`` and ``timeseries`` are Arrow streams
+    """A campaign dataset folder. ``runs``, ``psd``, ``timeseries`` and ``crossings`` are
+    Arrow streams
     (``__arrow_c_stream__``) over the committed parts, each part checked against its
     block's marker before it is read; each access gives a new stream.
     ``stats`` holds the tables ``analyze`` wrote.
@@ -510,6 +511,12 @@ class Dataset:
     @property
     def timeseries(self) -> Any:
         return self._native.table("timeseries")
+
+    @property
+    def crossings(self) -> Any:
+        """Up-crossing counts, maxima and moments per run × gust channel × level
+        (format 2; empty in datasets of format 1)."""
+        return self._native.table("crossings")
 
     @property
     def stats(self) -> dict[str, Any]:

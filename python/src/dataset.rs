@@ -115,12 +115,12 @@ impl NativeDataset {
         self.ds.dir.clone()
     }
 
-    /// Table `name` (`runs`, `psd`, `timeseries`) as an Arrow stream over the committed
-    /// parts.
+    /// Table `name` (`runs`, `psd`, `timeseries`, `crossings`) as an Arrow stream over
+    /// the committed parts.
     fn table(&self, name: &str) -> PyResult<PyRecordBatchReader> {
-        if !["runs", "psd", "timeseries"].contains(&name) {
+        if !["runs", "psd", "timeseries", "crossings"].contains(&name) {
             return Err(pyo3::exceptions::PyValueError::new_err(format!(
-                "no table {name}: the tables are runs, psd and timeseries"
+                "no table {name}: the tables are runs, psd, timeseries and crossings"
             )));
         }
         let r = PartsReader::new(self.ds.clone(), name).or_py()?;

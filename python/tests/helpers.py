@@ -13,7 +13,8 @@ SKIP = {"wall_time_s"}
 
 def table(stream) -> pa.Table:
     t = pa.table(stream)
-    keys = [k for k in ("run_index", "channel", "frequency_hz", "time_s") if k in t.column_names]
+    keys = [k for k in ("run_index", "channel", "frequency_hz", "time_s", "level_sigma")
+            if k in t.column_names]
     return t.sort_by([(k, "ascending") for k in keys]) if keys else t
 
 
@@ -41,7 +42,7 @@ def same_tables(a: pa.Table, b: pa.Table) -> str | None:
 
 def same_datasets(d1, d2) -> str | None:
     a, b = bm.open(d1), bm.open(d2)
-    for name in ("runs", "psd", "timeseries"):
+    for name in ("runs", "psd", "timeseries", "crossings"):
         why = same_tables(table(getattr(a, name)), table(getattr(b, name)))
         if why:
             return f"{name}: {why}"

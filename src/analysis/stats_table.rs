@@ -1,5 +1,6 @@
 //! The `stats/` tables `analyze` writes: `verdicts.parquet` (one row per cell ×
-//! channel × statistic), `ensemble_psd.parquet` (cell × channel × bin) and
+//! channel × statistic), `ensemble_psd.parquet` (cell × channel × bin), `crossings.parquet`
+//! (cell × gust channel × level or σ-bin) and
 //! `departures.parquet` (nonlinear cell × its linear twin × response channel).
 
 use crate::analysis::Analysis;
@@ -11,13 +12,15 @@ use std::path::Path;
 
 /// The `stats/` tables of `a` in memory, as `(file stem, schema, batch)`:
 /// `verdicts` (one row per cell × channel × check), `ensemble_psd` (cell, channel,
-/// frequency, mean PSD, band, theory) and `departures` (what [`write_stats`] writes;
-/// the Python package hands them over as Arrow).
+/// frequency, mean PSD, band, theory), `crossings` (cell × gust channel × level or
+/// σ-bin) and `departures` (what [`write_stats`] writes; the Python package hands them
+/// over as Arrow).
 pub fn stats_tables(a: &Analysis) -> Result<Vec<(&'static str, SchemaRef, RecordBatch)>> {
     let mut out = vec![];
     for (name, table) in [
         ("verdicts", verdicts_table(a)),
         ("ensemble_psd", ensemble_psd_table(a)),
+        ("crossings", crossings_table(a)),
         ("departures", departures_table(a)),
     ] {
         let (schema, batch) = table.batch()?;
@@ -26,8 +29,8 @@ pub fn stats_tables(a: &Analysis) -> Result<Vec<(&'static str, SchemaRef, Record
     Ok(out)
 }
 
-/// Write `verdicts.parquet`, `ensemble_psd.parquet` and `departures.parquet`
-/// ([`stats_tables`]) into `stats_dir` (a dataset's `stats/`, or `--stats-out`).
+/// Write `verdicts.parquet`, `ensemble_psd.parquet`, `crossings.parquet` and
+/// `departures.parquet` ([`stats_tables`]) into `stats_dir` (a dataset's `stats/`, or `--stats-out`).
 pub fn write_stats(stats_dir: &Path, a: &Analysis) -> Result<()> {
     for (name, schema, batch) in stats_tables(a)? {
         crate::dataset::parquet::write_batches(
@@ -38,6 +41,50 @@ pub fn write_stats(stats_dir: &Path, a: &Analysis) -> Result<()> {
         )?;
     }
     Ok(())
+}
+
+/// Every judged gust channel's levels and bins (`crossings.parquet`): expected against
+/// observed up-crossings per run and fraction of samples per σ-bin.
+fn crossings_table(a: &Analysis) -> Table {
+    let (mut cell, mut ch, mut stat, mut lo, mut hi) = (vec![], vec![], vec![], vec![], vec![]);
+    let (mut exp, mut obs, mut val, mut se, mut lim) = (vec![], vec![], vec![], vec![], vec![]);
+    let mut verdict = vec![];
+    for r in &a.results {
+        let Some(cv) = &r.crossings else { continue };
+        for l in &cv.levels {
+            cell.push(r.cell_index);
+            ch.push(r.channel.clone());
+            stat.push(l.statistic.to_string());
+            lo.push(l.level_sigma);
+            hi.push(l.upper_sigma);
+            exp.push(l.expected);
+            obs.push(l.observed);
+            val.push(l.value);
+            se.push(l.se);
+            lim.push(l.limit);
+            verdict.push(
+                match (l.judged, l.pass) {
+                    (false, _) => "not_judged",
+                    (true, true) => "pass",
+                    (true, false) => "fail",
+                }
+                .to_string(),
+            );
+        }
+    }
+    let mut t = Table::default();
+    t.push("cell_index", Col::U64(cell));
+    t.push("channel", Col::Str(ch));
+    t.push("statistic", Col::Str(stat));
+    t.push("level_sigma", Col::F64(lo));
+    t.push("upper_sigma", Col::F64(hi));
+    t.push("expected", Col::F64(exp));
+    t.push("observed", Col::F64(obs));
+    t.push("value", Col::F64(val));
+    t.push("se", Col::F64(se));
+    t.push("limit", Col::F64(lim));
+    t.push("verdict", Col::Str(verdict));
+    t
 }
 
 /// The columns of `verdicts.parquet`, a row at a time.
