@@ -100,6 +100,7 @@ pub mod analysis;
 pub mod bode;
 pub mod campaign;
 pub mod check_series;
+pub mod control;
 pub mod dataset;
 pub mod error;
 mod facade;

@@ -21,6 +21,7 @@
 //! unwrapped along the frequency axis (no jump above 180° between neighbours) and
 //! starting in (−180°, 180°].
 
+pub mod loops;
 pub mod plot;
 
 use crate::error::{Error, Result};

@@ -165,6 +165,7 @@ fn run_one(
             trim: None,
             channels: vec![Vec::new(); CHANNELS.len()],
             predicted_ms: vec![],
+            control: None,
         },
     };
     let wall = t0.elapsed().as_secs_f64();

@@ -23,8 +23,18 @@ pub struct BodeArgs {
     #[command(flatten)]
     op: OpPoint,
     /// Input (see below).
-    #[arg(long)]
-    input: String,
+    #[arg(long, required_unless_present = "loop_input")]
+    input: Option<String>,
+    /// Close the loop with the controller of FILE (as `simulate --controller`); with
+    /// `--loop`.
+    #[arg(long, value_name = "FILE", requires = "loop_input")]
+    controller: Option<PathBuf>,
+    /// The loop transfer function L(jw) broken at this input of the controller
+    /// (de_rad, da_rad, dr_rad, df_rad, n_rpm, pz_inhg), the other loops closed, with
+    /// the gain and phase margins and their frequencies (1 + L = 0 is the closed
+    /// loop's characteristic equation).
+    #[arg(long = "loop", value_name = "INPUT", requires = "controller", conflicts_with_all = ["input", "out", "outputs", "fix"])]
+    loop_input: Option<String>,
     /// Outputs, comma-separated: states of the model (default: all of them, e.g.
     /// V,alpha,q,theta) and outputs of the linear model's C and D: gamma, nx, ny, nz
     /// [g], qdyn [Pa], power [kW], dpt, mach, ground_speed, hdot [m/s].
@@ -56,6 +66,10 @@ pub struct BodeArgs {
 
 /// Run `bode`.
 pub fn run_bode(a: &BodeArgs) -> Result<()> {
+    if let (Some(path), Some(input)) = (&a.controller, &a.loop_input) {
+        return run_loop(a, path, input);
+    }
+    let input = a.input.as_deref().unwrap_or_default();
     let outputs: Vec<String> = match a.outputs.as_deref() {
         None => vec![],
         Some(s) if s.split(',').any(|x| x.trim().is_empty()) => {
@@ -63,7 +77,7 @@ pub fn run_bode(a: &BodeArgs) -> Result<()> {
         }
         Some(s) => s.split(',').map(|x| x.trim().to_string()).collect(),
     };
-    let req = BodeRequest::new(&a.input)
+    let req = BodeRequest::new(input)
         .model(BodeModel::from_name(&a.model)?)
         .outputs(outputs)
         .fixed(FixedStates::parse_list(
@@ -106,5 +120,42 @@ pub fn run_bode(a: &BodeArgs) -> Result<()> {
             outln!("wrote {}", p.display());
         }
     }
+    Ok(())
+}
+
+/// `bode --controller FILE --loop INPUT`.
+fn run_loop(a: &BodeArgs, path: &std::path::Path, input: &str) -> Result<()> {
+    let c = beaver_mc::sim::read_controller(path)?;
+    let model = Beaver::fdc();
+    let t = trim(&model, &a.op.spec())?;
+    for w in &t.warnings {
+        errln!("warning: {w}");
+    }
+    let (x0, u0) = (t.x.to_vector(), t.u.to_vector());
+    let lin = linearize(&model, &x0, &u0);
+    let law = beaver_mc::control::Law::new(&c, &x0.into())?;
+    let b = beaver_mc::bode::loops::loop_bode(&lin, &law, input, a.from, a.to, a.points)?;
+    if a.json {
+        outln!("{}", serde_json::to_string_pretty(&b.to_json())?);
+        return Ok(());
+    }
+    outln!("loop {} broken at {}", b.controller, b.input);
+    outln!("{:>12} {:>12} {:>10}", "w [rad/s]", "|L| dB", "deg");
+    for (k, w) in b.frequency_radps.iter().enumerate() {
+        outln!(
+            "{w:>12.5} {:>12.4} {:>10.3}",
+            b.magnitude_db[k],
+            b.phase_deg[k]
+        );
+    }
+    let m = &b.margins;
+    let f = |v: Option<f64>, p: usize| v.map_or("none".to_string(), |x| format!("{x:.p$}"));
+    outln!(
+        "gain margin {} dB at {} rad/s; phase margin {} deg at {} rad/s",
+        f(m.gain_margin_db, 3),
+        f(m.phase_crossover_radps, 5),
+        f(m.phase_margin_deg, 3),
+        f(m.gain_crossover_radps, 5)
+    );
     Ok(())
 }

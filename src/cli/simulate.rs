@@ -135,6 +135,11 @@ pub struct SimArgs {
     /// along the path, not meaningful positions).
     #[arg(long, default_value = "nonlinear")]
     model: String,
+    /// Close the loop with the controller of FILE (a `[controller]` table, the keys of a
+    /// campaign's section): loops, actuators; refused when the closed loop is unstable
+    /// at the trim.
+    #[arg(long, value_name = "FILE")]
+    controller: Option<PathBuf>,
 }
 
 /// The operating-point flags, which `--initial` replaces.
@@ -218,6 +223,12 @@ pub fn run_spec(a: &SimArgs) -> Result<RunSpec> {
         .fix_states(fixed)
         .model(parse::<beaver_mc::sim::ModelKind>(&a.model)?)
         .initial(initial)
+        .controller(
+            a.controller
+                .as_deref()
+                .map(beaver_mc::sim::read_controller)
+                .transpose()?,
+        )
         .build()?)
 }
 
@@ -252,6 +263,7 @@ pub fn run_simulate(a: &SimArgs) -> Result<bool> {
             serde_json::to_string_pretty(&serde_json::json!({
                 "status": out.status.name(), "message": out.message, "t_end_s": out.t_end_s,
                 "stats": st, "gusts": g, "out": a.out.display().to_string(),
+                "saturated_fraction": out.control.as_ref().map(|c| c.saturated_fraction),
                 "rows": out.channels[0].len(),
             }))?
         );
@@ -270,6 +282,14 @@ pub fn run_simulate(a: &SimArgs) -> Result<bool> {
             "solver      {}: {} steps, {} rejected, {} rhs evaluations, {} clamped at min_step, h in [{:.3e}, {:.3e}] s",
             spec.integrator.method, st.steps, st.rejected, st.rhs_evals, st.clamped_min_step, st.h_min, st.h_max
         );
+        if let Some(c) = &out.control {
+            outln!(
+                "controller  {} channels recorded ({}); actuators at a limit {:.4} of the time",
+                c.names.len(),
+                c.names.join(" "),
+                c.saturated_fraction
+            );
+        }
         for (n, ms, s2) in &gusts {
             outln!("{n:<11} mean square {ms:.4} (m/s)^2 vs sigma^2 {s2:.4} (ratio {:.3}; one run, see `run` for ensembles)", ms / s2);
         }

@@ -8,6 +8,7 @@ use beaver_mc::model::{Beaver, INPUT_NAMES, STATE_NAMES};
 use beaver_mc::trim::{trim, TrimPoint};
 use clap::Args;
 use serde_json::json;
+use std::path::PathBuf;
 
 /// Arguments of `trim`.
 #[derive(Debug, Args)]
@@ -33,6 +34,12 @@ pub struct LinArgs {
     /// decoupled blocks lose the fixed states, and a block with none left has no modes.
     #[arg(long, value_name = "STATE[,STATE...]")]
     fix: Option<String>,
+    /// Close the loop with the controller of FILE (as `simulate --controller`) and
+    /// print the closed loop's modes (the aircraft's 12 states and the controller's),
+    /// its rightmost eigenvalue over the states the stability verdict judges, and the
+    /// verdict.
+    #[arg(long, value_name = "FILE", conflicts_with = "fix")]
+    controller: Option<PathBuf>,
 }
 
 fn trim_json(t: &TrimPoint) -> serde_json::Value {
@@ -153,6 +160,9 @@ pub fn run_linearize(a: &LinArgs) -> Result<()> {
         errln!("warning: {w}");
     }
     let lin = linearize(&model, &t.x.to_vector(), &t.u.to_vector());
+    if let Some(path) = &a.controller {
+        return print_closed(&t, &lin, &beaver_mc::sim::read_controller(path)?, a.json);
+    }
     let fixed = FixedStates::parse_list("fix", a.fix.as_deref().unwrap_or(""))?;
     if !fixed.is_empty() {
         return print_reduced(&t, &lin, fixed, a.json);
@@ -237,6 +247,50 @@ fn print_reduced(t: &TrimPoint, lin: &LinearModel, fixed: FixedStates, json: boo
     outln!("Eigenvalues of the reduced {n}x{n} A:", n = r.states.len());
     for l in eig {
         outln!("  {:>12.6} {:+12.6}j", l.re, l.im);
+    }
+    Ok(())
+}
+
+/// `linearize --controller`: the closed loop's modes, rightmost eigenvalue and verdict.
+fn print_closed(
+    t: &TrimPoint,
+    lin: &LinearModel,
+    c: &beaver_mc::control::ControllerSpec,
+    json: bool,
+) -> Result<()> {
+    use beaver_mc::control::{closed::STABLE_RE_MAX, ClosedLoop, Law};
+    let law = Law::new(c, &t.x.to_vector().into())?;
+    let cl = ClosedLoop::new(lin, &law);
+    let eig = cl.eigenvalues();
+    let modes: Vec<Mode> = eig
+        .iter()
+        .filter(|l| l.im >= 0.0)
+        .map(|l| Mode::from_eigenvalue("closed_loop", *l))
+        .collect();
+    let right = cl.rightmost(&law);
+    let stable = right.re <= STABLE_RE_MAX;
+    if json {
+        let out = json!({
+            "controller": law.name,
+            "states": 12 + law.n,
+            "eigenvalues": eig.iter().map(|l| [l.re, l.im]).collect::<Vec<_>>(),
+            "modes": modes,
+            "rightmost_judged": [right.re, right.im],
+            "stable": stable,
+        });
+        outln!("{}", serde_json::to_string_pretty(&out)?);
+    } else {
+        outln!(
+            "Closed-loop modes at V = {} m/s, H = {} m, gamma = {:.5} rad, controller {} ({} states: 12 aircraft + {} controller)",
+            t.x.v_mps, t.x.h_m, t.gamma_rad, law.name, 12 + law.n, law.n
+        );
+        print_modes(&modes)?;
+        outln!(
+            "rightmost judged eigenvalue {:.6} {:+.6}j: {}",
+            right.re,
+            right.im,
+            if stable { "stable" } else { "UNSTABLE" }
+        );
     }
     Ok(())
 }

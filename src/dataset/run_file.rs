@@ -9,10 +9,16 @@ use crate::sim::{RunOutput, RunSpec};
 /// channel of [`crate::sim::CHANNELS`]), with the spec, status and solver statistics as metadata.
 pub fn write_run(path: &std::path::Path, spec: &RunSpec, out: &RunOutput) -> Result<()> {
     let names = crate::sim::written_channels(spec.rotational());
-    let cols: Vec<&[f64]> = out.channels[..names.len()]
+    let mut cols: Vec<&[f64]> = out.channels[..names.len()]
         .iter()
         .map(|c| c.as_slice())
         .collect();
+    // A closed-loop run's controller channels follow the others.
+    let mut names: Vec<&str> = names.to_vec();
+    if let Some(c) = &out.control {
+        names.extend(c.names.iter().map(String::as_str));
+        cols.extend(c.channels.iter().map(Vec::as_slice));
+    }
     let mut meta = vec![
         (
             "beaver_mc.run_spec".to_string(),
@@ -39,5 +45,11 @@ pub fn write_run(path: &std::path::Path, spec: &RunSpec, out: &RunOutput) -> Res
             format!("{:?}", t.params.length_in(t.convention)),
         ));
     }
-    super::parquet::write_f64_table(path, names, &cols, &meta)
+    if let Some(c) = &out.control {
+        meta.push((
+            "beaver_mc.saturated_fraction".into(),
+            c.saturated_fraction.to_string(),
+        ));
+    }
+    super::parquet::write_f64_table(path, &names, &cols, &meta)
 }

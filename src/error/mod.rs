@@ -39,7 +39,9 @@
 
 use std::sync::Arc;
 
+mod controller;
 mod damage;
+pub use controller::ControllerFault;
 pub use damage::Damage;
 
 /// Result alias for the library.
@@ -217,6 +219,14 @@ pub enum Error {
         /// Rayon's error.
         source: Arc<rayon::ThreadPoolBuildError>,
     },
+    /// A controller ([`crate::control`]) is refused: the loop it belongs to and why.
+    #[error("controller '{loop_name}': {fault}")]
+    Controller {
+        /// The loops, as named in the spec (`altitude-hold + yaw-damper`).
+        loop_name: String,
+        /// What is wrong.
+        fault: ControllerFault,
+    },
     /// File or stream I/O (disk full, permission denied …): the path and the OS's
     /// message, once.
     #[error("{path}: {source}")]
@@ -259,6 +269,8 @@ pub enum ErrorKind {
     DatasetExists,
     /// [`Error::WorkerPool`].
     WorkerPool,
+    /// [`Error::Controller`].
+    Controller,
     /// [`Error::Io`]: reading or writing failed; the input was fine.
     Io,
 }
@@ -472,6 +484,7 @@ impl Error {
             Error::OtherCampaign { .. } => ErrorKind::OtherCampaign,
             Error::DatasetExists { .. } => ErrorKind::DatasetExists,
             Error::WorkerPool { .. } => ErrorKind::WorkerPool,
+            Error::Controller { .. } => ErrorKind::Controller,
             Error::Io { .. } => ErrorKind::Io,
         }
     }
@@ -637,6 +650,16 @@ mod tests {
                 Error::DatasetExists { dir: "/x".into() },
                 ErrorKind::DatasetExists,
             ),
+            (
+                Error::Controller {
+                    loop_name: "yaw-damper".into(),
+                    fault: ControllerFault::UnknownInput {
+                        name: "de".into(),
+                        expected: &["de_rad"],
+                    },
+                },
+                ErrorKind::Controller,
+            ),
         ]
     }
 
@@ -661,6 +684,7 @@ mod tests {
             Error::RecordsTooShort { .. } => 14,
             Error::TheoryTooLong { .. } => 15,
             Error::DatasetExists { .. } => 16,
+            Error::Controller { .. } => 17,
         }
     }
 
@@ -674,7 +698,7 @@ mod tests {
         let samples = samples();
         let seen: std::collections::BTreeSet<usize> =
             samples.iter().map(|(e, _)| variant(e)).collect();
-        assert_eq!(seen, (0..17).collect(), "one sample per variant");
+        assert_eq!(seen, (0..18).collect(), "one sample per variant");
         for (e, kind) in &samples {
             assert_eq!(e.kind(), *kind, "{e:?}");
             let c = e.clone();

@@ -9,6 +9,7 @@ use super::signals::{ControlInput, DiscreteGust, Shape};
 use super::spec::RunSpec;
 use super::turb::Turb;
 use super::{ix, NZ, NZR};
+use crate::control::Law;
 use crate::integrate::tableau::ConstTableau;
 use crate::integrate::{rk_stages_array, ArrayRhs, EmbeddedStages, FixedStages, System};
 use crate::model::{Beaver, Vec12};
@@ -25,6 +26,8 @@ pub(super) struct Aircraft<'a> {
     pub(super) turb: Option<Turb>,
     /// Midpoint of the current segment: discontinuous inputs are evaluated there.
     pub(super) t_mid: f64,
+    /// The controller of a closed-loop run (its states at z[[`NZ`]..]).
+    pub(super) ctrl: Option<Law>,
 }
 
 impl<'a> Aircraft<'a> {
@@ -65,8 +68,19 @@ impl<'a> Aircraft<'a> {
             gusts: &spec.gusts,
             turb,
             t_mid: 0.0,
+            ctrl: None,
         };
         (sys, z)
+    }
+
+    /// The inputs before the controller at t (trim + open-loop signals, right-continuous
+    /// as recorded).
+    pub(super) fn open_inputs(&self, t: f64) -> Vec12 {
+        let mut u = self.u0;
+        for i in self.inputs {
+            u[i.control.index()] += i.value(t);
+        }
+        u
     }
 
     /// Full input vector, turbulence-only (g, ġ) and the rotational gusts at time t for
@@ -84,6 +98,18 @@ impl<'a> Aircraft<'a> {
         for i in self.inputs {
             let ts = if i.shape == Shape::Block { t_sig } else { t };
             u[i.control.index()] += i.value(ts);
+        }
+        if let Some(c) = &self.ctrl {
+            // The law on the aircraft's states and its own (z[NZ..]), its ẋc into dz.
+            let (zs, dzs) = (z.as_slice(), dz.as_mut_slice());
+            c.eval(
+                t,
+                t_sig,
+                &zs[..12],
+                &zs[NZ..],
+                u.as_mut_slice(),
+                &mut dzs[NZ..],
+            );
         }
         let (g, gd) = match &self.turb {
             Some(tb) => tb.eval(t, z, dz),

@@ -8,7 +8,8 @@ use super::signals::{ControlInput, DiscreteGust};
 use super::spec::{
     FilterVariant, ModelKind, NoiseMode, RunSpec, Spectrum, StartSetting, TurbulenceSpec,
 };
-use crate::error::Result;
+use crate::control::ControllerSpec;
+use crate::error::{Error, Result};
 use crate::fixed::FixedStates;
 use crate::integrate::Settings;
 use crate::trim::TrimSpec;
@@ -177,9 +178,29 @@ impl RunBuilder {
         self.spec.model = model;
         self
     }
+    /// A closed-loop controller ([`crate::control`]).
+    pub fn controller(mut self, controller: Option<ControllerSpec>) -> Self {
+        self.spec.controller = controller;
+        self
+    }
     /// The spec, validated ([`RunSpec::validate`]).
     pub fn build(self) -> Result<RunSpec> {
         self.spec.validate()?;
         Ok(self.spec)
     }
+}
+
+/// Read a controller file (`simulate --controller`, `linearize --controller`): a
+/// `[controller]` table, the keys of a campaign's section. An unreadable or malformed
+/// file is bad input ([`Error::Spec`] naming the file).
+pub fn read_controller(path: &std::path::Path) -> Result<ControllerSpec> {
+    let file = path.display().to_string();
+    let text = super::limits::read_text_file(path).map_err(|e| {
+        let why = match e {
+            super::limits::ReadRefusal::Io(e) => format!("cannot read: {e}"),
+            super::limits::ReadRefusal::Refused(why) => why,
+        };
+        Error::spec(&file, None, why)
+    })?;
+    ControllerSpec::from_toml(&text).map_err(|why| Error::spec(&file, Some("controller"), why))
 }

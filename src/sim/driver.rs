@@ -5,9 +5,10 @@
 
 use super::aircraft::{Aircraft, Inputs};
 use super::channels::CHANNELS;
-use super::spec::{Envelope, NoiseMode, RunOutput, RunSpec, Status};
+use super::spec::{ControlRecord, Envelope, NoiseMode, RunOutput, RunSpec, Status};
 use super::turb::AIR_PATH;
 use super::{ix, NZR};
+use crate::control::Law;
 use crate::error::Result;
 use crate::integrate::{all_finite, Solver, Stats, StepError, System};
 use crate::model::Vec12;
@@ -33,6 +34,10 @@ pub(super) trait Plant<const N: usize>: System<N> {
     }
     /// Where discontinuous inputs are evaluated on the current segment.
     fn set_t_mid(&mut self, t_mid: f64);
+    /// The controller's recorded channel names (none in open loop).
+    fn control_names(&self) -> Option<Vec<String>> {
+        None
+    }
     /// Append the output of every lane at (t, z) to its record.
     fn record(&self, t: f64, z: &SVector<f64, N>, records: &mut [Recorder]);
     /// One accepted step of `solver` from (t, z) towards `t_stop` (the solver's own
@@ -113,6 +118,9 @@ impl<const N: usize> Plant<N> for Aircraft<'_> {
     fn predicts(&self) -> bool {
         Aircraft::predicts(self)
     }
+    fn control_names(&self) -> Option<Vec<String>> {
+        self.ctrl.as_ref().map(Law::channel_names)
+    }
     fn record(&self, t: f64, z: &SVector<f64, N>, records: &mut [Recorder]) {
         record(self, t, z, &mut records[0]);
     }
@@ -150,6 +158,15 @@ pub(super) struct Recorder {
     len: usize,
     /// Predicted gust mean squares per output time (per-step noise only).
     pred: Vec<[f64; 3]>,
+    /// A closed-loop run's controller channels and saturation count.
+    control: Option<ControlRecorder>,
+}
+
+/// The controller's part of a record.
+struct ControlRecorder {
+    names: Vec<String>,
+    cols: Vec<Vec<f64>>,
+    saturated: usize,
 }
 
 impl Recorder {
@@ -160,7 +177,45 @@ impl Recorder {
             block: [[0.0; CHANNELS.len()]; ROW_BLOCK],
             len: 0,
             pred: Vec::with_capacity(if predicted { n } else { 0 }),
+            control: None,
         }
+    }
+
+    /// Record the controller's channels `names` too (a closed-loop run).
+    fn with_control(mut self, names: Vec<String>, n: usize) -> Self {
+        self.control = Some(ControlRecorder {
+            cols: names.iter().map(|_| Vec::with_capacity(n)).collect(),
+            names,
+            saturated: 0,
+        });
+        self
+    }
+
+    /// Append the controller's values (in the order of its names) at one output time,
+    /// and whether an actuator is at a limit.
+    pub(super) fn push_control(&mut self, values: &[f64], saturated: bool) {
+        if let Some(c) = self.control.as_mut() {
+            for (col, &v) in c.cols.iter_mut().zip(values) {
+                col.push(v);
+            }
+            c.saturated += usize::from(saturated);
+        }
+    }
+
+    /// The controller's record (none in open loop).
+    fn take_control(&mut self) -> Option<ControlRecord> {
+        self.control.take().map(|c| {
+            let n = c.cols.first().map_or(0, Vec::len);
+            ControlRecord {
+                names: c.names,
+                saturated_fraction: if n == 0 {
+                    f64::NAN
+                } else {
+                    c.saturated as f64 / n as f64
+                },
+                channels: c.cols,
+            }
+        })
     }
 
     #[inline(always)]
@@ -204,6 +259,7 @@ pub(super) struct Integrated {
     pub(super) stats: Stats,
     pub(super) records: Vec<Vec<Vec<f64>>>,
     pub(super) predicted: Vec<Vec<[f64; 3]>>,
+    pub(super) control: Vec<Option<ControlRecord>>,
 }
 
 impl Integrated {
@@ -217,6 +273,7 @@ impl Integrated {
             trim: Some(trim_point.clone()),
             channels: self.records.swap_remove(0),
             predicted_ms: self.predicted.swap_remove(0),
+            control: self.control.swap_remove(0),
         }
     }
 }
@@ -238,8 +295,15 @@ where
     let events = spec.event_times();
     let out_dt = 1.0 / spec.output_rate_hz;
     let n_out = (t_end * spec.output_rate_hz + 1e-9).floor() as usize + 1;
+    let control = sys.control_names();
     let mut records: Vec<Recorder> = (0..sys.lanes())
-        .map(|_| Recorder::with_capacity(n_out, sys.predicts()))
+        .map(|_| {
+            let r = Recorder::with_capacity(n_out, sys.predicts());
+            match &control {
+                Some(names) => r.with_control(names.clone(), n_out),
+                None => r,
+            }
+        })
         .collect();
     let noise = sys.noise();
     let per_step = noise.is_some_and(|(m, _)| m != NoiseMode::Held);
@@ -323,8 +387,10 @@ where
         stats: *solver.stats(),
         records: vec![],
         predicted: vec![],
+        control: vec![],
     };
-    for r in records {
+    for mut r in records {
+        out.control.push(r.take_control());
         let (cols, pred) = r.finish();
         out.records.push(cols);
         out.predicted.push(pred);
@@ -402,6 +468,25 @@ fn record<const N: usize>(sys: &Aircraft, t: f64, z: &SVector<f64, N>, rec: &mut
     };
     let w = sys.turb.as_ref().map_or([0.0; 3], |tb| tb.w);
     push_row(rec, t, &x.into(), &u.into(), [g, gd, w, rot], outputs);
+    record_control(sys, t, z, rec);
+}
+
+/// A closed-loop run's controller channels at (t, z): the commands, the states, and
+/// whether an actuator is at a limit (nothing in open loop).
+pub(super) fn record_control<const N: usize>(
+    sys: &Aircraft,
+    t: f64,
+    z: &SVector<f64, N>,
+    rec: &mut Recorder,
+) {
+    if let Some(law) = &sys.ctrl {
+        let zs = z.as_slice();
+        let xc = &zs[super::NZ..];
+        let p = law.probe(t, &zs[..12], xc, sys.open_inputs(t).as_slice());
+        let mut v: Vec<f64> = p.cmd[..law.inputs.len()].to_vec();
+        v.extend_from_slice(&xc[..law.n]);
+        rec.push_control(&v, p.saturated);
+    }
 }
 
 /// Append one output row (in the order of [`CHANNELS`]) to a run's record, without

@@ -42,17 +42,17 @@ pub mod variant;
 use crate::model::state::ix;
 use nalgebra::SVector;
 
-pub use build::{RunBuilder, TurbulenceRequest};
+pub use build::{read_controller, RunBuilder, TurbulenceRequest};
 pub use channels::{
     channel_index, written_channels, ChannelKind, CHANNELS, CHANNEL_TABLE, GUST_CHANNELS,
     ROT_CHANNELS, STARTUP_CHANNELS,
 };
 pub use initial::InitialCondition;
-pub use run::{simulate, simulate_from};
+pub use run::{closed_loop_law, simulate, simulate_from};
 pub use signals::{Control, ControlInput, DiscreteGust, Shape};
 pub use spec::{
-    status_counts_text, Envelope, FilterStart, FilterVariant, ModelKind, NoiseMode, RunOutput,
-    RunSpec, Spectrum, StartSetting, Status, TurbulenceSpec,
+    status_counts_text, ControlRecord, Envelope, FilterStart, FilterVariant, ModelKind, NoiseMode,
+    RunOutput, RunSpec, Spectrum, StartSetting, Status, TurbulenceSpec,
 };
 
 /// Dimension of the simulated system: 12 aircraft states + 5 filter states
@@ -60,4 +60,7 @@ pub use spec::{
 pub const NZ: usize = 17;
 /// Dimension with the rotational gusts: [`NZ`] + [p_g, q_g, r_g].
 pub const NZR: usize = 20;
+/// Dimension of a closed-loop run: [`NZ`] + the controller's states (up to
+/// [`crate::control::NC_MAX`]; the unused ones stay zero).
+pub const NZC: usize = NZ + crate::control::NC_MAX;
 type Z = SVector<f64, NZ>;

@@ -6,7 +6,8 @@ use super::aircraft::Aircraft;
 use super::channels::CHANNELS;
 use super::driver::integrate;
 use super::spec::{RunOutput, RunSpec, Status};
-use super::{NZ, NZR};
+use super::{NZ, NZC, NZR};
+use crate::control::{ClosedLoop, Law};
 use crate::error::{Error, Result};
 use crate::integrate::Stats;
 use crate::model::Beaver;
@@ -32,6 +33,7 @@ pub fn simulate(spec: &RunSpec) -> Result<RunOutput> {
                 trim: None,
                 channels: vec![Vec::new(); CHANNELS.len()],
                 predicted_ms: vec![],
+                control: None,
             })
         }
         Err(e) => Err(e),
@@ -41,12 +43,41 @@ pub fn simulate(spec: &RunSpec) -> Result<RunOutput> {
 /// Run from an already computed trim point (campaigns trim once per operating point).
 pub fn simulate_from(spec: &RunSpec, trim_point: &TrimPoint) -> Result<RunOutput> {
     spec.validate()?;
+    if let Some(c) = &spec.controller {
+        // Closed loop (validate refuses it with rotational gusts): the law at this
+        // trim, refused when its closed loop is unstable there.
+        let law = closed_loop_law(spec, c, trim_point)?;
+        return if spec.is_variant() {
+            super::variant::simulate_variant::<NZC>(spec, trim_point, Some(law))
+        } else {
+            let (mut sys, mut z) = Aircraft::start::<NZC>(spec, trim_point);
+            sys.ctrl = Some(law);
+            Ok(integrate(spec, &mut sys, &mut z)?.single_run(trim_point))
+        };
+    }
     match (spec.is_variant(), spec.rotational()) {
-        (true, false) => super::variant::simulate_variant::<NZ>(spec, trim_point),
-        (true, true) => super::variant::simulate_variant::<NZR>(spec, trim_point),
+        (true, false) => super::variant::simulate_variant::<NZ>(spec, trim_point, None),
+        (true, true) => super::variant::simulate_variant::<NZR>(spec, trim_point, None),
         (false, false) => run_plain::<NZ>(spec, trim_point),
         (false, true) => run_plain::<NZR>(spec, trim_point),
     }
+}
+
+/// The law of controller `c` at `trim_point`, its closed loop (the aircraft linearised
+/// there, without the run's fixed states) checked for stability.
+pub fn closed_loop_law(
+    spec: &RunSpec,
+    c: &crate::control::ControllerSpec,
+    trim_point: &TrimPoint,
+) -> Result<Law> {
+    let model = Beaver {
+        betadot_mode: spec.betadot_mode,
+    };
+    let (x0, u0) = (trim_point.x.to_vector(), trim_point.u.to_vector());
+    let law = Law::new(c, &x0.into())?;
+    let lin = crate::linearize::linearize(&model, &x0, &u0);
+    ClosedLoop::new(&lin, &law).check_stable(&law)?;
+    Ok(law)
 }
 
 /// The plain nonlinear run over N states ([`NZ`], or [`NZR`] with rotational gusts).

@@ -5,6 +5,7 @@
 use super::channels::channel_index;
 use super::initial::InitialCondition;
 use super::signals::{ControlInput, DiscreteGust};
+use crate::control::ControllerSpec;
 use crate::error::{Error, Result};
 use crate::fixed::FixedStates;
 use crate::integrate::Settings;
@@ -230,6 +231,10 @@ pub struct RunSpec {
     /// INCOLOAD; [`super::initial`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub initial: Option<InitialCondition>,
+    /// A closed-loop controller ([`crate::control`]); none (open loop, not written) by
+    /// default.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub controller: Option<ControllerSpec>,
 }
 
 impl Default for RunSpec {
@@ -250,6 +255,7 @@ impl Default for RunSpec {
             fix_states: FixedStates::NONE,
             model: ModelKind::Nonlinear,
             initial: None,
+            controller: None,
         }
     }
 }
@@ -264,6 +270,7 @@ impl RunSpec {
             .iter()
             .flat_map(|i| i.events())
             .chain(self.gusts.iter().flat_map(|g| g.events()))
+            .chain(self.controller.iter().flat_map(|c| c.events()))
             .filter(|&e| e > 0.0 && e < t_end)
             .collect();
         events.sort_by(f64::total_cmp);
@@ -400,6 +407,17 @@ impl RunSpec {
                 "the linear model is linearised at a trim, and an initial-condition file gives none; use trim flags with the linear model",
             ));
         }
+        if let Some(c) = &self.controller {
+            if self.rotational() {
+                return Err(Error::invalid(
+                    "controller",
+                    "a controller with rotational gusts is not implemented (the run's states would not hold both); leave one of them out",
+                ));
+            }
+            // Names, sizes and settings (the stability at the trim is judged where the
+            // trim is known: `simulate_from`, a campaign's cells).
+            crate::control::Law::new(c, &[0.0; 12])?;
+        }
         let e = &self.envelope;
         if !(e.v_min_mps < e.v_max_mps && e.alpha_max_rad > 0.0 && e.beta_max_rad > 0.0) {
             return Err(Error::invalid(
@@ -528,6 +546,21 @@ pub struct RunOutput {
     /// gusts u, v, w at every output time, from the filter covariance propagated over
     /// the run's own steps ([`crate::turbulence::per_step::Predictor`]); empty otherwise.
     pub predicted_ms: Vec<[f64; 3]>,
+    /// A closed-loop run's controller record (none in open loop).
+    pub control: Option<ControlRecord>,
+}
+
+/// What a closed-loop run records of its controller.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ControlRecord {
+    /// Channel names: each driven input's command (`de_cmd_rad`: trim + open-loop +
+    /// the law's command, before the actuator), then the controller's states `xc1` …
+    pub names: Vec<String>,
+    /// One vector per name, one value per output time.
+    pub channels: Vec<Vec<f64>>,
+    /// The fraction of output times at which an actuator was at a position or rate
+    /// limit.
+    pub saturated_fraction: f64,
 }
 
 impl RunOutput {

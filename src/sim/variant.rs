@@ -21,7 +21,9 @@
 
 use super::aircraft::Aircraft;
 use super::aircraft::Inputs;
-use super::driver::{check_envelope, integrate, push_row, Plant, Recorder, Violation};
+use super::driver::{
+    check_envelope, integrate, push_row, record_control, Plant, Recorder, Violation,
+};
 use super::spec::{Envelope, ModelKind, NoiseMode, RunOutput, RunSpec};
 use super::turb::AIR_PATH;
 use super::NZR;
@@ -150,6 +152,13 @@ impl<const N: usize> Plant<N> for Variant<'_> {
         let w = self.air.turb.as_ref().map_or([0.0; 3], |tb| tb.w);
         let y = self.outputs(&x, &u, (N == NZR).then_some(&rot));
         push_row(&mut records[0], t, &x.into(), &u.into(), [g, gd, w, rot], y);
+        record_control(&self.air, t, z, &mut records[0]);
+    }
+    fn control_names(&self) -> Option<Vec<String>> {
+        self.air
+            .ctrl
+            .as_ref()
+            .map(crate::control::Law::channel_names)
     }
     fn check(&self, z: &SVector<f64, N>, e: &Envelope) -> Option<Violation> {
         check_envelope(z, e)
@@ -157,11 +166,16 @@ impl<const N: usize> Plant<N> for Variant<'_> {
 }
 
 /// A fixed-state or linear run from `tp` (see the module docs) over N states.
-pub(super) fn simulate_variant<const N: usize>(spec: &RunSpec, tp: &TrimPoint) -> Result<RunOutput>
+pub(super) fn simulate_variant<const N: usize>(
+    spec: &RunSpec,
+    tp: &TrimPoint,
+    law: Option<crate::control::Law>,
+) -> Result<RunOutput>
 where
     nalgebra::Const<N>: nalgebra::DimMin<nalgebra::Const<N>, Output = nalgebra::Const<N>>,
 {
-    let (air, mut z) = Aircraft::start::<N>(spec, tp);
+    let (mut air, mut z) = Aircraft::start::<N>(spec, tp);
+    air.ctrl = law;
     let mut sys = Variant::new(air, spec, tp);
     // Fixed-state and linear runs carry no per-step prediction (the plant does not
     // report its steps to the turbulence's predictor): their predicted_ms stay NaN.

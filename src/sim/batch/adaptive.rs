@@ -687,6 +687,7 @@ fn outputs(runs: Vec<LaneLoop>, recs: Vec<Recorder>, trim_point: &TrimPoint) -> 
                 trim: Some(trim_point.clone()),
                 channels,
                 predicted_ms,
+                control: None,
             }
         })
         .collect()

@@ -57,6 +57,10 @@ type ZB = SVector<f64, NB>;
 /// the lanes); adaptive rk23, rk45 or rk45-fehlberg with no turbulence or held or
 /// per-step noise through the constant Dryden or von Kármán filters.
 pub fn batchable(spec: &RunSpec) -> bool {
+    // Closed-loop runs are made one by one (their states are not in the lanes' layout).
+    if spec.controller.is_some() {
+        return false;
+    }
     let fixed = matches!(spec.integrator.method, Method::Euler | Method::Rk4)
         && spec.integrator.step.is_some();
     if adaptive(spec) {
@@ -483,6 +487,7 @@ fn simulate_lanes(specs: &[RunSpec], trim_point: &TrimPoint) -> Result<(Vec<RunO
             channels,
             // Lanes run held noise only: nothing to predict.
             predicted_ms: vec![],
+            control: None,
         })
         .collect();
     Ok((outputs, true))
