@@ -7,6 +7,7 @@ mod campaign;
 mod check_series;
 mod cli;
 mod common;
+mod control;
 mod departure;
 mod facade;
 mod fdc_reference;
