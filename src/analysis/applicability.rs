@@ -168,6 +168,8 @@ pub enum NoResponseTheory {
     NotTurbulenceAlone,
     /// The cell's trim failed.
     TrimFailed(String),
+    /// A closed-loop cell: the response theory here is the open-loop aircraft's.
+    ClosedLoop,
 }
 
 impl std::fmt::Display for NoResponseTheory {
@@ -182,6 +184,10 @@ impl std::fmt::Display for NoResponseTheory {
                 "control inputs or discrete gusts: the response is not turbulence alone"
             ),
             NoResponseTheory::TrimFailed(e) => write!(f, "trim failed: {e}"),
+            NoResponseTheory::ClosedLoop => write!(
+                f,
+                "closed loop: the response theory is the open-loop aircraft's (no closed-loop response theory yet)"
+            ),
         }
     }
 }
@@ -194,6 +200,9 @@ pub fn response_applicability(cell: &Cell) -> Result<(), NoResponseTheory> {
     }
     if !cell.run.inputs.is_empty() || !cell.run.gusts.is_empty() {
         return Err(NoResponseTheory::NotTurbulenceAlone);
+    }
+    if cell.run.controller.is_some() {
+        return Err(NoResponseTheory::ClosedLoop);
     }
     Ok(())
 }

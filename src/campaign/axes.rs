@@ -46,6 +46,8 @@ pub(super) struct Combo {
     pub(super) fix: FixedStates,
     pub(super) model: Option<ModelKind>,
     pub(super) initial: Option<InitialCondition>,
+    /// The controller variant ([`super::controller::variants`]), if any.
+    pub(super) controller: Option<usize>,
 }
 
 /// One typed grid axis: its key path, its values, and where a value goes in a [`Combo`].
@@ -163,6 +165,7 @@ pub(super) fn axes(
     op: &OperatingPoint,
     tu: &TurbulenceSection,
     it: &IntegratorSection,
+    n_controllers: usize,
 ) -> Result<Vec<Box<dyn GridAxis>>> {
     use Range::{Finite, NonNegative, Positive};
     super::initial::refuse_op_keys(file, prefix, op)?;
@@ -216,6 +219,11 @@ pub(super) fn axes(
         f!("integrator.max_step", it.max_step, Positive, |c, v| c.max_step = v),
         f!("integrator.step", it.step, Positive, |c, v| c.step = v),
         e!("integrator.min_step_policy", it.min_step_policy, |c, v| c.policy = Some(v)),
+        Box::new(EnumAxis {
+            key: "controller",
+            values: if n_controllers == 0 { vec![None] } else { (0..n_controllers).map(Some).collect() },
+            set: |c, v| c.controller = v,
+        }),
     ];
     if let Some(a) = axes.iter().find(|a| a.len() == 0) {
         return Err(spec_err(

@@ -106,6 +106,10 @@ pub struct Cell {
     /// Aircraft model (nonlinear: not serialised).
     #[serde(default, skip_serializing_if = "ModelKind::is_nonlinear")]
     pub model: ModelKind,
+    /// The controller variant's label (the swept gains; none in open loop: not
+    /// serialised).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub controller: Option<String>,
     /// The run spec of replicate 0 (seed and replicate are set per run).
     #[serde(skip)]
     pub run: RunSpec,
@@ -335,9 +339,13 @@ pub fn expand(spec: &CampaignSpec, file: &str) -> Result<Vec<Cell>> {
                 })
                 .collect::<Result<_>>()?
         };
+    let controllers = match &spec.controller {
+        Some(t) => super::controller::variants(file, t)?,
+        None => vec![],
+    };
     let mut cells = Vec::new();
     for (prefix, op, tu, it) in &groups {
-        let ax = axes(file, prefix, op, tu, it)?;
+        let ax = axes(file, prefix, op, tu, it, controllers.len())?;
         let sizes: Vec<usize> = ax.iter().map(|a| a.len()).collect();
         let total = sizes
             .iter()
@@ -377,7 +385,14 @@ pub fn expand(spec: &CampaignSpec, file: &str) -> Result<Vec<Cell>> {
                 let k = ax.iter().position(|a| a.key() == key).expect("a grid key");
                 key_at(prefix, key, idx[k], sizes[k])
             };
-            cells.push(resolve(file, cells.len() as u64, spec, &combo, &at)?);
+            let ctrl = combo.controller.map(|i| &controllers[i]);
+            cells.push(resolve(
+                file,
+                cells.len() as u64,
+                spec,
+                (&combo, ctrl),
+                &at,
+            )?);
         }
     }
     refuse_ignored(spec, file, &cells)?;
@@ -528,7 +543,7 @@ fn resolve(
     file: &str,
     cell_index: u64,
     spec: &CampaignSpec,
-    combo: &Combo,
+    (combo, ctrl): (&Combo, Option<&super::controller::Variant>),
     at: &dyn Fn(&str) -> String,
 ) -> Result<Cell> {
     let Combo {
@@ -599,16 +614,19 @@ fn resolve(
         .fix_states(combo.fix)
         .model(combo.model.expect(need))
         .initial(combo.initial)
+        .controller(ctrl.map(|v| v.spec.clone()))
         .build()
         .map_err(|e| validation_err(file, at, cell_index, e))?;
-    Ok(cell_of(
+    let mut cell = cell_of(
         cell_index,
         op,
         combo,
         (preset, convention),
         (filter, noise, start),
         run,
-    ))
+    );
+    cell.controller = ctrl.map(|v| v.label.clone());
+    Ok(cell)
 }
 
 /// The cell's columns (the settings as the runs/ table records them) and its run spec.
@@ -653,6 +671,7 @@ fn cell_of(
         min_step_policy: combo.policy.expect(need),
         fix_states: combo.fix,
         model: combo.model.expect(need),
+        controller: None,
         run,
     }
 }

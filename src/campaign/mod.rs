@@ -24,6 +24,7 @@
 
 mod axes;
 mod claiming;
+mod controller;
 pub mod executor;
 pub mod expand;
 mod initial;

@@ -142,6 +142,10 @@ pub(super) fn summarise(
         ch_stats,
         startup_ms,
         predicted_ms,
+        saturated_fraction: out
+            .control
+            .as_ref()
+            .map_or(f64::NAN, |r| r.saturated_fraction),
         psd,
         ts,
         wall_s,

@@ -79,6 +79,10 @@ pub struct CampaignSpec {
     /// `[[cells]]`: explicit combinations; each overrides keys of the sections above.
     #[serde(default)]
     pub cells: Vec<CellOverride>,
+    /// `[controller]`: the closed loop of every cell ([`crate::control`]); a classic
+    /// loop's gain given as a list is a grid axis.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub controller: Option<toml::Table>,
 }
 
 /// `[campaign]`.

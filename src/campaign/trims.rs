@@ -52,7 +52,14 @@ pub(crate) fn trims_checked(c: &Campaign) -> crate::error::Result<(Vec<TrimPoint
     let mut out = Vec::with_capacity(trims.len());
     for (cell, t) in c.cells.iter().zip(trims) {
         match t {
-            Ok(tp) => out.push(tp),
+            Ok(tp) => {
+                if let Some(ctrl) = &cell.run.controller {
+                    // The closed loop judged at the cell's trim before any run.
+                    crate::sim::closed_loop_law(&cell.run, ctrl, &tp)
+                        .map_err(|e| super::controller::at_cell(&c.file, cell.cell_index, e))?;
+                }
+                out.push(tp)
+            }
             Err(why) => {
                 return Err(crate::error::Error::CellTrim {
                     file: c.file.clone(),

@@ -52,6 +52,7 @@ impl Campaign {
             written_channels: self.written_channels(),
             timeseries_channels: self.timeseries_selection().map(|(_, ch)| ch),
             rotational: self.rotational(),
+            controller: self.cells.iter().any(|c| c.run.controller.is_some()),
             cell_columns: cell_columns(&self.cells),
         }
     }
@@ -110,6 +111,12 @@ pub fn cell_columns(cells: &[Cell]) -> Vec<CellColumn> {
     }
     if cells.iter().any(|c| !c.fix_states.is_empty()) {
         out.push(name("fix_states", &|c| c.fix_states.to_string()));
+    }
+    // Issue 34's controller: the variant's swept gains ("off" in open-loop cells).
+    if cells.iter().any(|c| c.controller.is_some()) {
+        out.push(name("controller", &|c| {
+            c.controller.clone().unwrap_or_else(|| "off".into())
+        }));
     }
     out
 }

@@ -38,6 +38,8 @@ pub struct BlockContext {
     pub timeseries_channels: Option<Vec<String>>,
     /// The rotational gusts' start-up columns are written.
     pub rotational: bool,
+    /// A closed-loop campaign: the `saturated_fraction` column is written.
+    pub controller: bool,
     /// The settings columns of `runs/`, one value per cell, in column order.
     pub cell_columns: Vec<CellColumn>,
 }
@@ -140,6 +142,9 @@ pub struct RunRecord {
     /// ug, vg, wg after the warm-up ([`crate::turbulence::per_step::Predictor`]); NaN
     /// otherwise.
     pub predicted_ms: [f64; 3],
+    /// A closed-loop run's fraction of output times with an actuator at a position or
+    /// rate limit (NaN in open loop).
+    pub saturated_fraction: f64,
     /// Welch PSD per PSD channel (completed runs only).
     pub psd: Vec<Vec<f64>>,
     /// Decimated time series: time, then the selected channels.
@@ -263,6 +268,13 @@ fn statistics_columns(t: &mut Table, c: &BlockContext, rows: &[RunRecord]) {
         t.push(
             startup_column(ch),
             Col::F64(rows.iter().map(|r| r.startup_ms[a]).collect()),
+        );
+    }
+    // Issue 34: the actuators' saturated-time fraction, only in closed-loop campaigns.
+    if c.controller {
+        t.push(
+            "saturated_fraction".to_string(),
+            Col::F64OrNull(rows.iter().map(|r| r.saturated_fraction).collect()),
         );
     }
 }
