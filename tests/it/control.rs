@@ -411,3 +411,62 @@ fn refusals_are_one_line_with_exit_2() {
     );
     assert!(e.contains("actuator.dr_rad.rate"), "{e}");
 }
+
+/// Four closed-loop runs of one cell in SIMD lanes equal the same runs made one by one,
+/// bit for bit — every channel, the controller's channels and the saturated fraction —
+/// in moderate turbulence with the elevator's rate limit binding (so the clamps act
+/// lane by lane), rk4 and euler; a fifth replicate is made alone. Tried defect: the
+/// law's ẋc left out of the lanes' right-hand side (fails: the controller states stay
+/// zero in lanes).
+#[test]
+fn closed_loop_lanes_equal_single_runs_bit_for_bit() {
+    use beaver_mc::sim::batch::simulate_many_counted;
+    use beaver_mc::sim::simulate_from;
+    let (_, tp) = trimmed();
+    let c = rate_limited(Some(0.05), "min = -0.3\nmax = 0.3");
+    for method in [Method::Rk4, Method::Euler] {
+        let base = RunSpec {
+            duration_s: 10.0,
+            integrator: Settings::fixed(method, 0.01),
+            controller: Some(c.clone()),
+            ..RunSpec::default()
+        };
+        let specs: Vec<RunSpec> = (0..5)
+            .map(|r| RunSpec {
+                replicate: r,
+                ..base.clone()
+            })
+            .collect();
+        let (many, in_lanes) = simulate_many_counted(&specs, &tp).unwrap();
+        assert_eq!(in_lanes, 4, "{method}: four in lanes");
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        let mut saturated = 0.0;
+        for (s, m) in specs.iter().zip(&many) {
+            let one = simulate_from(s, &tp).unwrap();
+            assert_eq!(m.status, Status::Completed, "{}", m.message);
+            assert_eq!(
+                (m.status, &m.message, m.stats),
+                (one.status, &one.message, one.stats)
+            );
+            for (a, b) in m.channels.iter().zip(&one.channels) {
+                assert_eq!(bits(a), bits(b), "{method} replicate {}", s.replicate);
+            }
+            let (rm, ro) = (m.control.as_ref().unwrap(), one.control.as_ref().unwrap());
+            assert_eq!(rm.names, ro.names);
+            assert_eq!(
+                rm.saturated_fraction.to_bits(),
+                ro.saturated_fraction.to_bits()
+            );
+            for (a, b) in rm.channels.iter().zip(&ro.channels) {
+                assert_eq!(
+                    bits(a),
+                    bits(b),
+                    "{method} replicate {} controller",
+                    s.replicate
+                );
+            }
+            saturated += rm.saturated_fraction;
+        }
+        assert!(saturated > 0.0, "the rate limit binds somewhere");
+    }
+}

@@ -45,6 +45,7 @@ use crate::turbulence::von_karman::MAX_STATES;
 use nalgebra::SVector;
 
 mod adaptive;
+mod closed;
 use adaptive::integrate_adaptive_lanes;
 
 /// States of a batch.
@@ -57,8 +58,8 @@ type ZB = SVector<f64, NB>;
 /// the lanes); adaptive rk23, rk45 or rk45-fehlberg with no turbulence or held or
 /// per-step noise through the constant Dryden or von Kármán filters.
 pub fn batchable(spec: &RunSpec) -> bool {
-    // Closed-loop runs are made one by one (their states are not in the lanes' layout).
-    if spec.controller.is_some() {
+    // Closed-loop runs: fixed-step lanes only (`closed`); adaptive ones one by one.
+    if spec.controller.is_some() && adaptive(spec) {
         return false;
     }
     let fixed = matches!(spec.integrator.method, Method::Euler | Method::Rk4)
@@ -460,6 +461,9 @@ fn simulate_lanes(specs: &[RunSpec], trim_point: &TrimPoint) -> Result<(Vec<RunO
             true,
         ));
     }
+    if let Some(c) = &first.controller {
+        return closed_lanes(specs, trim_point, c);
+    }
     let mut z = ZB::zeros();
     let mut lanes = Vec::with_capacity(LANES);
     for (l, s) in specs.iter().enumerate() {
@@ -488,6 +492,50 @@ fn simulate_lanes(specs: &[RunSpec], trim_point: &TrimPoint) -> Result<(Vec<RunO
             // Lanes run held noise only: nothing to predict.
             predicted_ms: vec![],
             control: None,
+        })
+        .collect();
+    Ok((outputs, true))
+}
+
+/// Four closed-loop runs of one cell in lanes ([`closed`]); one by one when a lane fails.
+fn closed_lanes(
+    specs: &[RunSpec],
+    trim_point: &TrimPoint,
+    c: &crate::control::ControllerSpec,
+) -> Result<(Vec<RunOutput>, bool)> {
+    use closed::{ClosedBatch, NBC};
+    let law = super::closed_loop_law(&specs[0], c, trim_point)?;
+    let mut z = SVector::<f64, NBC>::zeros();
+    let mut lanes = Vec::with_capacity(LANES);
+    for (l, s) in specs.iter().enumerate() {
+        let (mut a, zl) = Aircraft::start::<{ super::NZC }>(s, trim_point);
+        a.ctrl = Some(law.clone());
+        for i in 0..super::NZC {
+            z[LANES * i + l] = zl[i];
+        }
+        lanes.push(a);
+    }
+    let mut sys = ClosedBatch {
+        batch: Batch::new(lanes),
+        law,
+    };
+    let run = integrate(&specs[0], &mut sys, &mut z)?;
+    if run.status != super::Status::Completed {
+        return one_by_one(specs, trim_point);
+    }
+    let outputs = run
+        .records
+        .into_iter()
+        .zip(run.control)
+        .map(|(channels, control)| RunOutput {
+            status: run.status,
+            message: run.message.clone(),
+            t_end_s: run.t_end_s,
+            stats: run.stats,
+            trim: Some(trim_point.clone()),
+            channels,
+            predicted_ms: vec![],
+            control,
         })
         .collect();
     Ok((outputs, true))
