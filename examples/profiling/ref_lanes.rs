@@ -1,6 +1,7 @@
 //! The reference OLOOP2 run, four replicates in SIMD lanes, in a loop, for profilers:
 //! `cargo run --release --example ref_lanes -- 5 [psd] [rk45]` (`rk45`: the thesis'
-//! integrator, rtol = atol = 1e-7, each lane with its own steps; else rk4 at 0.01 s).
+//! integrator, rtol = atol = 1e-7, each lane with its own steps; else rk4 at 0.01 s;
+//! `ctrl4`: closed by a controller of 4 states, fixed step only).
 use beaver_mc::integrate::{Method, Settings};
 use beaver_mc::sim::batch::simulate_many_counted;
 use beaver_mc::sim::RunSpec;
@@ -22,6 +23,7 @@ fn main() {
         } else {
             Settings::fixed(Method::Rk4, 0.01)
         },
+        controller: std::env::args().any(|a| a == "ctrl4").then(ctrl4),
         ..RunSpec::default()
     };
     let tp = beaver_mc::trim::trim(&beaver_mc::model::Beaver::fdc(), &base.trim).unwrap();
@@ -50,4 +52,13 @@ fn main() {
         "{:.2} ms per run ({acc})",
         t0.elapsed().as_secs_f64() * 1e3 / (4 * n) as f64
     );
+}
+
+/// `ctrl4`: the reference run closed by a controller of 4 states (altitude hold with
+/// both integrators, a washed-out yaw damper, a lagged elevator; issue 34's cost).
+fn ctrl4() -> beaver_mc::control::ControllerSpec {
+    beaver_mc::control::ControllerSpec::from_toml(
+        "[controller]\n[[controller.loop]]\nkind = \"altitude-hold\"\nk_h = 0.004\nk_i_h = 0.0002\nk_theta = 1.5\nk_q = 0.6\nk_i_theta = 0.3\n[[controller.loop]]\nkind = \"yaw-damper\"\nk_r = 0.8\nwashout_s = 2.0\n[controller.actuator.de_rad]\nlag_s = 0.1\n",
+    )
+    .unwrap()
 }

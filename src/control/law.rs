@@ -65,6 +65,70 @@ pub struct Law {
     pub d: DMatrix<f64>,
     /// The trim states (Δy = y − y0).
     pub x0: [f64; 12],
+    /// The evaluation's form of the above ([`Program`]).
+    prog: Program,
+}
+
+/// What [`Law::eval`] runs: per measured channel its state, trim value and constant
+/// reference (the signals apart), and the nonzero entries of [A B] and [C D] in row
+/// order (A's before B's, each by column), so the sums are those of the dense
+/// products without their exact zero terms.
+#[derive(Debug, Clone, PartialEq)]
+struct Program {
+    /// (state index, trim value, error form?, constant reference).
+    meas: Vec<(usize, f64, bool, f64)>,
+    /// The reference signals: (measured channel, reference).
+    signals: Vec<(usize, Reference)>,
+    /// The columns of [xc, e] with a nonzero coefficient, each with its column of
+    /// [A B] (ẋc's rows) and of [C D] (uc's rows): ẋc = Σ_j col_j·v_j in column order
+    /// (every row at once).
+    cols: Vec<(u8, [f64; NC_MAX], [f64; 6])>,
+}
+
+/// Columns of [xc, e] as one vector: the states, then the errors.
+const NV: usize = NC_MAX + NM_MAX;
+
+impl Program {
+    fn new(
+        measured: &[(usize, Feedback, Reference)],
+        x0: &[f64; 12],
+        [a, b, c, d]: [&DMatrix<f64>; 4],
+    ) -> Program {
+        let mut cols = vec![];
+        for (m_ab, m_cd, off) in [(a, c, 0), (b, d, NC_MAX)] {
+            for j in 0..m_ab.ncols() {
+                let kx: [f64; NC_MAX] =
+                    std::array::from_fn(|r| if r < m_ab.nrows() { m_ab[(r, j)] } else { 0.0 });
+                let ku: [f64; 6] =
+                    std::array::from_fn(|r| if r < m_cd.nrows() { m_cd[(r, j)] } else { 0.0 });
+                if kx.iter().chain(&ku).any(|&k| k != 0.0) {
+                    // Sizes are at most NC_MAX and NM_MAX (checked before): a u8.
+                    cols.push(((off + j) as u8, kx, ku));
+                }
+            }
+        }
+        Program {
+            meas: measured
+                .iter()
+                .map(|(s, fb, r)| {
+                    let c = match r {
+                        Reference::Constant(c) => *c,
+                        Reference::Signal(_) => 0.0,
+                    };
+                    (*s, x0[*s], *fb == Feedback::Error, c)
+                })
+                .collect(),
+            signals: measured
+                .iter()
+                .enumerate()
+                .filter(|(_, (_, fb, r))| {
+                    *fb == Feedback::Error && matches!(r, Reference::Signal(_))
+                })
+                .map(|(i, (_, _, r))| (i, *r))
+                .collect(),
+            cols,
+        }
+    }
 }
 
 /// What the law gives at one time, for the record.
@@ -161,7 +225,9 @@ impl Law {
                 max: NC_MAX,
             }));
         }
+        let prog = Program::new(&measured, x0, [&a, &bm, &c, &d]);
         Ok(Law {
+            prog,
             name,
             n_loop,
             n,
@@ -182,40 +248,33 @@ impl Law {
     #[inline(always)]
     fn commands<T: Real>(&self, t: f64, t_sig: f64, x: &[T], xc: &[T], dxc: &mut [T]) -> [T; 6] {
         let zero = T::splat(0.0);
-        let m = self.measured.len();
-        let mut e = [zero; NM_MAX];
-        for (i, (s, fb, r)) in self.measured.iter().enumerate() {
-            let dy = x[*s] - self.x0[*s];
-            e[i] = match fb {
-                Feedback::Error => {
-                    let ts = if r.is_block() { t_sig } else { t };
-                    T::splat(r.value(ts)) - dy
-                }
-                Feedback::Measurement => dy,
-            };
+        let p = &self.prog;
+        // v = [xc (NC_MAX), e (NM_MAX)]
+        let mut v = [zero; NV];
+        v[..NC_MAX].copy_from_slice(&xc[..NC_MAX]);
+        let mut r = [0.0; NM_MAX];
+        for (ri, &(_, _, _, c)) in r.iter_mut().zip(&p.meas) {
+            *ri = c;
         }
-        let nl = self.n_loop;
-        for r in 0..nl {
-            let mut acc = zero;
-            for j in 0..nl {
-                acc = acc + xc[j] * self.a[(r, j)];
-            }
-            for j in 0..m {
-                acc = acc + e[j] * self.b[(r, j)];
-            }
-            dxc[r] = acc;
+        for &(i, ref sig) in &p.signals {
+            r[i] = sig.value(if sig.is_block() { t_sig } else { t });
         }
+        for ((vi, &(s, y0, error, _)), &ri) in v[NC_MAX..].iter_mut().zip(&p.meas).zip(&r) {
+            let dy = x[s] - y0;
+            *vi = if error { T::splat(ri) - dy } else { dy };
+        }
+        let mut d = [zero; NC_MAX];
         let mut uc = [zero; 6];
-        for (k, u) in uc.iter_mut().enumerate().take(self.inputs.len()) {
-            let mut acc = zero;
-            for j in 0..nl {
-                acc = acc + xc[j] * self.c[(k, j)];
+        for (j, kx, ku) in &p.cols {
+            let vj = v[*j as usize % NV];
+            for (dr, &k) in d.iter_mut().zip(kx) {
+                *dr = *dr + vj * k;
             }
-            for j in 0..m {
-                acc = acc + e[j] * self.d[(k, j)];
+            for (ur, &k) in uc.iter_mut().zip(ku) {
+                *ur = *ur + vj * k;
             }
-            *u = acc;
         }
+        dxc[..self.n_loop].copy_from_slice(&d[..self.n_loop]);
         uc
     }
 

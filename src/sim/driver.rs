@@ -483,9 +483,11 @@ pub(super) fn record_control<const N: usize>(
         let zs = z.as_slice();
         let xc = &zs[super::NZ..];
         let p = law.probe(t, &zs[..12], xc, sys.open_inputs(t).as_slice());
-        let mut v: Vec<f64> = p.cmd[..law.inputs.len()].to_vec();
-        v.extend_from_slice(&xc[..law.n]);
-        rec.push_control(&v, p.saturated);
+        let (k, n) = (law.inputs.len(), law.n);
+        let mut v = [0.0; 6 + crate::control::NC_MAX];
+        v[..k].copy_from_slice(&p.cmd[..k]);
+        v[k..k + n].copy_from_slice(&xc[..n]);
+        rec.push_control(&v[..k + n], p.saturated);
     }
 }
 
