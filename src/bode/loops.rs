@@ -1,7 +1,7 @@
 //! The loop transfer function of a closed-loop controller broken at one of the inputs
 //! it drives ([`crate::control::ClosedLoop::loop_response`]): L(jω) on log-spaced
 //! frequencies, magnitude and unwrapped phase, and the gain and phase margins with
-//! their frequencies ([`crate::control::margins`]).
+//! their frequencies ([`crate::control::margins()`]).
 
 use super::unwrapped_phase_deg;
 use crate::control::{margins, ClosedLoop, Law, Margins, ACTUATED};

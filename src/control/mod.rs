@@ -8,7 +8,7 @@
 //! [`spec`] the controller as written (TOML, JSON); `loops` the classic loops expanded;
 //! [`law`] the law a run evaluates (generic over [`crate::numerics::Real`]); [`closed`]
 //! the closed loop linearised at the trim (eigenvalues, the stability verdict, the loop
-//! broken at an input); [`margins`] gain and phase margins.
+//! broken at an input); [`mod@margins`] gain and phase margins.
 //!
 //! A run carries the controller's states after the aircraft's and the filters' ones
 //! (`sim::NZC`): at most [`NC_MAX`] of them, the loops' then the actuators' lags.

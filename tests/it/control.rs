@@ -74,10 +74,12 @@ fn step(a: &DMatrix<f64>, b: &DVector<f64>, x: &DVector<f64>, t: f64) -> DVector
 fn theory_val_closed_loop_linear_run_matches_matrix_exponential() {
     let (m, tp) = trimmed();
     let c = controller(AUTOPILOT);
-    let mut s = Settings::default();
-    s.method = Method::Rk45;
-    s.rtol = 1e-12;
-    s.atol = 1e-12;
+    let s = Settings {
+        method: Method::Rk45,
+        rtol: 1e-12,
+        atol: 1e-12,
+        ..Settings::default()
+    };
     let spec = calm(c.clone(), ModelKind::Linear, s, 12.0);
     let out = simulate(&spec).unwrap();
     assert_eq!(out.status, Status::Completed, "{}", out.message);
@@ -123,7 +125,7 @@ fn theory_val_closed_loop_linear_run_matches_matrix_exponential() {
         };
         let b = cl.b_ref.column(0) * r;
         if k > 0 {
-            xi = step(&cl.a, &b.into(), &xi, t - t_prev);
+            xi = step(&cl.a, &b, &xi, t - t_prev);
         }
         let got = actual(k);
         for i in 0..n {
@@ -139,17 +141,16 @@ fn theory_val_closed_loop_linear_run_matches_matrix_exponential() {
     assert!(scale[11] > 5.0, "H excursion {}", scale[11]);
 }
 
+/// The controller's own transfer function k(jω, G(jω)) of [`margins_against_independent`].
+type LoopLaw<'a> = dyn Fn(Complex<f64>, &DVector<Complex<f64>>) -> Complex<f64> + 'a;
+
 /// The margins of `law`'s loop broken at δe from `loop_bode` against an independent
 /// computation: L(jω) = −lag(jω)·k(jω, G(jω)) from the open-loop plant's responses
 /// G = (jωI − A)⁻¹ b_δe (all 12 states) and the loop's own transfer function `k`,
 /// evaluated on a fine grid (200 000 points over 0.01–100 rad/s) with each crossover
 /// bisected. Agreement 1e-6 (deg, dB, relative in ω): the two routes differ by rounding.
 /// Returns the independent (phase margin, gain margin) when there are crossovers.
-fn margins_against_independent(
-    text: &str,
-    tau: f64,
-    k: &dyn Fn(Complex<f64>, &DVector<Complex<f64>>) -> Complex<f64>,
-) -> (f64, Option<f64>) {
+fn margins_against_independent(text: &str, tau: f64, k: &LoopLaw<'_>) -> (f64, Option<f64>) {
     let (m, tp) = trimmed();
     let (x0, u0) = (tp.x.to_vector(), tp.u.to_vector());
     let law = Law::new(&controller(text), &x0.into()).unwrap();
