@@ -13,6 +13,12 @@ use nalgebra::DMatrix;
 /// The most measured channels of a controller.
 pub const NM_MAX: usize = 12;
 
+/// The documented range of an actuator's lag \[s\] (below it the lag is stiff for the
+/// explicit integrators at their usual steps; above it no actuator).
+pub const LAG_MIN_S: f64 = 1e-3;
+/// See [`LAG_MIN_S`].
+pub const LAG_MAX_S: f64 = 1e3;
+
 /// An actuator as the law applies it.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Actuator {
@@ -360,23 +366,37 @@ fn actuator(key: &str, a: &super::spec::ActuatorSpec, n: &mut usize) -> Result<A
             why,
         })
     };
+    // A limit not wanted is left out, so a given one is a finite number.
+    for (what, v) in [("min", a.min), ("max", a.max), ("rate", a.rate)] {
+        if let Some(v) = v.filter(|v| !v.is_finite()) {
+            return Err(bad(
+                what,
+                format!("must be a finite number (leave the key out for no limit), got {v}"),
+            ));
+        }
+    }
     let (min, max) = (
         a.min.unwrap_or(f64::NEG_INFINITY),
         a.max.unwrap_or(f64::INFINITY),
     );
-    if min.is_nan() || max.is_nan() || min >= max {
+    if min >= max {
         return Err(bad("min", format!("min {min} must be below max {max}")));
     }
     let rate = a.rate.unwrap_or(f64::INFINITY);
-    if rate.is_nan() || rate <= 0.0 {
+    if rate <= 0.0 {
         return Err(bad("rate", format!("must be > 0, got {rate}")));
     }
     let lag = match a.lag_s {
-        Some(tau) if tau.is_finite() && tau > 0.0 => {
+        Some(tau) if (LAG_MIN_S..=LAG_MAX_S).contains(&tau) => {
             *n += 1;
             Some((tau, *n - 1))
         }
-        Some(tau) => return Err(bad("lag_s", format!("must be > 0, got {tau}"))),
+        Some(tau) => {
+            return Err(bad(
+                "lag_s",
+                format!("must be within {LAG_MIN_S}..{LAG_MAX_S} s (faster lags are stiff for the explicit integrators), got {tau}"),
+            ))
+        }
         None if a.rate.is_some() => {
             return Err(bad(
                 "rate",

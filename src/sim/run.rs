@@ -75,6 +75,21 @@ pub fn closed_loop_law(
     };
     let (x0, u0) = (trim_point.x.to_vector(), trim_point.u.to_vector());
     let law = Law::new(c, &x0.into())?;
+    // The trim must be an equilibrium of the closed loop: inside every position limit.
+    for (&i, a) in law.inputs.iter().zip(&law.actuators) {
+        if !(a.min..=a.max).contains(&u0[i]) {
+            return Err(crate::error::Error::Controller {
+                loop_name: law.name.clone(),
+                fault: crate::error::ControllerFault::Setting {
+                    key: format!("actuator.{}", crate::control::ACTUATED[i]),
+                    why: format!(
+                        "the trim value {:.6} lies outside [{}, {}]",
+                        u0[i], a.min, a.max
+                    ),
+                },
+            });
+        }
+    }
     let lin = crate::linearize::linearize(&model, &x0, &u0);
     ClosedLoop::new(&lin, &law).check_stable(&law)?;
     Ok(law)

@@ -337,6 +337,7 @@ fn refused(name: &str, text: &str, extra: &[&str]) -> String {
     let f = dir.join(format!("{name}.toml"));
     std::fs::write(&f, text).unwrap();
     let out = dir.join(format!("{name}.parquet"));
+    let _ = std::fs::remove_file(&out);
     let mut args = vec![
         "simulate",
         "--turbulence",
