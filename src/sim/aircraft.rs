@@ -99,7 +99,9 @@ impl<'a> Aircraft<'a> {
             let ts = if i.shape == Shape::Block { t_sig } else { t };
             u[i.control.index()] += i.value(ts);
         }
-        if let Some(c) = &self.ctrl {
+        // Only a closed-loop run's dimension carries a law (the branch is compiled out
+        // of the open-loop runs, whose instructions stay as they were).
+        if let (true, Some(c)) = (N == super::NZC, &self.ctrl) {
             // The law on the aircraft's states and its own (z[NZ..]), its ẋc into dz.
             let (zs, dzs) = (z.as_slice(), dz.as_mut_slice());
             c.eval(

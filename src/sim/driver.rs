@@ -479,7 +479,7 @@ pub(super) fn record_control<const N: usize>(
     z: &SVector<f64, N>,
     rec: &mut Recorder,
 ) {
-    if let Some(law) = &sys.ctrl {
+    if let (true, Some(law)) = (N == super::NZC, &sys.ctrl) {
         let zs = z.as_slice();
         let xc = &zs[super::NZ..];
         let p = law.probe(t, &zs[..12], xc, sys.open_inputs(t).as_slice());
