@@ -26,8 +26,9 @@ pub(super) struct Aircraft<'a> {
     pub(super) turb: Option<Turb>,
     /// Midpoint of the current segment: discontinuous inputs are evaluated there.
     pub(super) t_mid: f64,
-    /// The controller of a closed-loop run (its states at z[[`NZ`]..]).
-    pub(super) ctrl: Option<Law>,
+    /// The controller of a closed-loop run (its states at z[[`NZ`]..]); boxed, so that an
+    /// open-loop run's aircraft keeps its size.
+    pub(super) ctrl: Option<Box<Law>>,
 }
 
 impl<'a> Aircraft<'a> {

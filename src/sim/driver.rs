@@ -8,7 +8,6 @@ use super::channels::CHANNELS;
 use super::spec::{ControlRecord, Envelope, NoiseMode, RunOutput, RunSpec, Status};
 use super::turb::AIR_PATH;
 use super::{ix, NZR};
-use crate::control::Law;
 use crate::error::Result;
 use crate::integrate::{all_finite, Solver, Stats, StepError, System};
 use crate::model::Vec12;
@@ -119,7 +118,7 @@ impl<const N: usize> Plant<N> for Aircraft<'_> {
         Aircraft::predicts(self)
     }
     fn control_names(&self) -> Option<Vec<String>> {
-        self.ctrl.as_ref().map(Law::channel_names)
+        self.ctrl.as_ref().map(|l| l.channel_names())
     }
     fn record(&self, t: f64, z: &SVector<f64, N>, records: &mut [Recorder]) {
         record(self, t, z, &mut records[0]);

@@ -51,7 +51,7 @@ pub fn simulate_from(spec: &RunSpec, trim_point: &TrimPoint) -> Result<RunOutput
             super::variant::simulate_variant::<NZC>(spec, trim_point, Some(law))
         } else {
             let (mut sys, mut z) = Aircraft::start::<NZC>(spec, trim_point);
-            sys.ctrl = Some(law);
+            sys.ctrl = Some(Box::new(law));
             Ok(integrate(spec, &mut sys, &mut z)?.single_run(trim_point))
         };
     }

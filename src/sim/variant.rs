@@ -155,10 +155,7 @@ impl<const N: usize> Plant<N> for Variant<'_> {
         record_control(&self.air, t, z, &mut records[0]);
     }
     fn control_names(&self) -> Option<Vec<String>> {
-        self.air
-            .ctrl
-            .as_ref()
-            .map(crate::control::Law::channel_names)
+        self.air.ctrl.as_ref().map(|l| l.channel_names())
     }
     fn check(&self, z: &SVector<f64, N>, e: &Envelope) -> Option<Violation> {
         check_envelope(z, e)
@@ -175,7 +172,7 @@ where
     nalgebra::Const<N>: nalgebra::DimMin<nalgebra::Const<N>, Output = nalgebra::Const<N>>,
 {
     let (mut air, mut z) = Aircraft::start::<N>(spec, tp);
-    air.ctrl = law;
+    air.ctrl = law.map(Box::new);
     let mut sys = Variant::new(air, spec, tp);
     // Fixed-state and linear runs carry no per-step prediction (the plant does not
     // report its steps to the turbulence's predictor): their predicted_ms stay NaN.

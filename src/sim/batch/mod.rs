@@ -509,7 +509,7 @@ fn closed_lanes(
     let mut lanes = Vec::with_capacity(LANES);
     for (l, s) in specs.iter().enumerate() {
         let (mut a, zl) = Aircraft::start::<{ super::NZC }>(s, trim_point);
-        a.ctrl = Some(law.clone());
+        a.ctrl = Some(Box::new(law.clone()));
         for i in 0..super::NZC {
             z[LANES * i + l] = zl[i];
         }
