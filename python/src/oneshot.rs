@@ -131,12 +131,20 @@ pub fn simulate(py: Python<'_>, settings: &str) -> PyResult<NativeRun> {
         // As the command says of the same point: bad input, no run.
         return Err(crate::errors::trim_failed(&out.message));
     }
-    let names = beaver_mc::sim::written_channels(spec.rotational());
+    // The columns `simulate --out` writes: the channels, then a closed-loop run's
+    // controller channels (their names stay in `out` for `write`).
+    let names: Vec<String> = beaver_mc::dataset::run_columns(&spec, &out)
+        .into_iter()
+        .map(str::to_string)
+        .collect();
     let mut channels = std::mem::take(&mut out.channels);
-    channels.truncate(names.len());
+    channels.truncate(beaver_mc::sim::written_channels(spec.rotational()).len());
+    if let Some(c) = out.control.as_mut() {
+        channels.extend(std::mem::take(&mut c.channels));
+    }
     let fields: Vec<Field> = names
         .iter()
-        .map(|n| Field::new(*n, DataType::Float64, false))
+        .map(|n| Field::new(n, DataType::Float64, false))
         .collect();
     // Float64Array::from(Vec) takes the Vec's allocation as its buffer: no copy.
     let arrays: Vec<ArrayRef> = channels

@@ -96,3 +96,39 @@ def test_summary_has_the_solver_statistics():
     assert s["status"] == "completed"
     assert s["stats"]["steps"] == 100
     assert s["rows"] == 51
+
+
+CONTROLLER = """
+[controller]
+[[controller.loop]]
+kind = "altitude-hold"
+k_h = 0.004
+k_i_h = 0.0002
+k_theta = 1.5
+k_q = 0.6
+k_i_theta = 0.3
+[controller.actuator.de_rad]
+min = -0.35
+max = 0.35
+rate = 0.35
+lag_s = 0.1
+"""
+
+
+def test_closed_loop_simulate_equals_the_clis_file(cli, tmp_path):
+    c = tmp_path / "autopilot.toml"
+    c.write_text(CONTROLLER)
+    run = bm.simulate(duration=5.0, integrator="rk4", step=0.01, turbulence="moderate",
+                      controller=str(c))
+    f = tmp_path / "cli.parquet"
+    run_cli(cli, "simulate", "--duration", "5", "--integrator", "rk4", "--step", "0.01",
+            "--turbulence", "moderate", "--controller", str(c), "--out", str(f))
+    got, want = pa.table(run.timeseries), pq.read_table(f)
+    assert "de_cmd_rad" in got.column_names
+    assert got.column_names == want.column_names
+    for name in want.column_names:
+        assert np.array_equal(got[name].to_numpy().view(np.uint64),
+                              want[name].to_numpy().view(np.uint64)), name
+    g = tmp_path / "py.parquet"
+    run.write(g)
+    assert g.read_bytes() == f.read_bytes()

@@ -161,6 +161,7 @@ pub const RUN_KEYS: &[&str] = &[
     "fix",
     "initial",
     "model",
+    "controller",
 ];
 
 /// One run's settings by flag name (`beaver-mc simulate --help` describes each), with
@@ -225,6 +226,8 @@ pub struct SimSettings {
     pub initial: Option<PathBuf>,
     /// Aircraft model by name (nonlinear, linear).
     pub model: String,
+    /// A controller file (a `[controller]` table) closing the loop.
+    pub controller: Option<PathBuf>,
 }
 
 impl Default for SimSettings {
@@ -258,6 +261,7 @@ impl Default for SimSettings {
             fix: None,
             initial: None,
             model: "nonlinear".into(),
+            controller: None,
         }
     }
 }
@@ -322,6 +326,7 @@ impl SimSettings {
             "fix" => self.fix = optional(caller, key, v, string)?,
             "initial" => self.initial = optional(caller, key, v, string)?.map(PathBuf::from),
             "model" => self.model = text(v)?,
+            "controller" => self.controller = optional(caller, key, v, string)?.map(PathBuf::from),
             _ => {
                 let all: Vec<&str> = OP_KEYS.iter().chain(RUN_KEYS).copied().collect();
                 return Err(unknown(caller, key, &all));
@@ -394,6 +399,12 @@ impl SimSettings {
             .fix_states(fixed)
             .model(self.model.parse::<ModelKind>()?)
             .initial(initial)
+            .controller(
+                self.controller
+                    .as_deref()
+                    .map(super::build::read_controller)
+                    .transpose()?,
+            )
             .build()
     }
 }

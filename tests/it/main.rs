@@ -8,6 +8,7 @@ mod check_series;
 mod check_series_patchy;
 mod cli;
 mod common;
+mod control;
 mod crossings;
 mod departure;
 mod facade;
