@@ -73,14 +73,6 @@ pub fn campaign_info(kind: &str, value: &str) -> PyResult<String> {
     }))
 }
 
-/// Runs of this shard's blocks (what progress counts to).
-fn shard_runs(c: &Campaign, shard: Shard) -> u64 {
-    (0..c.n_blocks())
-        .filter(|b| b % shard.count == shard.index)
-        .map(|b| c.block_runs(b).count() as u64)
-        .sum()
-}
-
 /// `run_campaign(kind, value, out, ...)`: the summary's JSON.
 #[pyfunction]
 #[pyo3(signature = (kind, value, out, threads=None, shard=None, resume=false, progress=None))]
@@ -109,7 +101,7 @@ pub fn run_campaign(
             ));
         }
     }
-    let total = shard_runs(&c, shard);
+    let total = c.shard_runs(shard);
     let stop = AtomicBool::new(false);
     let counter = Counter::default();
     let mut raised: Option<PyErr> = None;

@@ -181,6 +181,13 @@ impl Campaign {
         let lo = b * self.block_size();
         lo..(lo + self.block_size()).min(self.n_runs())
     }
+    /// Runs of the blocks of `shard` (what its progress counts to).
+    pub fn shard_runs(&self, shard: Shard) -> u64 {
+        (0..self.n_blocks())
+            .filter(|b| b % shard.count == shard.index)
+            .map(|b| self.block_runs(b).count() as u64)
+            .sum()
+    }
     /// The Welch configuration of the campaign's PSDs.
     pub fn welch_config(&self) -> WelchConfig {
         let p = &self.spec.campaign.psd;

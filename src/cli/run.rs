@@ -108,10 +108,7 @@ pub fn run_run(a: &RunArgs) -> Result<u8> {
     };
     let threads = a.threads.or(slurm_cpus);
     let stop = interrupt_flag();
-    let mine = (0..c.n_blocks())
-        .filter(|b| b % shard.count == shard.index)
-        .map(|b| c.block_runs(b).count() as u64)
-        .sum::<u64>();
+    let mine = c.shard_runs(shard);
     let bar = (!a.quiet && std::io::stderr().is_terminal()).then(|| {
         let b = ProgressBar::new(mine);
         b.set_style(

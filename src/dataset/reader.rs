@@ -132,26 +132,9 @@ impl Dataset {
         })
     }
 
-    /// The committed parts of `table` (`runs`, `psd`, `timeseries`) in block order.
-    pub fn committed_parts(&self, table: &str) -> Vec<PathBuf> {
-        self.parts(table).map(|(_, p)| p).collect()
-    }
-
     /// The committed parts of `table` with their block numbers, in block order.
     pub fn part_list(&self, table: &str) -> Vec<(u64, PathBuf)> {
         self.parts(table).map(|(m, p)| (m.block, p)).collect()
-    }
-
-    /// The record batches of every committed part of `table`, a part at a time in block
-    /// order ([`Dataset::read_part`] each).
-    pub fn table_parts<'a>(
-        &'a self,
-        table: &str,
-    ) -> impl Iterator<Item = Result<Vec<RecordBatch>>> + 'a {
-        let parts: Vec<_> = self.parts(table).collect();
-        parts
-            .into_iter()
-            .map(move |(m, path)| self.read_checked(m, &path))
     }
 
     /// The record batches of the committed part at `path` of block `block`. The part is
